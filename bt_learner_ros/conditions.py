@@ -317,8 +317,54 @@ def ssd(points: np.ndarray) -> np.ndarray:
 # Selectors.
 # ---------------------------------------------------------------------------------------------
 
+AUTO_MIN_SEPARATION = 1.0
+"""Decades between the two groups' mean log criterion below which :func:`auto_threshold` finds no split."""
+
+
+def auto_threshold(scores: np.ndarray) -> float | None:
+    """The automatic threshold: where the pooled criterion values split into two groups (Otsu's rule on
+    their logarithm), or None when they do not split.
+
+    Not in the paper (its thresholds were tuned by grid search; automatic tuning is its future work).
+    A candidate feature's criterion value in a phase (its largest VAD, its SSD(K_max), its largest
+    VAD - VWD) is either of the order of the noise and of one person's imprecision (millimetres: a
+    relation the person reproduces) or of the scene's variation (centimetres to decimetres: a relation
+    that depends on where things stood). On a log scale the two groups lie decades apart; Otsu's
+    threshold (the cut that maximises the between-group variance of log10 values) separates them, and
+    the threshold is the geometric mean of the two values next to the cut. The rule needs the two
+    groups' means to lie :data:`AUTO_MIN_SEPARATION` decades apart; otherwise there is no split.
+
+    Args:
+        scores: criterion values of every (action, phase, feature), any shape, squared metres; values
+            <= 0 (always selected) and NaN are ignored.
+
+    Returns:
+        The threshold (same unit as ``scores``), or None.
+    """
+    values = np.asarray(scores, dtype=float).ravel()
+    values = np.sort(values[np.isfinite(values) & (values > 0)])
+    if values.size < 2:
+        return None
+    x = np.log10(values)
+    n = x.size
+    k = np.arange(1, n)  # the low group is x[:k]
+    prefix = np.cumsum(x)[:-1]
+    low_mean = prefix / k
+    high_mean = (x.sum() - prefix) / (n - k)
+    between = k * (n - k) * (low_mean - high_mean) ** 2
+    best = int(np.argmax(between))
+    if high_mean[best] - low_mean[best] < AUTO_MIN_SEPARATION:
+        return None
+    return float(10.0 ** (0.5 * (x[best] + x[best + 1])))
+
+
 class _PhaseSelector:
-    """Common part: per action, evaluate a criterion on the pre- and the post-condition phase."""
+    """Common part: per action, evaluate a criterion on the pre- and the post-condition phase.
+
+    A feature is selected in a phase when its score (:meth:`_score`) is below the cut
+    (:meth:`_cut` of the threshold). ``threshold=None`` chooses the threshold from the data
+    (:func:`auto_threshold`); when the data do not split, the selector's fixed default is used.
+    """
 
     name = ""
 
@@ -326,13 +372,16 @@ class _PhaseSelector:
         self.threshold = threshold
         self.n_p = n_p
 
-    @property
-    def threshold_(self) -> float:
-        return DEFAULT_THRESHOLDS[self.name] if self.threshold is None else float(self.threshold)
-
-    def _select(self, values: np.ndarray, phase: slice, threshold: float) -> np.ndarray:
-        """Boolean mask (F,) of the selected features; ``values`` is (n_instances, L, F)."""
+    def _score(self, values: np.ndarray, phase: slice) -> np.ndarray:
+        """Per feature, shape (F,): selected iff below the cut; ``values`` is (n_instances, L, F)."""
         raise NotImplementedError
+
+    def _cut(self, threshold: float) -> float:
+        """The score below which a feature is selected, for the threshold M."""
+        return threshold
+
+    def _threshold_of_cut(self, cut: float) -> float:
+        return cut
 
     def fit(self, aligned: AlignedDemonstrations, features: Sequence[str] | None = None) -> "_PhaseSelector":
         """Select pre- and post-condition features of every action.
@@ -342,17 +391,32 @@ class _PhaseSelector:
             features: the candidate features (after pre-selection); default all.
 
         Returns:
-            self, with ``pre_`` and ``post_``: action -> selected feature names (column order).
+            self, with ``pre_`` and ``post_``: action -> selected feature names (column order),
+            ``threshold_``: the threshold M used, ``automatic_``: whether it was chosen from the data,
+            ``scores_``: (action, "pre" | "post") -> feature -> score.
 
         Raises:
             LearningError: an action has fewer than 2 instances, or a bad parameter.
         """
         names, phases = self._phases(aligned, features)
-        threshold = self.threshold_
-        for action, target, values, phase in phases:
-            mask = self._select(values, phase, threshold)
-            target[action] = [n for n, keep in zip(names, mask) if keep]
+        entries = [(action, target, self._score(values, phase)) for action, target, values, phase in phases]
+        self._finish(names, entries)
         return self
+
+    def _finish(self, names: list[str], entries: list[tuple[str, dict[str, list[str]], np.ndarray]]) -> None:
+        """Choose the threshold (given, or automatic), then the features of every phase."""
+        self.scores_ = {(action, "pre" if target is self.pre_ else "post"): dict(zip(names, score.tolist()))
+                        for action, target, score in entries}
+        self.automatic_ = False
+        if self.threshold is not None:
+            self.threshold_ = float(self.threshold)
+        else:
+            cut = auto_threshold(np.concatenate([e[2] for e in entries])) if entries and names else None
+            self.automatic_ = cut is not None
+            self.threshold_ = self._threshold_of_cut(cut) if cut is not None else DEFAULT_THRESHOLDS[self.name]
+        cut = self._cut(self.threshold_)
+        for action, target, score in entries:
+            target[action] = [n for n, value in zip(names, score) if value < cut]
 
     def _phases(self, aligned: AlignedDemonstrations, features: Sequence[str] | None
                 ) -> tuple[list[str], Iterator[tuple[str, dict[str, list[str]], np.ndarray, slice]]]:
@@ -385,17 +449,17 @@ class VADSelector(_PhaseSelector):
     """Variance across demonstrations (eqs. 2-4).
 
     ``f`` is a pre-condition of ``a`` iff ``M_VAD > VAD_f(t)`` for all t in ``p_pre(a)`` (eq. 3), a
-    post-condition iff the same holds in ``p_post(a)`` (eq. 4).
+    post-condition iff the same holds in ``p_post(a)`` (eq. 4). Score: ``max_t VAD_f(t)`` over the phase.
 
     Args:
-        threshold: M_VAD, m^2; ``None`` = 1e-3.
+        threshold: M_VAD, m^2; ``None`` = automatic (:func:`auto_threshold`), else 1e-3.
         n_p: phase length N_p, stretched samples.
     """
 
     name = "vad"
 
-    def _select(self, values: np.ndarray, phase: slice, threshold: float) -> np.ndarray:
-        return np.all(vad(values[:, phase]) < threshold, axis=0)
+    def _score(self, values: np.ndarray, phase: slice) -> np.ndarray:
+        return vad(values[:, phase]).max(axis=0)
 
 
 class SSDSelector(_PhaseSelector):
@@ -403,42 +467,57 @@ class SSDSelector(_PhaseSelector):
 
     The N data points of a phase are the feature's values at every stretched sample of the phase in
     every demonstration (N = N_d * N_p); ``f`` is selected iff ``SSD_f(K) < M_SSD`` for some
-    ``K in 1 .. floor(sqrt(N)/2)``.
+    ``K in 1 .. floor(sqrt(N)/2)``. With jittered copies (``n_sources`` real demonstrations), K_max is
+    computed from the real demonstrations' points, ``floor(sqrt(n_sources * N_p) / 2)``: noisy copies add
+    points but no new ways of doing the action, and counting them lets K-means give every
+    demonstration's cloud of copies a cluster of its own (SSD then selects every feature).
 
     Args:
-        threshold: M_SSD, m^2; ``None`` = 1e-4.
+        threshold: M_SSD, m^2; ``None`` = automatic (:func:`auto_threshold`), else 1e-4.
         n_p: phase length N_p, stretched samples.
+        n_sources: how many of the demonstrations are real (the rest jittered copies); None = all.
     """
 
     name = "ssd"
 
-    def _select(self, values: np.ndarray, phase: slice, threshold: float) -> np.ndarray:
-        points = values[:, phase].reshape(-1, values.shape[2])
-        return np.any(ssd(points) < threshold, axis=0)
+    def __init__(self, threshold: float | None = None, n_p: int = DEFAULT_N_P, n_sources: int | None = None) -> None:
+        super().__init__(threshold, n_p)
+        self.n_sources = n_sources
+
+    def _k_max(self, n_points: int, n_instances: int) -> int:
+        if self.n_sources is None or self.n_sources >= n_instances:
+            return max_clusters(n_points)
+        return min(max_clusters(n_points), max_clusters(n_points * self.n_sources // n_instances))
 
     def fit(self, aligned: AlignedDemonstrations, features: Sequence[str] | None = None) -> "SSDSelector":
         """As :meth:`_PhaseSelector.fit`; the K-means of all phases with the same N run as one batch."""
         names, phases = self._phases(aligned, features)
-        threshold = self.threshold_
-        batches: dict[int, list[tuple[str, dict[str, list[str]], np.ndarray]]] = {}
+        batches: dict[tuple[int, int], list[tuple[str, dict[str, list[str]], np.ndarray]]] = {}
         for action, target, values, phase in phases:
             points = values[:, phase].reshape(-1, len(names))
-            batches.setdefault(points.shape[0], []).append((action, target, points))
-        for n_points, entries in batches.items():
+            batches.setdefault((points.shape[0], values.shape[0]), []).append((action, target, points))
+        entries: list[tuple[str, dict[str, list[str]], np.ndarray]] = []
+        fixed = self.threshold is not None
+        for (n_points, n_instances), batch in batches.items():
             # The optimal WCSS never grows with K, so SSD(K) = WCSS(K) / (K N) strictly falls with K: "some K
             # in 1..K_max has SSD(K) < M" is "SSD(K_max) < M", and only K_max needs clustering.
-            k_max = max_clusters(n_points)
-            points = np.concatenate([e[2] for e in entries], axis=1)
-            # WCSS(K_max) <= WCSS(1) = N var: a column already below the threshold at K = 1 needs no
-            # clustering; the others stop at the first start that brings them below it
-            limit = threshold * k_max * n_points
-            selected = n_points * points.var(axis=0) < limit
-            rest = np.flatnonzero(~selected)
-            if rest.size:
-                selected[rest] = kmeans_1d_wcss(points[:, rest], k_max, stop_below=limit) < limit
-            for index, (action, target, _) in enumerate(entries):
-                mask = selected[index * len(names):(index + 1) * len(names)]
-                target[action] = [n for n, keep in zip(names, mask) if keep]
+            k_max = self._k_max(n_points, n_instances)
+            points = np.concatenate([e[2] for e in batch], axis=1)
+            scale = k_max * n_points
+            if fixed:
+                # WCSS(K_max) <= WCSS(1) = N var: a column already below the threshold at K = 1 needs no
+                # clustering; the others stop at the first start that brings them below it
+                limit = float(self.threshold) * scale
+                wcss = n_points * points.var(axis=0)
+                rest = np.flatnonzero(~(wcss < limit))
+                if rest.size and k_max > 1:
+                    wcss[rest] = kmeans_1d_wcss(points[:, rest], k_max, stop_below=limit)
+            else:
+                wcss = kmeans_1d_wcss(points, k_max) if k_max > 1 else n_points * points.var(axis=0)
+            score = wcss / scale
+            for index, (action, target, _) in enumerate(batch):
+                entries.append((action, target, score[index * len(names):(index + 1) * len(names)]))
+        self._finish(names, entries)
         self.pre_ = {a: self.pre_[a] for a in aligned.actions}
         self.post_ = {a: self.post_[a] for a in aligned.actions}
         return self
@@ -448,10 +527,12 @@ class VCASelector(_PhaseSelector):
     """Variance component analysis (eqs. 6-8).
 
     ``f`` is selected iff ``M_VCA < VWD_f(t) - VAD_f(t)`` for all t of the phase, VWD by :func:`vwd`
-    over the whole stretched action (window clipped at the action's ends).
+    over the whole stretched action (window clipped at the action's ends). Score:
+    ``max_t (VAD_f(t) - VWD_f(t))``, selected iff below ``-M_VCA``.
 
     Args:
-        threshold: M_VCA, m^2 (negative); ``None`` = -1e-3.
+        threshold: M_VCA, m^2 (negative); ``None`` = automatic (:func:`auto_threshold` on the scores),
+            else -1e-3.
         n_p: phase length N_p, stretched samples.
         window: omega, stretched samples.
     """
@@ -462,10 +543,16 @@ class VCASelector(_PhaseSelector):
         super().__init__(threshold, n_p)
         self.window = window
 
-    def _select(self, values: np.ndarray, phase: slice, threshold: float) -> np.ndarray:
+    def _score(self, values: np.ndarray, phase: slice) -> np.ndarray:
         within = vwd(values.mean(axis=0), self.window)[phase]
         across = vad(values[:, phase])
-        return np.all(threshold < within - across, axis=0)
+        return (across - within).max(axis=0)
+
+    def _cut(self, threshold: float) -> float:
+        return -threshold
+
+    def _threshold_of_cut(self, cut: float) -> float:
+        return -cut
 
 
 class BaselineSelector:
@@ -501,12 +588,13 @@ class BaselineSelector:
 
 
 def make_selector(name: str, threshold: float | None = None, n_p: int = DEFAULT_N_P, window: int = DEFAULT_WINDOW,
-                  baseline_features: Sequence[str] | None = None) -> _PhaseSelector | BaselineSelector:
+                  baseline_features: Sequence[str] | None = None,
+                  n_sources: int | None = None) -> _PhaseSelector | BaselineSelector:
     """The selector called ``name`` (``vad``, ``ssd``, ``vca`` or ``baseline``)."""
     if name == "vad":
         return VADSelector(threshold, n_p)
     if name == "ssd":
-        return SSDSelector(threshold, n_p)
+        return SSDSelector(threshold, n_p, n_sources)
     if name == "vca":
         return VCASelector(threshold, n_p, window)
     if name == "baseline":
@@ -519,20 +607,34 @@ def make_selector(name: str, threshold: float | None = None, n_p: int = DEFAULT_
 # ---------------------------------------------------------------------------------------------
 
 def condition_ranges(aligned: AlignedDemonstrations, pre: dict[str, list[str]], post: dict[str, list[str]],
-                     n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN) -> dict[str, ActionConditions]:
-    """The ranges of eq. (1): ``[min - margin, max + margin]`` of each selected feature over its phase.
+                     n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN,
+                     relative_margin: float = 0.0) -> dict[str, ActionConditions]:
+    """The ranges of eq. (1): ``[min - m, max + m]`` of each selected feature over its phase.
+
+    ``m = max(margin, relative_margin * s)``: with ``relative_margin = 0`` (the paper's ranges) a fixed
+    margin for sensor noise; above, a tolerance that grows with the scale ``s`` of the relation -- the
+    mean distance between the feature's two objects over the phase (``d_<a>_<b>``; ``|value|`` for a
+    feature without one). Not in the paper: a person's and a robot's motions differ by more than a
+    person's own repetitions do, and by more the farther apart the two objects are (the hand 8 cm over the
+    trash is placed to a centimetre, a carried object 30 cm over a container to several), so ranges as
+    tight as one person's spread stop a robot whose skill ends a little elsewhere.
 
     Args:
         aligned: the demonstrations on the per-action stretched axis.
         pre, post: action -> selected feature names.
         n_p: phase length N_p, stretched samples.
         margin: metres added on both sides (>= 0).
+        relative_margin: the tolerance's share of the relation's distance (>= 0).
 
     Returns:
         action -> its conditions, in demonstrated order.
     """
+    from bt_learner_ros.relevance import feature_objects
+
     if margin < 0:
         raise LearningError(f"range margin must be >= 0 metres, got {margin}")
+    if relative_margin < 0:
+        raise LearningError(f"relative range margin must be >= 0, got {relative_margin}")
     result: dict[str, ActionConditions] = {}
     index = {n: i for i, n in enumerate(aligned.feature_names)}
     for action in aligned.actions:
@@ -544,8 +646,17 @@ def condition_ranges(aligned: AlignedDemonstrations, pre: dict[str, list[str]], 
                 continue
             columns = [index[n] for n in names]
             window = block.values[:, phase][:, :, columns]
-            lows = window.min(axis=(0, 1)) - margin
-            highs = window.max(axis=(0, 1)) + margin
+            tolerance = np.full(len(names), float(margin))
+            if relative_margin > 0:
+                scale = np.abs(window).mean(axis=(0, 1))
+                for k, name in enumerate(names):
+                    objects = feature_objects(name)
+                    distance = f"d_{objects[0]}_{objects[1]}" if objects else ""
+                    if distance in index:
+                        scale[k] = float(block.values[:, phase, index[distance]].mean())
+                tolerance = np.maximum(tolerance, relative_margin * scale)
+            lows = window.min(axis=(0, 1)) - tolerance
+            highs = window.max(axis=(0, 1)) + tolerance
             for name, low, high in zip(names, lows, highs):
                 target[name] = (float(low), float(high))
         result[action] = conditions

@@ -49,12 +49,17 @@ from bt_learner_ros.preprocessing import (
     where,
 )
 from bt_learner_ros.preselection import CorrelationPreselector, DecisionTreePreselector
+from bt_learner_ros.relevance import DEFAULT_CONTACT_RADIUS, TaskRelevancePreselector, feature_objects
 from bt_learner_ros.tree import Condition, Node, count_nodes, to_xml
 
 __all__ = ["LearnConfig", "ActionConditions", "LearnResult", "learn", "write_outputs", "SELECTORS", "PRESELECTORS"]
 
 SELECTORS = ("vad", "ssd", "vca", "baseline")
-PRESELECTORS = ("none", "dt", "corr")
+PRESELECTORS = ("none", "dt", "corr", "task")
+DEFAULT_RELATIVE_MARGIN = 0.25
+"""The default range tolerance's share of a relation's distance (see :func:`condition_ranges`)."""
+DEFAULT_ACTOR = "hand"
+"""The demonstrator's (and robot's) hand: the goal leaves out its relations (see :func:`_goal`)."""
 DEFAULT_JITTER_SIGMA = 0.005
 """Jittering noise, metres (standard deviation)."""
 
@@ -65,16 +70,24 @@ class LearnConfig:
 
     Attributes:
         selector: ``vad`` | ``ssd`` | ``vca`` | ``baseline``.
-        threshold: the selector's M; ``None`` = its default (VAD 1e-3 m^2, SSD 1e-4 m^2, VCA -1e-3 m^2,
-            see :mod:`bt_learner_ros.conditions`). Ignored by the baseline.
-        preselect: ``none`` | ``dt`` | ``corr``. Ignored by the baseline (its list is fixed).
+        threshold: the selector's M; ``None`` = chosen from the data
+            (:func:`bt_learner_ros.conditions.auto_threshold`; when the data do not split, the fixed
+            default VAD 1e-3 m^2, SSD 1e-4 m^2, VCA -1e-3 m^2). Ignored by the baseline.
+        preselect: ``task`` (default: the objects the demonstrations interact with,
+            :mod:`bt_learner_ros.relevance`) | ``none`` | ``dt`` | ``corr`` (the paper's). Ignored by the
+            baseline (its list is fixed).
         n_p: phase length N_p, stretched samples (default 5).
         window: VCA rolling window omega, stretched samples (default 10).
         baseline_features: the baseline's feature list.
         jitter_copies: jittering augmentation, extra noisy copies per demonstration.
         jitter_sigma: jittering noise standard deviation, metres (default 0.005).
         seed: seed of the jittering noise and of the decision tree.
-        margin: metres added on both sides of every learned range (default 0.005).
+        margin: metres added on both sides of every learned range at least (default 0.005).
+        relative_margin: the range tolerance's share of the relation's distance (default 0.25; 0 = the
+            paper's ranges, min/max plus ``margin``), see :func:`bt_learner_ros.conditions.condition_ranges`.
+        actor: the object that acts (the hand): the goal leaves out the last action's post-conditions on
+            its relations -- where a person's hand retreats to is not part of the task (``""`` keeps them).
+        contact_radius: metres of contact for the ``task`` pre-selection.
         dt_max_depth: depth limit of the decision-tree pre-selection (``None`` = grow until pure).
         split_transient: check pre-conditions that the action itself invalidates only once before it
             starts (default); ``False`` re-checks all every tick (naive layout, for comparison).
@@ -88,7 +101,7 @@ class LearnConfig:
 
     selector: str = "vad"
     threshold: float | None = None
-    preselect: str = "none"
+    preselect: str = "task"
     n_p: int = DEFAULT_N_P
     window: int = DEFAULT_WINDOW
     baseline_features: list[str] | None = None
@@ -96,16 +109,20 @@ class LearnConfig:
     jitter_sigma: float = DEFAULT_JITTER_SIGMA
     seed: int = 0
     margin: float = DEFAULT_MARGIN
+    relative_margin: float = DEFAULT_RELATIVE_MARGIN
+    actor: str = DEFAULT_ACTOR
+    contact_radius: float = DEFAULT_CONTACT_RADIUS
     dt_max_depth: int | None = None
     split_transient: bool = True
     reactive_fallback: bool = False
     check_scene_conditions: bool = False
 
     def effective_threshold(self) -> float | None:
-        """The threshold actually used (the default filled in); ``None`` for the baseline."""
-        if self.selector == "baseline":
+        """The threshold given (``None``: automatic, or the baseline); the one used is
+        :attr:`LearnResult.threshold`."""
+        if self.selector == "baseline" or self.threshold is None:
             return None
-        return DEFAULT_THRESHOLDS[self.selector] if self.threshold is None else float(self.threshold)
+        return float(self.threshold)
 
     def validate(self) -> None:
         """Raise :class:`LearningError` on an unknown selector / pre-selection or a bad number."""
@@ -164,6 +181,9 @@ class LearnResult:
     plan: list[str] = field(default_factory=list)
     transient: dict[str, list[str]] = field(default_factory=dict)
     scene_conditions: list[tuple[str, str]] = field(default_factory=list)
+    threshold: float | None = None
+    threshold_automatic: bool = False
+    task_objects: list[str] = field(default_factory=list)
 
     def conditions_json(self) -> dict:
         """``conditions.json``: ``{action: {"pre": {feature: [min, max]}, "post": {...}}}``."""
@@ -183,7 +203,9 @@ class LearnResult:
             "reason": self.reason,
             "n_nodes": self.n_nodes,
             "selector": self.config.selector,
-            "threshold": self.config.effective_threshold(),
+            "threshold": self.threshold,
+            "threshold_automatic": self.threshold_automatic,
+            "task_objects": list(self.task_objects),
             "preselect": self.config.preselect,
             "features_selected": list(self.features_selected),
             "actions": list(self.actions),
@@ -218,11 +240,17 @@ _PRESELECTION_CACHE_SIZE = 64
 
 
 def _preselect(aligned: AlignedDemonstrations, config: LearnConfig) -> list[str]:
-    """F-hat. Pre-selection depends only on the data and its own parameters, not on the selector or its
-    threshold, so results are cached (keyed by a digest of the data) for threshold sweeps."""
+    """F-hat, from the demonstrations as recorded (``aligned`` holds no jittered copies: pre-selection
+    separates actions or groups features, and noisy copies of the same samples only make a decision tree
+    split on noise). Pre-selection depends only on the data and its own parameters, not on the selector
+    or its threshold, so results are cached (keyed by a digest of the data) for threshold sweeps."""
     names = aligned.feature_names
     if config.preselect == "none" or config.selector == "baseline":
         return list(names)
+    if config.preselect == "task":
+        fitted = TaskRelevancePreselector(config.contact_radius).fit(
+            [(d.demo.values, d.demo.actions) for d in aligned.demos], names)
+        return list(fitted.selected_)
     if config.preselect == "dt":
         X, y = _labelled_samples(aligned)
         data: tuple = (X, y.astype(str))
@@ -297,12 +325,20 @@ def _action_models(aligned: AlignedDemonstrations, conditions: dict[str, ActionC
     return models
 
 
-def _goal(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions]) -> list[GoalCondition]:
-    """The last action's post-conditions, ordered by when they became true for good."""
+def _goal(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions], actor: str = "") -> list[GoalCondition]:
+    """The last action's post-conditions, ordered by when they became true for good.
+
+    With an ``actor`` (the hand), its relations are left out when others remain: the goal is the state
+    of the world the task leaves behind, not where the demonstrator's hand went afterwards (a robot's
+    hand retreats elsewhere). Not in the paper, whose goal is every post-condition of the last action.
+    """
     index = {n: i for i, n in enumerate(aligned.feature_names)}
     last = conditions[aligned.actions[-1]] if aligned.actions else ActionConditions("")
     goal = []
     names = list(last.post)
+    if actor:
+        world = [n for n in names if actor not in (feature_objects(n) or ())]
+        names = world or names
     if not names:
         return []
     columns = [index[f] for f in names]
@@ -341,14 +377,21 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
             f"selector {config.selector} compares demonstrations and needs at least {MIN_DEMONSTRATIONS}, "
             f"got {len(demos)} ({where(demos[0])})"
         )
-    augmented = jitter(demos, config.jitter_copies, config.jitter_sigma, config.seed) if config.jitter_copies else demos
-    aligned = align_actions(augmented)
-    candidates = _preselect(aligned, config)
-    selector = make_selector(config.selector, config.threshold, config.n_p, config.window, config.baseline_features)
+    recorded = align_actions(demos)
+    if config.jitter_copies:
+        aligned = align_actions(jitter(demos, config.jitter_copies, config.jitter_sigma, config.seed))
+    else:
+        aligned = recorded
+    candidates = _preselect(recorded, config)
+    selector = make_selector(config.selector, config.threshold, config.n_p, config.window, config.baseline_features,
+                             n_sources=len(demos))
     selector.fit(aligned, candidates)
-    conditions = condition_ranges(aligned, selector.pre_, selector.post_, config.n_p, config.margin)
+    # ranges from the demonstrations as recorded: jittered copies only widen them by their own noise
+    conditions = condition_ranges(recorded, selector.pre_, selector.post_, config.n_p, config.margin,
+                                  config.relative_margin)
+    aligned = recorded
     models = _action_models(aligned, conditions, config.n_p)
-    goal = _goal(aligned, conditions)
+    goal = _goal(aligned, conditions, config.actor)
     initial = dict(zip(aligned.feature_names, aligned.initial_values().tolist()))
     chained: BackchainResult = backchain(goal, models, initial, split_transient=config.split_transient,
                                          reactive_fallback=config.reactive_fallback,
@@ -368,11 +411,15 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
         config=config,
         features_preselected=list(candidates),
         n_features=len(aligned.feature_names),
-        n_demonstrations=len(augmented),
+        n_demonstrations=len(demos) * (1 + config.jitter_copies),
         participants=sorted({d.participant for d in demos}),
         plan=list(chained.plan),
         transient={m.action: [p.condition.feature for p in m.pre if not p.stable] for m in models},
         scene_conditions=sorted({(owner, c.feature) for owner, c in chained.scene_conditions}),
+        threshold=getattr(selector, "threshold_", None),
+        threshold_automatic=bool(getattr(selector, "automatic_", False)),
+        task_objects=sorted({o for f in candidates for o in (feature_objects(f) or ())})
+        if config.preselect == "task" else [],
     )
 
 

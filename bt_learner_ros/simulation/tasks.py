@@ -212,6 +212,14 @@ class TaskDefinition:
         return self.layout.names
 
     @property
+    def distractors(self) -> list[str]:
+        """The static objects the task never uses: not the reference (``objects[1]``), not named by an
+        action or a goal relation. Evaluation displaces them between demonstration and execution."""
+        used = {a.obj for a in self.actions} | {a.target for a in self.actions if a.target}
+        used |= {r.obj for r in self.goal_relations} | {r.support for r in self.goal_relations}
+        return [o.name for o in self.objects[2:] if o.role == "static" and o.name not in used]
+
+    @property
     def seed_key(self) -> int:
         """A stable number for this task, mixed into random seeds."""
         return zlib.crc32(self.name.encode())
@@ -239,6 +247,7 @@ class TaskDefinition:
             "actions": self.action_names,
             "sample_rate": self.sample_rate,
             "baseline_features": list(self.baseline_features),
+            "distractors": self.distractors,
             "jitter": {"copies": self.jitter_copies, "sigma": self.jitter_sigma},
         }
         return TaskSpec(self.name, self.goal, list(self.necessary_conditions), extra)

@@ -39,13 +39,25 @@ from bt_learner_ros.simulation.tasks import (
     GRAVITY,
     RETREAT_HEIGHT,
     ActionSpec,
+    GoalRelation,
     TaskDefinition,
     reach_path,
     robot_duration,
 )
 from bt_learner_ros.tree import Node
 
-PERTURBATIONS: tuple[str, ...] = ("default", "drop", "move")
+PERTURBATIONS: tuple[str, ...] = ("default", "drop", "move", "target", "distractor")
+TRIGGERS: tuple[str, ...] = ("carry", "placed")
+"""When :func:`run_tree` perturbs without a time: ``carry`` -- the first tick an object is held and lifted
+more than :data:`LIFTED` above where it would rest; ``placed`` -- the first tick a goal relation holds."""
+SUCCESS_RULES: tuple[str, ...] = ("tree", "goal")
+"""``tree``: a run succeeds when the root first returns SUCCESS and the goal holds then (DESIGN.md's
+contract); ``goal``: when the goal holds at any tick, whatever the tree returns (the earlier, laxer rule)."""
+SETTLE_SECONDS = 0.5  # s the world may take, without ticks, for falling objects to land before a SUCCESS is judged
+LIFTED = 0.05  # m above its rest height: a held object counts as carried
+TARGET_SHIFT = (0.04, 0.08)  # m, horizontal shift of a ``target`` perturbation
+DISTRACTOR_SHIFT = (0.05, 0.10)  # m, horizontal shift of a ``distractor`` perturbation
+OCCLUSION_SECONDS = (0.1, 0.3)  # s, how long one occlusion of a marker lasts
 CARRY_LIFT = 0.10  # m arc of a carry
 REPLAN_DISTANCE = 0.01  # m a target must move before a running reach re-plans
 STUCK_SECONDS = 1.0  # s of idle ticks (no skill, no motion, the tree not RUNNING) after which a run is stuck
@@ -82,6 +94,9 @@ class World:
         seed: picks the start scene (start poses as in a demonstration) and the perturbations.
         noise: standard deviation of the marker noise on :meth:`features`, metres (0 = exact).
         positions: an explicit start scene, shape (n_objects, 3), metres; default: sampled from ``seed``.
+        occlusion_rate: occlusions per second per marker (the reference marker excepted); an occluded
+            marker keeps its last observed position for ``OCCLUSION_SECONDS``, as the perception node's
+            occlusion hold does (0 = never).
         geometry: per action, the offset (3,) in metres its skill ends at, as
             :func:`skill_geometry` measures it in demonstrations (reach/grasp: hand minus object; carry:
             held object minus target; drop/place: hand minus target after the retreat); actions not in
@@ -95,7 +110,8 @@ class World:
     """
 
     def __init__(self, task: TaskDefinition, seed: int = 0, noise: float = 0.0,
-                 positions: np.ndarray | None = None, geometry: dict[str, np.ndarray] | None = None) -> None:
+                 positions: np.ndarray | None = None, geometry: dict[str, np.ndarray] | None = None,
+                 occlusion_rate: float = 0.0) -> None:
         self.task = task
         self.rng = np.random.default_rng(np.random.SeedSequence([int(seed), task.seed_key, 7]))
         if positions is None:
@@ -105,6 +121,9 @@ class World:
             raise ConfigError(f"positions: expected shape ({len(task.objects)}, 3), got {positions.shape}")
         self.positions = positions.copy()
         self.noise = float(noise)
+        self.occlusion_rate = float(occlusion_rate)
+        self._observed = self.positions.copy()
+        self._occluded_until = np.zeros(len(task.objects))
         self.geometry = {a: np.asarray(g, dtype=float).reshape(3) for a, g in (geometry or {}).items()}
         self.feature_names: list[str] = task.feature_names
         self._feature_index = {name: i for i, name in enumerate(self.feature_names)}
@@ -124,8 +143,13 @@ class World:
         """The current features, shape (F,), metres (with marker noise when configured)."""
         if self._features is None:
             positions = self.positions
-            if self.noise > 0:
-                positions = positions + self.rng.normal(0.0, self.noise, positions.shape)
+            if self.noise > 0 or self.occlusion_rate > 0:
+                positions = positions.copy()
+                if self.noise > 0:
+                    positions += self.rng.normal(0.0, self.noise, positions.shape)
+                hidden = self._occluded_until > self.time
+                positions[hidden] = self._observed[hidden]
+                self._observed = positions
             self._features = self.task.layout.compute(positions)
         return self._features
 
@@ -180,6 +204,11 @@ class World:
         self.time += dt
         self._advance(dt)
         self._physics()
+        if self.occlusion_rate > 0 and dt > 0:
+            start = self.rng.random(len(self.task.objects)) < -math.expm1(-self.occlusion_rate * dt)
+            start[1] = False  # the reference marker
+            start &= self._occluded_until <= self.time
+            self._occluded_until[start] = self.time + self.rng.uniform(*OCCLUSION_SECONDS, int(start.sum()))
         self._features = None
 
     def _advance(self, dt: float) -> None:
@@ -322,12 +351,18 @@ class World:
         ``drop``: the held object is knocked out of the hand and lands at a random free spot of its
         start region. ``move``: an object that is not held is put back at a random free spot (trash:
         the trash, even out of the trashcan; stacking: the top cube of the stack, or the next cube to
-        be picked when none is stacked yet). ``default``: ``drop`` when something is held, else ``move``.
+        be picked when none is stacked yet). ``target``: where the held object is being taken (else the
+        support of the first goal relation that does not hold yet) is shifted on the table by
+        :data:`TARGET_SHIFT`, with everything resting on or in it. ``distractor``: one of the task's
+        distractors is shifted by :data:`DISTRACTOR_SHIFT`. ``default``: ``drop`` when something is held,
+        else ``move``.
         """
         if kind not in PERTURBATIONS:
             raise ConfigError(f"unknown perturbation {kind!r}; expected one of {', '.join(PERTURBATIONS)}")
         if kind == "default":
             kind = "drop" if self.held is not None else "move"
+        if kind in ("target", "distractor"):
+            return self._shift(kind)
         if kind == "drop":
             if self.held is None:
                 return "drop: nothing held, nothing done"
@@ -348,6 +383,76 @@ class World:
         self._features = None
         name = self.task.objects[index].name
         return f"{kind}: {name} {verb} to ({spot[0]:.3f}, {spot[1]:.3f}) at t={self.time:.2f} s"
+
+    def _shift(self, kind: str) -> str:
+        """The ``target`` and ``distractor`` perturbations (see :meth:`perturb`)."""
+        if kind == "distractor":
+            names = self.task.distractors
+            if not names:
+                return "distractor: the task has none, nothing done"
+            group = [self.task.index(names[int(self.rng.integers(len(names)))])]
+            low, high = DISTRACTOR_SHIFT
+        else:
+            target = self._target()
+            if target is None:
+                return "target: no target, nothing done"
+            group = self._stack_of(target)
+            low, high = TARGET_SHIFT
+        angle = self.rng.uniform(0.0, 2.0 * math.pi)
+        shift = self.rng.uniform(low, high) * np.array([math.cos(angle), math.sin(angle), 0.0])
+        bottom = self.positions[group[0], :2] + shift[:2]
+        extent = np.asarray(self.task.table_extent) - 0.05
+        shift[:2] += np.clip(bottom, -extent, extent) - bottom  # stays on the table
+        for index in group:
+            self.positions[index] += shift
+        self._features = None
+        names = ", ".join(self.task.objects[i].name for i in group)
+        return f"{kind}: {names} shifted by ({shift[0]:.3f}, {shift[1]:.3f}) at t={self.time:.2f} s"
+
+    def _target(self) -> int | None:
+        """Where the held object is being taken, else the support of the first unmet goal relation."""
+        if self.held is not None:
+            held = self.task.objects[self.held].name
+            for spec in self.task.actions:
+                if spec.kind == "carry" and spec.obj == held and spec.target:
+                    return self.task.index(spec.target)
+        for relation in self.task.goal_relations:
+            if not self.task.relation_holds(relation, self.positions):
+                return self.task.index(relation.support)
+        return None
+
+    def _stack_of(self, index: int) -> list[int]:
+        """``index``'s stack from its bottom: the movable object it rests on (transitively), itself, and
+        everything resting on or in it (by the task's goal relations' geometry), bottom first."""
+        def on(upper: int, lower: int) -> bool:
+            relation = GoalRelation(self.task.objects[upper].name,
+                                    "in" if self.task.objects[lower].is_container else "on",
+                                    self.task.objects[lower].name)
+            return self.task.relation_holds(relation, self.positions)
+
+        movable = [i for i, o in enumerate(self.task.objects) if o.role == "movable" and i != self.held]
+        bottom = index
+        while True:
+            below = [j for j in movable if j != bottom and on(bottom, j)]
+            if not below:
+                break
+            bottom = below[0]
+        group = [bottom]
+        for current in group:
+            group.extend(j for j in movable if j not in group and on(j, current))
+        return group
+
+    def carrying(self) -> bool:
+        """An object is held and lifted more than :data:`LIFTED` above where it would rest."""
+        if self.held is None:
+            return False
+        rest = self.task.rest_height(self.positions, self.held, self._no_support(self.held))
+        return bool(self.positions[self.held, 2] - rest > LIFTED)
+
+    def placed(self) -> bool:
+        """Some goal relation holds, with nothing held or falling."""
+        return self.held is None and not self.falling and any(
+            self.task.relation_holds(r, self.positions) for r in self.task.goal_relations)
 
     def _movable_to_disturb(self) -> int:
         """The object a ``move`` perturbation displaces: the last goal object already in place, else the
@@ -394,65 +499,123 @@ def skill_geometry(task: TaskDefinition, demos: Sequence[Demonstration], n_p: in
 
 
 def run_tree(tree: Node, world: World, time_limit: float | None = None, tick_hz: float = 10.0,
-             perturb_at: float | None = None, perturb_kind: str = "default") -> ExecutionResult:
-    """Tick ``tree`` against ``world`` until the goal holds, the tree fails, or time runs out.
+             perturb_at: float | None = None, perturb_kind: str = "default", perturb_on: str | None = None,
+             success_rule: str = "tree",
+             ticker: tuple[Callable[[], str], Callable[[], None]] | None = None) -> ExecutionResult:
+    """Tick ``tree`` against ``world`` in simulated time until the run is decided (the evaluation's runner;
+    the executor node runs trees in real time with :class:`bt_learner_ros.execution.TreeExecutor`).
 
-    Each tick: perturb when due (at simulated ``perturb_at`` seconds, or as soon as the goal holds
-    before that), tick the tree once, check the goal, then advance the world by ``1 / tick_hz`` s.
-    The run succeeds when :meth:`World.goal_reached` holds -- after the perturbation, when one was
-    requested. Like the executor node, a tick that returns FAILURE does not end the run (the tree is
-    ticked again at its rate: a reactive tree often fails for a tick while an object falls); the run
-    ends at the time limit, or early when it is stuck: for ``STUCK_SECONDS`` of consecutive ticks the
-    tree returns SUCCESS or FAILURE, no skill runs, nothing falls, nothing moves and no skill starts.
-    (One such tick is not enough: a tree with memory nodes, or a skill that ends at once because the
-    hand is already there, fails for a tick and goes on at the next.)
+    Each tick: perturb when due, tick the tree once, judge, then advance the world by ``1 / tick_hz`` s.
+    A perturbation is due at simulated ``perturb_at`` seconds, or on ``perturb_on`` (:data:`TRIGGERS`:
+    ``carry``, ``placed``); when the tree returns SUCCESS while one is still pending, it is done then and
+    the run goes on.
+
+    ``success_rule`` (:data:`SUCCESS_RULES`): ``tree`` (default, DESIGN.md's contract) -- the run ends
+    the first time the root returns SUCCESS (after the perturbation), and succeeds iff the world's goal
+    holds at that moment (objects still falling, e.g. a cube released 2 mm above its support, are let
+    land first, for at most ``SETTLE_SECONDS``); ``goal`` -- the run succeeds as soon as the goal holds at any tick after the
+    perturbation, whatever the tree returns (the laxer rule of the "demonstrated scene" figures). Like
+    the executor node, a tick that returns FAILURE does not end the run (the tree is ticked again at its
+    rate: a reactive tree often fails for a tick while an object falls); the run ends at the time limit,
+    or early when it is stuck: for ``STUCK_SECONDS`` of consecutive ticks the tree returns SUCCESS or
+    FAILURE, no skill runs, nothing falls, nothing moves and no skill starts. (One such tick is not
+    enough: a tree with memory nodes, or a skill that ends at once because the hand is already there,
+    fails for a tick and goes on at the next.)
 
     Args:
         tree: the tree to run (model nodes of :mod:`bt_learner_ros.tree`).
         world: the world; it is advanced in place.
-        time_limit: simulated seconds; default: the task's ``time_limit`` (plus ``perturb_at``).
+        time_limit: simulated seconds; default: the task's ``time_limit`` (plus ``perturb_at``, or plus
+            the same again when a perturbation is triggered by an event).
         tick_hz: tick rate, Hz.
-        perturb_at: when to perturb, simulated seconds; None = never.
+        perturb_at: when to perturb, simulated seconds; None = never (unless ``perturb_on``).
         perturb_kind: see :meth:`World.perturb`.
+        perturb_on: perturb on this event instead of (or before) ``perturb_at``.
+        success_rule: ``tree`` or ``goal``.
+        ticker: ``(tick, halt)`` of another engine bound to ``world`` (``tick()`` returns ``SUCCESS``,
+            ``FAILURE`` or ``RUNNING``), e.g. :func:`~.scenes.btcpp_ticker`; default: ``tree`` in py_trees.
     """
-    import py_trees  # the behaviour-tree library is only needed to execute
 
     if tick_hz <= 0:
         raise ConfigError(f"tick_hz must be > 0, got {tick_hz}")
     if perturb_kind not in PERTURBATIONS:
         raise ConfigError(f"unknown perturbation {perturb_kind!r}; expected one of {', '.join(PERTURBATIONS)}")
-    limit = world.task.time_limit + (perturb_at or 0.0) if time_limit is None else time_limit
-    root = build(tree, world.feature, world)
+    if perturb_on is not None and perturb_on not in TRIGGERS:
+        raise ConfigError(f"unknown perturbation trigger {perturb_on!r}; expected one of {', '.join(TRIGGERS)}")
+    if success_rule not in SUCCESS_RULES:
+        raise ConfigError(f"unknown success rule {success_rule!r}; expected one of {', '.join(SUCCESS_RULES)}")
+    if time_limit is not None:
+        limit = time_limit
+    elif perturb_on is not None:
+        limit = 2.0 * world.task.time_limit
+    else:
+        limit = world.task.time_limit + (perturb_at or 0.0)
+    tick, stop = ticker if ticker is not None else _py_trees_ticker(tree, world)
     result = ExecutionResult(success=False, time=world.time)
     first_action = len(world.started)
-    pending = perturb_at is not None
+    pending = perturb_at is not None or perturb_on is not None
     dt = 1.0 / tick_hz
-    running = py_trees.common.Status.RUNNING
     stuck_ticks, idle_ticks = max(2, math.ceil(STUCK_SECONDS * tick_hz)), 0
+
+    def due() -> bool:
+        if perturb_at is not None and world.time >= perturb_at:
+            return True
+        if perturb_on == "carry" and world.carrying():
+            return True
+        if perturb_on == "placed" and world.placed():
+            return True
+        return success_rule == "goal" and world.goal_reached()
+
     try:
         while True:
-            if pending and (world.time >= (perturb_at or 0.0) or world.goal_reached()):
+            if pending and due():
                 result.perturbation = world.perturb(perturb_kind)
                 pending = False
             before, n_started = world.positions.copy(), len(world.started)
-            root.tick_once()
+            status = tick()
             result.ticks += 1
-            if not pending and world.goal_reached():
+            if success_rule == "tree" and status == "SUCCESS":
+                if pending:  # done before the perturbation came: perturb now and go on
+                    result.perturbation = world.perturb(perturb_kind)
+                    pending = False
+                    status = tick()
+                    result.ticks += 1
+                if status == "SUCCESS":
+                    settle = 0.0  # an object released a few mm above its support is still falling: let it land
+                    while world.falling and settle < SETTLE_SECONDS:
+                        world.step(dt)
+                        settle += dt
+                    result.success = world.goal_reached()
+                    result.reason = ("goal reached" if result.success
+                                     else "the tree returned SUCCESS but the goal does not hold")
+                    break
+            if success_rule == "goal" and not pending and world.goal_reached():
                 result.success, result.reason = True, "goal reached"
                 break
             if world.time >= limit:
-                result.reason = f"time limit ({limit:.0f} s), last tick {root.status.value}"
+                result.reason = f"time limit ({limit:.0f} s), last tick {status}"
                 break
             world.step(dt)
-            idle = (root.status != running and not pending and world.idle() and len(world.started) == n_started
+            idle = (status != "RUNNING" and not pending and world.idle() and len(world.started) == n_started
                     and np.allclose(before, world.positions, atol=1e-9))
             idle_ticks = idle_ticks + 1 if idle else 0
             if idle_ticks >= stuck_ticks:
-                result.reason = (f"stuck: the tree returns {root.status.value} and nothing moves "
+                result.reason = (f"stuck: the tree returns {status} and nothing moves "
                                  f"for {STUCK_SECONDS:g} s")
                 break
     finally:
-        halt(root)
+        stop()
     result.time = world.time
     result.actions = world.started[first_action:]
     return result
+
+
+def _py_trees_ticker(tree: Node, world: World) -> tuple[Callable[[], str], Callable[[], None]]:
+    """``(tick, halt)`` of ``tree`` built in py_trees against ``world``."""
+    root = build(tree, world.feature, world)
+
+    def tick() -> str:
+        root.tick_once()
+        return str(root.status.name)
+
+    return tick, lambda: halt(root)

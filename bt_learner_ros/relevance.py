@@ -1,0 +1,160 @@
+"""Task-relevance pre-selection: keep the features of the objects the demonstrations interact with.
+
+Not in the paper -- added beside its two pre-selections (Decision-Tree rules, correlation clustering) as
+``preselect="task"``, the default of ``bt-learn learn``. Why it departs: variance-based selectors take
+every feature that is *consistent* across demonstrations, and the relations of a moving object to a
+static object the task never uses (a lamp, a mug) are as consistent as its relation to the trashcan it
+is carried to -- from a few demonstrations in one room, nothing in the variances tells them apart. The
+trees then check the trash's offset to the lamp, and fail when the lamp stands elsewhere. What does
+tell them apart is *interaction*: the hand touches the trash, the trash lands in the trashcan, a cube
+lands on a cube; nothing ever comes near the lamp.
+
+The rule, on the feature names of the perception contract (``d_<a>_<b>``, ``dx_<a>_<b>``, ...):
+
+1. a pair of objects (a, b) **moves** when its distance changes by more than ``min_motion`` within
+   every demonstration (its 5th to 95th percentile); two static objects never do;
+2. it **interacts** when it moves and, during the same action in every demonstration, the distance
+   comes within ``contact_radius`` (a hand-sized 10 cm between the markers: the hand at a grasp, an
+   object in a container or on another);
+3. the **task objects** are the objects of the interacting pairs, and F-hat is every feature whose
+   objects are all task objects (a feature whose name does not follow the contract is kept: nothing
+   can be said about it).
+
+When no pair interacts (a task with no contact, or features named otherwise) every feature is kept.
+The distances come from ``d_<a>_<b>``, or from the three components when only those are tracked.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from bt_learner_ros.errors import LearningError
+
+DEFAULT_CONTACT_RADIUS = 0.10
+"""Metres between two markers that count as contact (a hand-sized distance)."""
+DEFAULT_MIN_MOTION = 0.05
+"""Metres a pair's distance must change within every demonstration for the pair to count as moving."""
+
+_FEATURE = re.compile(r"^(d|dx|dy|dz)_([^_]+)_([^_]+)$")
+
+
+def feature_objects(name: str) -> tuple[str, str] | None:
+    """The two objects of a contract feature name (``dz_hand_trash`` -> ``("hand", "trash")``), else None."""
+    match = _FEATURE.match(name)
+    return (match.group(2), match.group(3)) if match else None
+
+
+@dataclass(frozen=True)
+class Interaction:
+    """A pair of objects that comes into contact during ``action`` in every demonstration."""
+
+    a: str
+    b: str
+    action: str
+    distance: float  # metres: the largest, over demonstrations, of the closest approach during the action
+
+
+class TaskRelevancePreselector:
+    """Keep the features of the objects the demonstrations interact with (see the module doc).
+
+    Args:
+        contact_radius: metres between markers that count as contact.
+        min_motion: metres a pair's distance must change within a demonstration to count as moving.
+
+    Attributes:
+        selected_: F-hat, in column order.
+        task_objects_: the objects of the interacting pairs, in order of first appearance in the names.
+        interactions_: the interacting pairs, with the action and the distance of their contact.
+        moving_pairs_: the pairs whose distance changes in every demonstration.
+    """
+
+    def __init__(self, contact_radius: float = DEFAULT_CONTACT_RADIUS, min_motion: float = DEFAULT_MIN_MOTION) -> None:
+        self.contact_radius = contact_radius
+        self.min_motion = min_motion
+
+    def fit(self, demos: Sequence[tuple[np.ndarray, np.ndarray]], feature_names: Sequence[str]
+            ) -> "TaskRelevancePreselector":
+        """Find the task objects.
+
+        Args:
+            demos: per demonstration, ``(values, labels)``: feature values of shape (T, F) in metres (NaN
+                allowed) and the action label of every sample, shape (T,) ("" = none).
+            feature_names: the F names.
+
+        Raises:
+            LearningError: a bad parameter or shapes that disagree.
+        """
+        if not self.contact_radius > 0 or not self.min_motion >= 0:
+            raise LearningError(f"task relevance needs contact_radius > 0 and min_motion >= 0 metres, got "
+                                f"{self.contact_radius} and {self.min_motion}")
+        names = list(feature_names)
+        index = {n: i for i, n in enumerate(names)}
+        pairs: dict[tuple[str, str], list[int]] = {}
+        for name in names:
+            objects = feature_objects(name)
+            if objects is not None:
+                pairs.setdefault(objects, []).append(index[name])
+        self.interactions_: list[Interaction] = []
+        self.moving_pairs_: list[tuple[str, str]] = []
+        for (a, b) in pairs:
+            distances = []
+            for values, labels in demos:
+                values = np.asarray(values, dtype=float)
+                if values.ndim != 2 or values.shape[1] != len(names) or len(labels) != values.shape[0]:
+                    raise LearningError(f"task relevance: expected values of shape (T, {len(names)}) and T labels, "
+                                        f"got {values.shape} and {len(labels)} labels")
+                distances.append((self._distance(values, index, a, b), np.asarray(labels, dtype=object)))
+            if any(d is None for d, _ in distances):
+                continue
+            if not all(self._moves(d) for d, _ in distances):
+                continue
+            self.moving_pairs_.append((a, b))
+            contact = self._contact(distances)
+            if contact is not None:
+                self.interactions_.append(Interaction(a, b, *contact))
+        order = {}
+        for name in names:
+            for obj in feature_objects(name) or ():
+                order.setdefault(obj, len(order))
+        found = {o for i in self.interactions_ for o in (i.a, i.b)}
+        self.task_objects_ = sorted(found, key=order.__getitem__)
+        if not found:
+            self.selected_ = names
+            return self
+        self.selected_ = [n for n in names if (feature_objects(n) is None or set(feature_objects(n)) <= found)]
+        return self
+
+    @staticmethod
+    def _distance(values: np.ndarray, index: dict[str, int], a: str, b: str) -> np.ndarray | None:
+        """The pair's distance series, metres, from ``d_a_b`` or the three components (None: neither)."""
+        if f"d_{a}_{b}" in index:
+            return values[:, index[f"d_{a}_{b}"]]
+        parts = [f"{c}_{a}_{b}" for c in ("dx", "dy", "dz")]
+        if all(p in index for p in parts):
+            return np.sqrt(sum(values[:, index[p]] ** 2 for p in parts))
+        return None
+
+    def _moves(self, distance: np.ndarray) -> bool:
+        seen = distance[np.isfinite(distance)]
+        if seen.size < 2:
+            return False
+        low, high = np.percentile(seen, [5, 95])
+        return bool(high - low > self.min_motion)
+
+    def _contact(self, distances: list[tuple[np.ndarray, np.ndarray]]) -> tuple[str, float] | None:
+        """The first action (in the first demonstration's order) during which the pair comes within the
+        contact radius in every demonstration, with the largest of those closest approaches."""
+        first_labels = distances[0][1]
+        actions = list(dict.fromkeys(label for label in first_labels.tolist() if label))
+        for action in actions:
+            closest = []
+            for distance, labels in distances:
+                during = distance[(labels == action) & np.isfinite(distance)]
+                closest.append(float(during.min()) if during.size else np.inf)
+            if max(closest) <= self.contact_radius:
+                return action, max(closest)
+        return None
