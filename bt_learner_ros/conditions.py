@@ -606,9 +606,27 @@ def make_selector(name: str, threshold: float | None = None, n_p: int = DEFAULT_
 # Ranges.
 # ---------------------------------------------------------------------------------------------
 
+TOLERANCE_COVERAGE = 0.9
+"""Share of a person's (or robot's) outcomes a tolerance interval is to cover (see :func:`tolerance_factor`)."""
+TOLERANCE_CONFIDENCE = 0.9
+"""Confidence with which it covers them."""
+
+
+def tolerance_factor(n: int, coverage: float = TOLERANCE_COVERAGE, confidence: float = TOLERANCE_CONFIDENCE) -> float:
+    """k of the two-sided normal tolerance interval ``mean +- k s`` from ``n`` samples (Howe 1969):
+    ``k = sqrt((n - 1) (1 + 1/n) z^2 / chi2_{1-confidence}(n - 1))``, z the ``(1 + coverage) / 2``
+    normal quantile. 5.85 for 3 samples, 3.13 for 6, 2.1 for 20 (90 % / 90 %); 0 below 2 samples."""
+    from scipy.stats import chi2, norm
+
+    if n < 2:
+        return 0.0
+    z = norm.ppf(0.5 * (1.0 + coverage))
+    return float(np.sqrt((n - 1) * (1.0 + 1.0 / n) * z * z / chi2.ppf(1.0 - confidence, n - 1)))
+
+
 def condition_ranges(aligned: AlignedDemonstrations, pre: dict[str, list[str]], post: dict[str, list[str]],
                      n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN,
-                     relative_margin: float = 0.0) -> dict[str, ActionConditions]:
+                     relative_margin: float = 0.0, tolerance_interval: bool = False) -> dict[str, ActionConditions]:
     """The ranges of eq. (1): ``[min - m, max + m]`` of each selected feature over its phase.
 
     ``m = max(margin, relative_margin * s)``: with ``relative_margin = 0`` (the paper's ranges) a fixed
@@ -625,6 +643,10 @@ def condition_ranges(aligned: AlignedDemonstrations, pre: dict[str, list[str]], 
         n_p: phase length N_p, stretched samples.
         margin: metres added on both sides (>= 0).
         relative_margin: the tolerance's share of the relation's distance (>= 0).
+        tolerance_interval: also widen each range to the tolerance interval ``mean +- k s`` of the
+            instances' phase means (:func:`tolerance_factor` of the number of instances): the range a
+            few demonstrations support for the outcomes of the action *in general* (the paper's min/max
+            of three demonstrations covers those three). Not in the paper.
 
     Returns:
         action -> its conditions, in demonstrated order.
@@ -657,6 +679,12 @@ def condition_ranges(aligned: AlignedDemonstrations, pre: dict[str, list[str]], 
                 tolerance = np.maximum(tolerance, relative_margin * scale)
             lows = window.min(axis=(0, 1)) - tolerance
             highs = window.max(axis=(0, 1)) + tolerance
+            if tolerance_interval and window.shape[0] > 1:
+                means = window.mean(axis=1)  # (n_instances, m)
+                centre = means.mean(axis=0)
+                spread = tolerance_factor(window.shape[0]) * means.std(axis=0, ddof=1)
+                lows = np.minimum(lows, centre - spread - margin)
+                highs = np.maximum(highs, centre + spread + margin)
             for name, low, high in zip(names, lows, highs):
                 target[name] = (float(low), float(high))
         result[action] = conditions

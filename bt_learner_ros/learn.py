@@ -85,6 +85,8 @@ class LearnConfig:
         margin: metres added on both sides of every learned range at least (default 0.005).
         relative_margin: the range tolerance's share of the relation's distance (default 0.25; 0 = the
             paper's ranges, min/max plus ``margin``), see :func:`bt_learner_ros.conditions.condition_ranges`.
+        tolerance_interval: widen ranges to the tolerance interval of the demonstrations (default), see
+            :func:`bt_learner_ros.conditions.condition_ranges`.
         actor: the object that acts (the hand): the goal leaves out the last action's post-conditions on
             its relations -- where a person's hand retreats to is not part of the task (``""`` keeps them).
         contact_radius: metres of contact for the ``task`` pre-selection.
@@ -110,6 +112,7 @@ class LearnConfig:
     seed: int = 0
     margin: float = DEFAULT_MARGIN
     relative_margin: float = DEFAULT_RELATIVE_MARGIN
+    tolerance_interval: bool = True
     actor: str = DEFAULT_ACTOR
     contact_radius: float = DEFAULT_CONTACT_RADIUS
     dt_max_depth: int | None = None
@@ -388,7 +391,7 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
     selector.fit(aligned, candidates)
     # ranges from the demonstrations as recorded: jittered copies only widen them by their own noise
     conditions = condition_ranges(recorded, selector.pre_, selector.post_, config.n_p, config.margin,
-                                  config.relative_margin)
+                                  config.relative_margin, config.tolerance_interval)
     aligned = recorded
     models = _action_models(aligned, conditions, config.n_p)
     goal = _goal(aligned, conditions, config.actor)
