@@ -3,7 +3,7 @@
 .PHONY: demo test bootstrap results clean
 
 demo: bootstrap
-	@scripts/with_env.sh python -m bt_learner_ros.nodes.demo
+	@scripts/with_env.sh python -m bt_learner_ros.demo
 
 test: bootstrap
 	@scripts/with_env.sh python -m pytest

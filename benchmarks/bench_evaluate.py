@@ -14,8 +14,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from bt_learner_ros.dataset import read_dataset
-from bt_learner_ros.evaluate import evaluate, grid_methods
+from bt_learner_ros.data.dataset import read_dataset
+from bt_learner_ros.evaluation.methods import grid_methods
+from bt_learner_ros.evaluation.runner import evaluate
 from bt_learner_ros.simulation.demonstrations import simulate_dataset
 
 TARGET_SECONDS = 120.0

@@ -2,7 +2,7 @@
 
 Two figures per tree size:
 
-- *core*: :class:`bt_learner_ros.execution.TreeExecutor.tick` alone (py_trees tick + status vector),
+- *core*: :class:`bt_learner_ros.bt.executor.TreeExecutor.tick` alone (py_trees tick + status vector),
   in three world states: every goal holds (root SUCCESS), the last action running (all other goals
   hold), and a full traversal (every condition evaluated, all fail);
 - *node* (``--node``, default on): the real executor_node process, timer at ``--node-rate`` Hz,
@@ -22,9 +22,9 @@ import sys
 import time
 from pathlib import Path
 
-from bt_learner_ros.execution import TreeExecutor
-from bt_learner_ros.pytrees import SkillState
-from bt_learner_ros.tree import Action, Condition, Control, Node, count_nodes
+from bt_learner_ros.bt.behaviours import SkillState
+from bt_learner_ros.bt.executor import TreeExecutor
+from bt_learner_ros.bt.tree import Action, Condition, Control, Node, count_nodes
 
 REPO = Path(__file__).resolve().parents[1]
 PRE_PER_ACTION = 5
@@ -109,8 +109,8 @@ def bench_node(n_nodes: int, seconds: float, rate: float) -> None:
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
     from bt_learner_msgs.msg import ExecutorStatus, FeatureFrame, LearnedTree
+    from bt_learner_ros.bt.tree import to_xml
     from bt_learner_ros.nodes.conversions import feature_frame
-    from bt_learner_ros.tree import to_xml
 
     tree = backchained_tree(n_nodes)
     values = world(tree, "last-action-running")

@@ -47,8 +47,8 @@ def main() -> None:
 
     from bt_learner_msgs.action import ExecuteSkill
     from bt_learner_msgs.msg import FeatureFrame, LearnedTree
+    from bt_learner_ros.bt.tree import to_xml
     from bt_learner_ros.nodes.conversions import feature_frame
-    from bt_learner_ros.tree import to_xml
 
     tree = backchained_tree(args.nodes)
     values = world(tree, "all-goals-hold")

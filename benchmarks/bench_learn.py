@@ -1,4 +1,5 @@
-"""Benchmark of :func:`bt_learner_ros.learn.learn` at the stacking task's size, and at ten times the demonstrations.
+"""Benchmark of :func:`bt_learner_ros.learning.pipeline.learn` at the stacking task's size, and at ten times the
+demonstrations.
 
 Run: ``scripts/with_env.sh python benchmarks/bench_learn.py [--repeats 3]``
 
@@ -16,8 +17,9 @@ import statistics
 import sys
 import time
 
-import bt_learner_ros.learn as learn_module
-from bt_learner_ros.learn import LearnConfig, learn
+import bt_learner_ros.learning.pipeline as pipeline
+from bt_learner_ros.learning.config import LearnConfig
+from bt_learner_ros.learning.pipeline import learn
 from bt_learner_ros.simulation.demonstrations import simulate_demonstration
 from bt_learner_ros.simulation.tasks import get_task
 
@@ -27,7 +29,7 @@ COMBINATIONS = [(s, p) for s in ("vad", "ssd", "vca") for p in ("none", "dt", "c
 def _time(demos, config: LearnConfig, repeats: int) -> float:
     seconds = []
     for _ in range(repeats):
-        learn_module._PRESELECTION_CACHE.clear()
+        pipeline._PRESELECTION_CACHE.clear()
         started = time.perf_counter()
         learn(demos, config)
         seconds.append(time.perf_counter() - started)

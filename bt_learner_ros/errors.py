@@ -1,7 +1,17 @@
-"""Typed errors of the core library.
+"""Typed errors of the core library: the one hierarchy every part of the package raises from.
 
 Each message says what was expected and what came, and names the file where there is one, so that
-the CLI can print it as one line and the nodes can log it.
+the CLI can print it as one line (exit status 2) and the nodes can log it and keep running::
+
+    BtLearnerError
+    ├── DatasetError          a demonstration file or folder breaks the dataset contract
+    ├── ConfigError           a configuration (task.yaml, camera, markers, learning options) is malformed
+    ├── LearningError         conditions could not be learned from the given demonstrations
+    │   └── TreeBuildError    backchaining could not build a tree
+    ├── InvalidTreeError      a tree (XML or model) is not a valid tree of the contract
+    ├── LearnRequestError     a learn request names no usable demonstrations
+    ├── RecordingError        a recording request cannot be honoured
+    └── PerceptionError       images and videos (bt_learner_ros.perception.errors: ImageError, VideoError)
 """
 
 from __future__ import annotations
@@ -13,6 +23,10 @@ class BtLearnerError(Exception):
 
 class DatasetError(BtLearnerError):
     """A demonstration file or folder does not follow the dataset contract."""
+
+
+class ConfigError(BtLearnerError):
+    """A configuration (task file, camera, markers, learning options) is malformed."""
 
 
 class LearningError(BtLearnerError):
@@ -27,5 +41,10 @@ class InvalidTreeError(BtLearnerError):
     """A tree (XML or model) is not a valid tree of the contract."""
 
 
-class ConfigError(BtLearnerError):
-    """A configuration file (camera, markers, task) is malformed."""
+class LearnRequestError(BtLearnerError):
+    """A learn request names no usable demonstrations."""
+
+
+class RecordingError(BtLearnerError):
+    """A recording request cannot be honoured (not recording, name taken, nothing labelled, ...)."""
+

@@ -13,16 +13,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from bt_learner_ros.dataset import atomic_write_text, read_dataset
-from bt_learner_ros.evaluate import (
-    PAPER_THRESHOLDS,
-    THRESHOLDS,
-    evaluate,
-    grid_methods,
-    markdown_table,
-    paper_tables,
-    threshold_sweep,
-)
+from bt_learner_ros.data.dataset import read_dataset
+from bt_learner_ros.data.files import atomic_write_text
+from bt_learner_ros.evaluation.methods import PAPER_THRESHOLDS, THRESHOLDS, grid_methods
+from bt_learner_ros.evaluation.runner import evaluate, threshold_sweep
+from bt_learner_ros.evaluation.tables import markdown_table, paper_tables
 from bt_learner_ros.simulation.tasks import get_task
 
 # The paper's Tables 1-4: (N_cs, N_sbb, N_nbt) per column, columns as in grid_methods() order per table.
@@ -104,8 +99,8 @@ def main() -> int:
 
 Regenerate with `scripts/with_env.sh python scripts/make_results.py` (seed {args.seed}; it took
 {time.perf_counter() - started:.0f} s). The datasets are simulated
-(`bt-learn simulate`, see `bt_learner_ros/simulation/`), the method is `bt_learner_ros.learn`, the
-numbers come from `bt-learn evaluate --grid` (`bt_learner_ros/evaluate.py`).
+(`bt-learn simulate`, see `bt_learner_ros/simulation/`), the method is `bt_learner_ros/learning/`, the
+numbers come from `bt-learn evaluate --grid` (`bt_learner_ros/evaluation/`).
 
 - **N_cs**: share of the necessary conditions (task.yaml) found, mean over participants.
 - **N_sbb**: share of participants whose tree was built.
@@ -148,7 +143,7 @@ paper's columns play.
   distractor or object-to-distractor component that happens to be consistent at one phase
   (``d_hand_book`` as a pre-condition, ``dz_cube1_cube3`` before cube3 is carried), and on cycles;
   see ``reason`` per participant in ``evaluation.json``. Two last resorts of the backchaining
-  (``bt_learner_ros.backchain``) turn many of these into trees: a condition that already held when
+  (``bt_learner_ros.learning.backchain``) turn many of these into trees: a condition that already held when
   the action whose post-condition it is started (the hand high over the table after the last
   placement) is given that action; a condition that no post-condition holds (a hand-to-distractor
   offset selected as a pre-condition of the drop, not as a post-condition of the carry just before)

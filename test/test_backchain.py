@@ -6,8 +6,10 @@ from dataclasses import dataclass, field
 
 import py_trees
 
-from bt_learner_ros import pytrees
-from bt_learner_ros.backchain import (
+from bt_learner_ros.bt import behaviours
+from bt_learner_ros.bt.behaviours import SkillState
+from bt_learner_ros.bt.tree import Action, Condition, Control, count_nodes
+from bt_learner_ros.learning.backchain import (
     ActionModel,
     GoalCondition,
     PreCondition,
@@ -15,8 +17,6 @@ from bt_learner_ros.backchain import (
     backchain,
     implicit_achievers,
 )
-from bt_learner_ros.pytrees import SkillState
-from bt_learner_ros.tree import Action, Condition, Control, count_nodes
 
 
 def test_chain_of_two_actions():
@@ -197,7 +197,7 @@ def _height_task(split_transient: bool):
 
 
 def _run(tree, world: HeightWorld, ticks: int) -> bool:
-    root = pytrees.build(tree, world.feature, world)
+    root = behaviours.build(tree, world.feature, world)
     for _ in range(ticks):
         root.tick_once()
         if root.status == py_trees.common.Status.SUCCESS and abs(world.h - 0.05) < 1e-9:
@@ -285,7 +285,7 @@ def test_recovery_expansion_gives_every_achievable_condition_its_achiever_once()
     # the world puts the hand near the can but away from the object: only the recovering tree acts
     for tree, expected in ((plan_only.tree, []), (result.tree, ["Reach", "Grasp"])):
         world = ReachGraspWorld(d_hand_can=0.35, d_hand_obj=0.2, held=0.0)
-        root = pytrees.build(tree, world.feature, world)
+        root = behaviours.build(tree, world.feature, world)
         for _ in range(10):
             root.tick_once()
         assert world.started == expected and (world.state["held"] == 1.0) == bool(expected)

@@ -13,9 +13,10 @@ import xml.etree.ElementTree as ET
 import pytest
 from tiny_world import PickPlaceWorld, demonstrations
 
-from bt_learner_ros.learn import LearnConfig, learn
-from bt_learner_ros.pytrees import SkillState
-from bt_learner_ros.tree import ACTION_TAG, CONDITION_TAG, Condition, to_xml
+from bt_learner_ros.bt.behaviours import SkillState
+from bt_learner_ros.bt.tree import ACTION_TAG, CONDITION_TAG, Condition, to_xml
+from bt_learner_ros.learning.config import LearnConfig
+from bt_learner_ros.learning.pipeline import learn
 
 bt = pytest.importorskip("behaviortreepy")
 

@@ -9,7 +9,8 @@ import pytest
 from tiny_world import demonstrations
 
 from bt_learner_ros import cli
-from bt_learner_ros.dataset import NecessaryCondition, TaskSpec, write_demonstration, write_task
+from bt_learner_ros.data.dataset import write_demonstration
+from bt_learner_ros.data.task import NecessaryCondition, TaskSpec, write_task
 
 
 @pytest.fixture()

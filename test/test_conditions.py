@@ -7,22 +7,14 @@ import itertools
 import numpy as np
 import pytest
 
-from bt_learner_ros import conditions
-from bt_learner_ros.conditions import (
-    BaselineSelector,
-    SSDSelector,
-    VADSelector,
-    VCASelector,
-    condition_ranges,
-    kmeans_1d_wcss,
-    max_clusters,
-    ssd,
-    vad,
-    vwd,
-)
-from bt_learner_ros.dataset import Demonstration
+from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.errors import LearningError
-from bt_learner_ros.preprocessing import align_actions
+from bt_learner_ros.learning import kmeans
+from bt_learner_ros.learning.criteria import max_clusters, ssd, vad, vwd
+from bt_learner_ros.learning.kmeans import kmeans_1d_wcss
+from bt_learner_ros.learning.preprocessing import align_actions
+from bt_learner_ros.learning.ranges import condition_ranges
+from bt_learner_ros.learning.selection import BaselineSelector, SSDSelector, VADSelector, VCASelector
 
 
 def test_vad_is_the_population_variance_across_demonstrations():
@@ -157,9 +149,7 @@ def test_condition_ranges_are_min_max_over_the_phase_plus_margin():
 
 
 def test_ssd_lloyd_path_for_large_n_agrees_with_the_hand_computed_case(monkeypatch):
-    import bt_learner_ros.conditions as conditions
-
-    monkeypatch.setattr(conditions, "EXACT_KMEANS_MAX_N", 0)  # force Lloyd's algorithm
+    monkeypatch.setattr(kmeans, "EXACT_KMEANS_MAX_N", 0)  # force Lloyd's algorithm
     points = np.array([0.0] * 8 + [1.0] * 4 + [3.0] * 4)[:, None]
     assert ssd(points)[:, 0] == pytest.approx([1.5, 1.0 / 12.0])
 
@@ -172,8 +162,8 @@ def test_kmeans_stop_below_gives_valid_bounds_and_changes_nothing_when_not_reach
     full = kmeans_1d_wcss(points, 8)
     assert np.array_equal(kmeans_1d_wcss(points, 8, stop_below=0.0), full)  # nothing stops: the same starts
     with monkeypatch.context() as patch:  # the exact optimum, by dynamic programming
-        patch.setattr(conditions, "EXACT_KMEANS_MAX_N", 1000)
-        exact = conditions.kmeans_1d_wcss_by_k(points, 8)[7]
+        patch.setattr(kmeans, "EXACT_KMEANS_MAX_N", 1000)
+        exact = kmeans.kmeans_1d_wcss_by_k(points, 8)[7]
     for limit in np.quantile(full, [0.25, 0.5, 0.75]):
         early = kmeans_1d_wcss(points, 8, stop_below=limit)
         assert np.all(early >= exact - 1e-12)  # every value is the WCSS of a real partition

@@ -8,18 +8,12 @@ from pathlib import Path
 import pytest
 
 from bt_learner_ros.cli import main
-from bt_learner_ros.dataset import read_dataset
+from bt_learner_ros.commands.evaluate import parse_thresholds
+from bt_learner_ros.data.dataset import read_dataset
 from bt_learner_ros.errors import ConfigError, DatasetError
-from bt_learner_ros.evaluate import (
-    THRESHOLDS,
-    Method,
-    evaluate,
-    format_table,
-    grid_methods,
-    paper_methods,
-    parse_thresholds,
-    write_evaluation,
-)
+from bt_learner_ros.evaluation.methods import THRESHOLDS, Method, grid_methods, paper_methods
+from bt_learner_ros.evaluation.runner import evaluate
+from bt_learner_ros.evaluation.tables import format_table, write_evaluation
 from bt_learner_ros.simulation.demonstrations import simulate_dataset
 
 

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from bt_learner_ros.errors import InvalidTreeError
-from bt_learner_ros.execution import (
+from bt_learner_ros.bt.behaviours import SkillState
+from bt_learner_ros.bt.executor import (
     STATE_FAILURE,
     STATE_NO_TREE,
     STATE_RUNNING,
@@ -20,8 +20,8 @@ from bt_learner_ros.execution import (
     TreeExecutor,
     parse_tree,
 )
-from bt_learner_ros.pytrees import SkillState
-from bt_learner_ros.tree import Action, Condition, Control, to_xml
+from bt_learner_ros.bt.tree import Action, Condition, Control, to_xml
+from bt_learner_ros.errors import InvalidTreeError
 
 
 class RecordingSkills:
@@ -161,7 +161,7 @@ def test_condition_leaf_follows_py_trees_status_transitions_and_reports_its_valu
     leaf's under the same reactive composite, including the halt (INVALID) of a sibling after a failure."""
     import py_trees
 
-    from bt_learner_ros.pytrees import FeatureInRange
+    from bt_learner_ros.bt.behaviours import FeatureInRange
 
     class PlainCondition(py_trees.behaviour.Behaviour):
         def __init__(self, name: str) -> None:

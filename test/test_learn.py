@@ -8,12 +8,14 @@ import numpy as np
 import pytest
 from tiny_world import PickPlaceWorld, demonstrations, tick_until
 
-from bt_learner_ros import pytrees
-from bt_learner_ros.dataset import Demonstration, NecessaryCondition, TaskSpec
+from bt_learner_ros.bt import behaviours
+from bt_learner_ros.bt.tree import count_nodes, from_xml
+from bt_learner_ros.data.dataset import Demonstration
+from bt_learner_ros.data.task import NecessaryCondition, TaskSpec
 from bt_learner_ros.errors import DatasetError, LearningError
-from bt_learner_ros.learn import LearnConfig, LearnResult, learn, write_outputs
-from bt_learner_ros.metrics import missing_conditions, necessary_condition_score
-from bt_learner_ros.tree import count_nodes, from_xml
+from bt_learner_ros.evaluation.metrics import missing_conditions, necessary_condition_score
+from bt_learner_ros.learning.config import LearnConfig
+from bt_learner_ros.learning.pipeline import LearnResult, learn, write_outputs
 
 TASK_FEATURES = ["d_hand_cube", "dz_table_cube", "dx_cube_target"]
 
@@ -43,7 +45,7 @@ def test_selectors_find_the_task_features_and_the_tree_reaches_the_goal(demos, s
     assert {g.feature for g in result.goal} == {"d_hand_cube", "dz_table_cube", "dx_cube_target"}
 
     world = PickPlaceWorld()
-    root = pytrees.build(result.tree, world.feature, world)
+    root = behaviours.build(result.tree, world.feature, world)
     assert tick_until(root, world) < 2000
     assert world.starts == {a: 1 for a in result.actions}  # no oscillation: every action started once
     # perturbation: the cube is put back on the table far from the target -> the tree does it again
@@ -55,7 +57,7 @@ def test_selectors_find_the_task_features_and_the_tree_reaches_the_goal(demos, s
 def test_reactivity_recovers_from_a_dropped_cube(demos):
     result = learn(demos, LearnConfig(selector="vad"))
     world = PickPlaceWorld()
-    root = pytrees.build(result.tree, world.feature, world)
+    root = behaviours.build(result.tree, world.feature, world)
     dropped = False
     for _ in range(2000):
         root.tick_once()
@@ -73,7 +75,7 @@ def test_rechecking_every_precondition_gets_stuck(demos):
     # the naive layout, with Lift's scene condition "the cube stands on the table" checked as well
     result = learn(demos, LearnConfig(selector="vad", split_transient=False, check_scene_conditions=True))
     world = PickPlaceWorld()
-    root = pytrees.build(result.tree, world.feature, world)
+    root = behaviours.build(result.tree, world.feature, world)
     assert tick_until(root, world, max_ticks=400) == 400
     # Lift halts itself as soon as the cube leaves the table: its pre-condition no longer holds
     assert world.history == ["Reach", "Lift"] and 0.0 < world.cube_z < 0.05

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bt_learner_ros.dataset import Demonstration
+from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.errors import DatasetError, LearningError
-from bt_learner_ros.preprocessing import (
+from bt_learner_ros.learning.preprocessing import (
     Segment,
     align_actions,
     interpolate_missing,

@@ -8,7 +8,7 @@ from scipy.stats import kendalltau
 from sklearn.metrics import silhouette_score
 
 from bt_learner_ros.errors import LearningError
-from bt_learner_ros.preselection import (
+from bt_learner_ros.learning.preselection import (
     CorrelationPreselector,
     DecisionTreePreselector,
     kendall_tau_matrix,

@@ -8,15 +8,15 @@ from pathlib import Path
 
 import pytest
 
-from bt_learner_ros.dataset import read_demonstration
-from bt_learner_ros.recording import (
+from bt_learner_ros.data.dataset import read_demonstration
+from bt_learner_ros.data.recording import (
     DemonstrationRecorder,
     RawTopic,
-    RecordingError,
     finished_demonstrations,
     make_typestore,
     next_demonstration_name,
 )
+from bt_learner_ros.errors import RecordingError
 
 STRING = "std_msgs/msg/String"
 

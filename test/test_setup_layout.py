@@ -61,7 +61,7 @@ sys.modules["rclpy"] = None            # import rclpy -> ImportError
 sys.modules["bt_learner_msgs"] = None  # and the generated messages
 import bt_learner_ros
 names = [m.name for m in pkgutil.walk_packages(bt_learner_ros.__path__, "bt_learner_ros.")
-         if not m.name.startswith("bt_learner_ros.nodes")]
+         if not m.name.startswith(("bt_learner_ros.nodes", "bt_learner_ros.demo"))]
 for name in names:
     importlib.import_module(name)
 leaked = [m for m in sys.modules if m.startswith(("rclpy.", "bt_learner_msgs.", "rosidl"))]

@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bt_learner_ros.dataset import Demonstration
-from bt_learner_ros.pytrees import SkillState
+from bt_learner_ros.bt.behaviours import SkillState
+from bt_learner_ros.data.dataset import Demonstration
 
 FEATURES = ["d_hand_cube", "dz_table_cube", "dx_cube_target", "d_hand_lamp", "dz_table_lamp"]
 ACTIONS = ["Reach", "Lift", "Carry", "Place", "Release"]
@@ -33,7 +33,7 @@ GRASP_DISTANCE = 0.01
 class PickPlaceWorld:
     """The world state and the skills that change it, one step per :meth:`step`.
 
-    Implements the :class:`bt_learner_ros.pytrees.SkillRunner` protocol; ``starts`` counts how often
+    Implements the :class:`bt_learner_ros.bt.behaviours.SkillRunner` protocol; ``starts`` counts how often
     each skill was started.
     """
 

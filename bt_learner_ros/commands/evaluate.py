@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from bt_learner_ros.errors import ConfigError
+from bt_learner_ros.evaluation.methods import THRESHOLDS
 
 HELP = "learn per participant and print the paper's tables (N_cs, N_sbb, N_nbt, execution success)"
 
@@ -47,18 +48,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from bt_learner_ros.dataset import read_dataset
-    from bt_learner_ros.evaluate import (
-        Method,
-        evaluate,
-        format_evaluation,
-        format_table,
-        grid_methods,
-        paper_methods,
-        parse_thresholds,
-        threshold_sweep,
-        write_evaluation,
-    )
+    from bt_learner_ros.data.dataset import read_dataset
+    from bt_learner_ros.evaluation.methods import Method, grid_methods, paper_methods
+    from bt_learner_ros.evaluation.runner import evaluate, threshold_sweep
+    from bt_learner_ros.evaluation.tables import format_evaluation, format_table, write_evaluation
 
     dataset = read_dataset(args.dataset)
     thresholds = parse_thresholds(args.thresholds)
@@ -87,3 +80,19 @@ def run(args: argparse.Namespace) -> int:
     print(text)
     print(f"\nwrote {json_path} and {md_path}", file=sys.stderr)
     return 0
+
+
+def parse_thresholds(text: str) -> dict[str, tuple[float, float]]:
+    """``vad=2e-5,3e-4;ssd=...`` -> {selector: (restrictive, permissive)}, the others from :data:`THRESHOLDS`."""
+    thresholds = dict(THRESHOLDS)
+    for part in filter(None, (p.strip() for p in text.split(";"))):
+        name, _, values = part.partition("=")
+        name = name.strip()
+        if name not in THRESHOLDS:
+            raise ConfigError(f"thresholds: unknown selector {name!r}; expected one of {', '.join(THRESHOLDS)}")
+        try:
+            low, high = (float(v) for v in values.split(","))
+        except ValueError as err:
+            raise ConfigError(f"thresholds: expected {name}=RESTRICTIVE,PERMISSIVE, got {part!r}") from err
+        thresholds[name] = (low, high)
+    return thresholds

@@ -12,10 +12,18 @@ import argparse
 import sys
 from pathlib import Path
 
-from bt_learner_ros.conditions import DEFAULT_MARGIN, DEFAULT_N_P, DEFAULT_WINDOW
-from bt_learner_ros.dataset import read_dataset
+from bt_learner_ros.data.dataset import read_dataset
 from bt_learner_ros.errors import ConfigError
-from bt_learner_ros.learn import DEFAULT_JITTER_SIGMA, PRESELECTORS, SELECTORS, LearnConfig, learn, write_outputs
+from bt_learner_ros.learning.config import (
+    DEFAULT_JITTER_SIGMA,
+    DEFAULT_MARGIN,
+    DEFAULT_N_P,
+    DEFAULT_WINDOW,
+    PRESELECTORS,
+    SELECTORS,
+    LearnConfig,
+)
+from bt_learner_ros.learning.pipeline import learn, write_outputs
 
 HELP = "learn action conditions and a Behavior Tree from demonstrations (tree.xml, conditions.json, report.json)"
 EXIT_NOT_BUILT = 1

@@ -29,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from bt_learner_ros.dataset import write_demonstration
+    from bt_learner_ros.data.dataset import write_demonstration
     from bt_learner_ros.perception.config import load_camera, load_markers
     from bt_learner_ros.perception.pipeline import PerceptionPipeline
     from bt_learner_ros.perception.video import perceive_video

@@ -13,13 +13,13 @@ from sensor_msgs.msg import CameraInfo, Image
 from bt_learner_msgs.msg import ActionConditions as ActionConditionsMsg
 from bt_learner_msgs.msg import Condition as ConditionMsg
 from bt_learner_msgs.msg import ConditionSet, FeatureFrame, LearnedTree, NodeStatus, RecorderStatus
+from bt_learner_ros.bt.tree import to_xml
 from bt_learner_ros.perception.config import CameraModel, make_camera
-from bt_learner_ros.tree import to_xml
 
 if TYPE_CHECKING:
-    from bt_learner_ros.execution import TreeNodeInfo
-    from bt_learner_ros.learn import LearnResult
-    from bt_learner_ros.recording import RecordingProgress
+    from bt_learner_ros.bt.executor import TreeNodeInfo
+    from bt_learner_ros.data.recording import RecordingProgress
+    from bt_learner_ros.learning.pipeline import LearnResult
 
 
 def stamp_to_seconds(stamp: Time) -> float:

@@ -18,8 +18,9 @@ from rclpy.signals import SignalHandlerOptions
 
 from bt_learner_msgs.action import ExecuteSkill
 from bt_learner_msgs.msg import ConditionSet, ExecutorStatus, FeatureFrame, LearnedTree
+from bt_learner_ros.bt.behaviours import SkillState
+from bt_learner_ros.bt.executor import TreeExecutor, parse_tree
 from bt_learner_ros.errors import InvalidTreeError
-from bt_learner_ros.execution import TreeExecutor, parse_tree
 from bt_learner_ros.nodes.conversions import (
     frame_values,
     node_status_msgs,
@@ -27,7 +28,6 @@ from bt_learner_ros.nodes.conversions import (
     update_node_status_msgs,
 )
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
-from bt_learner_ros.pytrees import SkillState
 
 
 _FINAL = (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_CANCELED, GoalStatus.STATUS_ABORTED)
@@ -56,7 +56,7 @@ class _Goal:
 
 
 class ActionSkillRunner:
-    """The :class:`~bt_learner_ros.pytrees.SkillRunner` of the node: skills are ExecuteSkill goals.
+    """The :class:`~bt_learner_ros.bt.behaviours.SkillRunner` of the node: skills are ExecuteSkill goals.
 
     ``start`` sends a goal (asynchronously), ``poll`` answers RUNNING until its result arrives, ``cancel``
     cancels the goal -- also a goal the server accepts only after the tree halted it. Never blocks.

@@ -15,9 +15,10 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from bt_learner_msgs.msg import ConditionSet, LearnedTree, RecorderStatus
 from bt_learner_msgs.srv import Learn
-from bt_learner_ros.errors import BtLearnerError
-from bt_learner_ros.learn import LearnConfig, LearnResult, write_outputs
-from bt_learner_ros.learning_service import LearnRequestError, learn_from_folder
+from bt_learner_ros.errors import BtLearnerError, LearnRequestError
+from bt_learner_ros.learning.config import LearnConfig
+from bt_learner_ros.learning.from_folder import learn_from_folder
+from bt_learner_ros.learning.pipeline import LearnResult, write_outputs
 from bt_learner_ros.nodes.conversions import condition_set_msg, learned_tree_msg
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
 

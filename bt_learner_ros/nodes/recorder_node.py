@@ -16,10 +16,10 @@ from std_msgs.msg import String
 
 from bt_learner_msgs.msg import FeatureFrame, RecorderStatus
 from bt_learner_msgs.srv import StartDemonstration, StopDemonstration
+from bt_learner_ros.data.recording import DemonstrationRecorder, RawTopic, make_typestore
 from bt_learner_ros.errors import BtLearnerError
 from bt_learner_ros.nodes.conversions import recorder_status_msg, stamp_to_seconds
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
-from bt_learner_ros.recording import DemonstrationRecorder, RawTopic, make_typestore
 
 FEATURE_FRAME_TYPE = "bt_learner_msgs/msg/FeatureFrame"
 STRING_TYPE = "std_msgs/msg/String"
@@ -50,7 +50,7 @@ class RecorderNode(Node):
     Each finished demonstration is ``<output_dir>/<participant>/<demo>.csv`` (the dataset contract: ``t``
     relative to the first frame's header stamp, ``action`` = the latest label, one column per feature)
     and ``<output_dir>/<participant>/<demo>.mcap/`` (rosbag2 MCAP of the raw ``features`` and
-    ``action_label`` messages). See :mod:`bt_learner_ros.recording` for the crash-safety protocol.
+    ``action_label`` messages). See :mod:`bt_learner_ros.data.recording` for the crash-safety protocol.
 
     Parameters:
         output_dir (string, ``demonstrations``): the dataset folder.

@@ -19,11 +19,11 @@ from std_srvs.srv import Trigger
 from bt_learner_msgs.action import ExecuteSkill
 from bt_learner_msgs.msg import FeatureFrame
 from bt_learner_msgs.srv import Replay, StartDemonstration, StopDemonstration
+from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.errors import BtLearnerError
 from bt_learner_ros.nodes.conversions import feature_frame, seconds_to_stamp, stamp_to_seconds
 from bt_learner_ros.nodes.services import call_service
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
-from bt_learner_ros.pytrees import SkillState
 from bt_learner_ros.simulation.demonstrations import demonstrated_scene, simulate_demonstration
 from bt_learner_ros.simulation.tasks import get_task
 from bt_learner_ros.simulation.world import World, skill_geometry

@@ -40,8 +40,8 @@ import cv2
 import numpy as np
 import yaml
 
+from bt_learner_ros.data.features import FeatureLayout
 from bt_learner_ros.errors import ConfigError
-from bt_learner_ros.features import FeatureLayout
 
 #: ``corner_refinement`` values and the OpenCV ``cornerRefinementMethod`` the ArUco detector runs with.
 #: ``lines`` is ours: the detector's unrefined corners, then each side's edge located to sub-pixel

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from bt_learner_ros.features import FeatureLayout
+from bt_learner_ros.data.features import FeatureLayout
 from bt_learner_ros.perception.config import CameraModel, MarkerConfig
 from bt_learner_ros.perception.detector import MarkerDetector, MarkerObservation, OcclusionHold, to_reference
 from bt_learner_ros.perception.errors import ImageError, PerceptionError

@@ -10,7 +10,7 @@ from typing import Callable, Iterator
 import cv2
 import numpy as np
 
-from bt_learner_ros.dataset import Demonstration
+from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.perception.config import CameraModel, MarkerConfig
 from bt_learner_ros.perception.errors import VideoError
 from bt_learner_ros.perception.pipeline import FeatureFrameResult, PerceptionPipeline

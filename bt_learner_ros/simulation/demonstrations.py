@@ -14,7 +14,7 @@ A demonstration is generated as a real recording would come about:
 3. **Recording.** Marker positions get Gaussian noise of a few millimetres (per participant: their
    session's camera set-up), markers drop out in short runs (NaN), and the grasped object's marker is
    often hidden by the hand while grasping. Features are computed with the task's
-   :class:`~bt_learner_ros.features.FeatureLayout` -- the function the perception node uses -- so an
+   :class:`~bt_learner_ros.data.features.FeatureLayout` -- the function the perception node uses -- so an
    unseen marker makes every feature it takes part in NaN.
 4. **Labels.** Every action boundary is shifted by a few frames, as a human annotator's would be;
    a short unlabelled idle precedes the first and follows the last action.
@@ -29,15 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-from bt_learner_ros.dataset import Demonstration, DemonstrationSet, write_demonstration, write_task, TASK_FILE
+from bt_learner_ros.data.dataset import Demonstration, DemonstrationSet, write_demonstration
+from bt_learner_ros.data.task import TASK_FILE, write_task
 from bt_learner_ros.errors import ConfigError
-from bt_learner_ros.simulation.tasks import (
-    GRAVITY,
-    RETREAT_HEIGHT,
-    TaskDefinition,
-    get_task,
-    reach_path,
-)
+from bt_learner_ros.simulation.tasks import GRAVITY, RETREAT_HEIGHT, TaskDefinition, get_task, reach_path
 
 VALUE_DECIMALS = 5  # features are written to 10 micrometres, far below the marker noise
 
@@ -344,7 +339,7 @@ def participant_index(name: str) -> int | None:
 def simulate_demonstration(task: TaskDefinition, participant: int, demo: int, seed: int = 0) -> Demonstration:
     """One simulated demonstration of ``task`` by participant ``participant`` (from 0), number ``demo``.
 
-    Returns a :class:`~bt_learner_ros.dataset.Demonstration` with ``t`` in seconds at the task's sample
+    Returns a :class:`~bt_learner_ros.data.dataset.Demonstration` with ``t`` in seconds at the task's sample
     rate and the task's features (metres, rounded to 10 micrometres, NaN where a marker was unseen).
     """
     _, observed, labels = simulate_trajectory(task, participant, demo, seed)

@@ -67,9 +67,9 @@ from typing import Literal
 
 import numpy as np
 
-from bt_learner_ros.dataset import NecessaryCondition, TaskSpec
+from bt_learner_ros.data.features import FeatureLayout, pair_feature_names
+from bt_learner_ros.data.task import NecessaryCondition, TaskSpec
 from bt_learner_ros.errors import ConfigError
-from bt_learner_ros.features import FeatureLayout, pair_feature_names
 
 ObjectRole = Literal["hand", "movable", "static"]
 ActionKind = Literal["reach", "grasp", "carry", "drop", "place"]

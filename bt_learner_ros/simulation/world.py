@@ -1,7 +1,7 @@
 """A world that executes trees: the robot's hand, the task's objects, and the skills behind ``RunAction``.
 
-:class:`World` is both a :class:`~bt_learner_ros.pytrees.SkillRunner` (``start``/``poll``/``cancel``)
-and a feature source (``feature(name)``), so :func:`bt_learner_ros.pytrees.build` turns any tree into
+:class:`World` is both a :class:`~bt_learner_ros.bt.behaviours.SkillRunner` (``start``/``poll``/``cancel``)
+and a feature source (``feature(name)``), so :func:`bt_learner_ros.bt.behaviours.build` turns any tree into
 something that runs against it, and :func:`run_tree` does exactly that. The simulated-world ROS node
 wraps the same class.
 
@@ -31,9 +31,10 @@ from typing import Callable, Generator, Sequence
 
 import numpy as np
 
-from bt_learner_ros.dataset import Demonstration
+from bt_learner_ros.bt.behaviours import SkillState, build, halt
+from bt_learner_ros.bt.tree import Node
+from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.errors import ConfigError
-from bt_learner_ros.pytrees import SkillState, build, halt
 from bt_learner_ros.simulation.tasks import (
     GRASP_REACH,
     GRAVITY,
@@ -43,7 +44,6 @@ from bt_learner_ros.simulation.tasks import (
     reach_path,
     robot_duration,
 )
-from bt_learner_ros.tree import Node
 
 PERTURBATIONS: tuple[str, ...] = ("default", "drop", "move")
 CARRY_LIFT = 0.10  # m arc of a carry
@@ -408,7 +408,7 @@ def run_tree(tree: Node, world: World, time_limit: float | None = None, tick_hz:
     hand is already there, fails for a tick and goes on at the next.)
 
     Args:
-        tree: the tree to run (model nodes of :mod:`bt_learner_ros.tree`).
+        tree: the tree to run (model nodes of :mod:`bt_learner_ros.bt.tree`).
         world: the world; it is advanced in place.
         time_limit: simulated seconds; default: the task's ``time_limit`` (plus ``perturb_at``).
         tick_hz: tick rate, Hz.

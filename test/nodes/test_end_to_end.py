@@ -10,15 +10,15 @@ from pathlib import Path
 
 import pytest
 
-from bt_learner_ros.dataset import read_dataset
-from bt_learner_ros.tree import count_nodes, from_xml
+from bt_learner_ros.bt.tree import count_nodes, from_xml
+from bt_learner_ros.data.dataset import read_dataset
 
 
 @pytest.mark.timeout(300)
 def test_demonstrate_learn_execute_perturb_recover(tmp_path: Path) -> None:
     out = tmp_path / "demo"
     result = subprocess.run(
-        [sys.executable, "-m", "bt_learner_ros.nodes.demo", "--out", str(out), "--replay-speed", "4",
+        [sys.executable, "-m", "bt_learner_ros.demo", "--out", str(out), "--replay-speed", "4",
          "--time-limit", "90"],
         capture_output=True, text=True, timeout=240)
     logs = "\n".join(f"--- {p.name}\n{p.read_text()[-3000:]}" for p in sorted((out / "logs").glob("*.log")))

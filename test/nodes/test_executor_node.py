@@ -19,9 +19,8 @@ from bt_learner_msgs.msg import (
     LearnedTree,
     NodeStatus,
 )
+from bt_learner_ros.bt.tree import Action, Condition as TreeCondition, Control, to_xml
 from bt_learner_ros.nodes.conversions import feature_frame
-from bt_learner_ros.tree import Action, Control, to_xml
-from bt_learner_ros.tree import Condition as TreeCondition
 from ros_helpers import RosPeer, executable, spawn, wait_until
 
 SKILL_PEER = str(Path(__file__).with_name("skill_server_peer.py"))

@@ -11,10 +11,10 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from bt_learner_msgs.msg import ConditionSet, LearnedTree, RecorderStatus
 from bt_learner_msgs.srv import Learn
-from bt_learner_ros.dataset import write_demonstration
+from bt_learner_ros.bt.tree import count_nodes, from_xml
+from bt_learner_ros.data.dataset import write_demonstration
 from bt_learner_ros.simulation.demonstrations import simulate_demonstration
 from bt_learner_ros.simulation.tasks import get_task
-from bt_learner_ros.tree import count_nodes, from_xml
 from ros_helpers import RosPeer, executable, spawn, wait_until
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)

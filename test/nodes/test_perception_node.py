@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from bt_learner_msgs.msg import FeatureFrame
-from bt_learner_ros.features import FeatureLayout
+from bt_learner_ros.data.features import FeatureLayout
+from bt_learner_ros.perception.config import CameraModel
 from bt_learner_ros.perception.detector import to_reference
 from bt_learner_ros.perception.render import MarkerRenderer, facing_pose, write_video
-from bt_learner_ros.perception.config import CameraModel
 from ros_helpers import RosPeer, executable, spawn, wait_until
 from sensor_msgs.msg import Image
 

@@ -12,7 +12,7 @@ from std_msgs.msg import String
 
 from bt_learner_msgs.msg import FeatureFrame, RecorderStatus
 from bt_learner_msgs.srv import StartDemonstration, StopDemonstration
-from bt_learner_ros.dataset import read_demonstration
+from bt_learner_ros.data.dataset import read_demonstration
 from bt_learner_ros.nodes.conversions import feature_frame, seconds_to_stamp
 from ros_helpers import Process, RosPeer, executable, spawn, wait_until
 

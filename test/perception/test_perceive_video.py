@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from bt_learner_ros.cli import main as bt_learn
-from bt_learner_ros.dataset import parse_demonstration
+from bt_learner_ros.data.dataset import parse_demonstration
 from bt_learner_ros.perception.errors import VideoError
 from bt_learner_ros.perception.render import MarkerRenderer, facing_pose, write_video
 from bt_learner_ros.perception.video import VideoSource

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from bt_learner_ros.tree import Action, Condition, Control, Node
+from bt_learner_ros.bt.tree import Action, Condition, Control, Node
 
 
 def rf(*children: Node) -> Control:

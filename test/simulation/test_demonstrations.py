@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bt_learner_ros.cli import main
-from bt_learner_ros.dataset import action_sequence, read_dataset
+from bt_learner_ros.data.dataset import action_sequence, read_dataset
 from bt_learner_ros.simulation.demonstrations import (
     participant_style,
     simulate_dataset,

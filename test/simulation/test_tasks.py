@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from bt_learner_ros.data.features import pair_feature_names
 from bt_learner_ros.errors import ConfigError
-from bt_learner_ros.features import pair_feature_names
 from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task, minimum_jerk, reach_path
 
 

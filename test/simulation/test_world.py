@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from conftest import stacking_tree, trash_tree
 
+from bt_learner_ros.bt.behaviours import SkillState
+from bt_learner_ros.bt.tree import Action, Condition, Control, Node
 from bt_learner_ros.errors import ConfigError
-from bt_learner_ros.pytrees import SkillState
 from bt_learner_ros.simulation.tasks import get_task
 from bt_learner_ros.simulation.world import STUCK_SECONDS, World, run_tree
-from bt_learner_ros.tree import Action, Condition, Control, Node
 
 
 def _run_skill(world: World, action: str, limit: float = 10.0, dt: float = 0.05) -> SkillState:

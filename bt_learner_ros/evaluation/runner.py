@@ -1,81 +1,39 @@
-"""Evaluation as in the paper's section 3, plus execution in the simulated world; the paper's tables.
+"""Evaluation as in the paper's section 3, plus execution in the simulated world: running the methods.
 
 For every method (condition selector, threshold, pre-selection -- or the ILBERT-style baseline with
 its pre-defined features) and every participant of a dataset: learn from that participant's
-demonstrations (:func:`bt_learner_ros.learn.learn`), score N_cs against the necessary conditions of
-``task.yaml`` (:func:`bt_learner_ros.metrics.necessary_condition_score`), record whether a tree was
-built (N_sbb) and its size (N_nbt), and -- when the dataset's task is one the simulation knows --
+demonstrations (:func:`bt_learner_ros.learning.pipeline.learn`), score N_cs against the necessary
+conditions of ``task.yaml`` (:func:`bt_learner_ros.evaluation.metrics.necessary_condition_score`),
+record whether a tree was built (N_sbb) and its size (N_nbt), and -- when the dataset's task is one the
+simulation knows --
 run the built tree in the :class:`~bt_learner_ros.simulation.world.World`, once undisturbed and once
 with an object knocked away mid-task (execution success, ``exec`` and ``exec+p``).
 
-Tables follow the paper's layout: rows N_cs, N_sbb, N_nbt (plus our execution rows), columns method x
-threshold. :data:`THRESHOLDS` holds our "restrictive" and "permissive" thresholds (found by
-:func:`threshold_sweep` on the simulated data, see ``docs/results.md``); the paper's own values fit
-its feature scales, not ours (:data:`PAPER_THRESHOLDS`).
+The methods (table columns) are :mod:`bt_learner_ros.evaluation.methods`; the tables made of the
+results are :mod:`bt_learner_ros.evaluation.tables`. Jobs (method x participant) run in up to two
+worker processes; :func:`threshold_sweep` runs every selector over a range of thresholds.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import multiprocessing
 import os
 import sys
 import time
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
 
-from bt_learner_ros.dataset import DemonstrationSet, TaskSpec, atomic_write_text
+from bt_learner_ros.data.dataset import DemonstrationSet
+from bt_learner_ros.data.task import TaskSpec
 from bt_learner_ros.errors import ConfigError, DatasetError, LearningError
+from bt_learner_ros.evaluation.methods import SWEEP_THRESHOLDS, Method
 
-SELECTOR_LABELS = {"vad": "VAD", "ssd": "SSD", "vca": "VCA", "baseline": "ILBERT"}
-PRESELECT_LABELS = {"none": "", "dt": "+DT", "corr": "+C"}
-
-# Our thresholds (metres^2: the selectors compare variances of features in metres), chosen from the
-# sweep in docs/results.md: (restrictive, permissive) per selector -- fewer conditions, more conditions.
-THRESHOLDS: dict[str, tuple[float, float]] = {"vad": (1e-4, 1e-3), "ssd": (1e-5, 1e-4), "vca": (-1e-4, -1e-3)}
-# The paper's (Tables 1-4), for its own feature scales.
-PAPER_THRESHOLDS: dict[str, tuple[float, float]] = {"vad": (0.025, 0.2), "ssd": (2.0, 15.0), "vca": (-0.005, -0.075)}
-SWEEP_THRESHOLDS: dict[str, tuple[float, ...]] = {
-    "vad": (3e-6, 1e-5, 2e-5, 5e-5, 1e-4, 3e-4, 1e-3, 3e-3),
-    "ssd": (1e-6, 3e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3),
-    "vca": (-3e-6, -1e-5, -2e-5, -5e-5, -1e-4, -3e-4, -1e-3, -3e-3),
-}
 SCENES = ("demonstrated", "new")
 PERTURB_FRACTION = 0.5  # perturb at this fraction of the undisturbed run's duration
 DEFAULT_PERTURB_AT = {"trash": 2.5, "stacking": 5.0}  # s, when the undisturbed run failed
-
-
-@dataclass(frozen=True)
-class Method:
-    """One column of the tables: a condition selector with its threshold and pre-selection.
-
-    Attributes:
-        selector: ``vad``, ``ssd``, ``vca`` or ``baseline`` (ILBERT's pre-defined features).
-        threshold: the selector's M (metres^2), None for the baseline.
-        preselect: ``none``, ``dt`` or ``corr``.
-        role: ``restrictive`` or ``permissive`` (or ``""``) -- which of the paper's two columns it plays.
-    """
-
-    selector: str
-    threshold: float | None = None
-    preselect: str = "none"
-    role: str = ""
-
-    @property
-    def label(self) -> str:
-        """The paper's column name: ``VAD``, ``VAD+DT``, ``SSD+C``, ``ILBERT``."""
-        suffix = "" if self.selector == "baseline" else PRESELECT_LABELS[self.preselect]
-        return SELECTOR_LABELS[self.selector] + suffix
-
-    @property
-    def key(self) -> str:
-        """A unique key, e.g. ``vad+dt@2e-05``."""
-        pre = "" if self.preselect == "none" else f"+{self.preselect}"
-        return f"{self.selector}{pre}" + ("" if self.threshold is None else f"@{self.threshold:g}")
 
 
 @dataclass
@@ -197,29 +155,13 @@ def _no_nan(record: dict) -> dict:
     return {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in record.items()}
 
 
-# -- methods -------------------------------------------------------------------------------------------
-
-
-def paper_methods(preselect: str = "none", thresholds: dict[str, tuple[float, float]] | None = None) -> list[Method]:
-    """The six columns of Table 1/2 (or of one pre-selection of Tables 3/4): 3 selectors x 2 thresholds."""
-    thresholds = thresholds or THRESHOLDS
-    return [Method(s, thresholds[s][i], preselect, role) for s in ("vad", "ssd", "vca")
-            for i, role in enumerate(("restrictive", "permissive"))]
-
-
-def grid_methods(thresholds: dict[str, tuple[float, float]] | None = None) -> list[Method]:
-    """The whole grid of Tables 1-4: 3 selectors x 2 thresholds x {none, DT, correlation}, and the baseline."""
-    methods = [m for pre in ("none", "dt", "corr") for m in paper_methods(pre, thresholds)]
-    return methods + [Method("baseline")]
-
-
 # -- running -------------------------------------------------------------------------------------------
 
 _WORKER: dict = {}
 
 
 def _learn_config(method: Method, settings: dict, baseline: list[str] | None):
-    from bt_learner_ros.learn import LearnConfig
+    from bt_learner_ros.learning.config import LearnConfig
 
     return LearnConfig(selector=method.selector, threshold=method.threshold, preselect=method.preselect,
                        baseline_features=baseline, jitter_copies=settings["jitter_copies"],
@@ -233,8 +175,8 @@ def _participant_seed(seed: int, participant: str) -> int:
 
 def _run_one(method: Method, participant: str) -> ParticipantResult:
     """Learn, score and (optionally) execute one method on one participant (in a worker)."""
-    from bt_learner_ros.learn import learn
-    from bt_learner_ros.metrics import necessary_condition_score
+    from bt_learner_ros.evaluation.metrics import necessary_condition_score
+    from bt_learner_ros.learning.pipeline import learn
 
     demos = _WORKER["demos"][participant]
     spec: TaskSpec = _WORKER["task"]
@@ -327,7 +269,7 @@ def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: b
             datasets) or ``new`` (a fresh scene from the task's start regions: generalisation).
         progress: a tqdm progress bar on stderr.
     """
-    from bt_learner_ros.learn import LearnConfig
+    from bt_learner_ros.learning.config import LearnConfig
 
     if scene not in SCENES:
         raise ConfigError(f"unknown scene {scene!r}; expected one of {', '.join(SCENES)}")
@@ -411,132 +353,3 @@ def threshold_sweep(dataset: DemonstrationSet, selectors: Iterable[str] = ("vad"
     methods = [Method(s, t, preselect) for s in selectors for t in thresholds[s]]
     kwargs.setdefault("execute", False)
     return evaluate(dataset, methods, **kwargs)
-
-
-# -- tables --------------------------------------------------------------------------------------------
-
-ROWS: tuple[tuple[str, str, str], ...] = (
-    ("N_cs", "n_cs", "{:.2f}"),
-    ("N_sbb", "n_sbb", "{:.2f}"),
-    ("N_nbt", "n_nbt", "{:.0f}"),
-    ("exec", "exec_success", "{:.2f}"),
-    ("exec+p", "exec_success_perturbed", "{:.2f}"),
-)
-
-
-def _cell(value: float, fmt: str) -> str:
-    return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else fmt.format(value)
-
-
-def _threshold_text(method: Method) -> str:
-    return "multiple" if method.threshold is None else f"{method.threshold:g}"
-
-
-def _table_rows(methods: Sequence[MethodResult]) -> tuple[list[str], list[str], list[list[str]]]:
-    """(group labels per column, thresholds per column, value rows) for ``methods``."""
-    groups = [m.method.label for m in methods]
-    thresholds = [_threshold_text(m.method) for m in methods]
-    has_exec = any(not math.isnan(m.exec_success) for m in methods)
-    rows = []
-    for name, attribute, fmt in ROWS:
-        if attribute.startswith("exec") and not has_exec:
-            continue
-        rows.append([name] + [_cell(getattr(m, attribute), fmt) for m in methods])
-    return groups, thresholds, rows
-
-
-def format_table(methods: Sequence[MethodResult], title: str = "") -> str:
-    """A plain-text table in the paper's layout: a method row, a threshold row, then N_cs, N_sbb, N_nbt
-    (and the execution rows when trees were run)."""
-    groups, thresholds, rows = _table_rows(methods)
-    header_group = ["", *[g if i == 0 or groups[i - 1] != g else "" for i, g in enumerate(groups)]]
-    header_threshold = ["threshold", *thresholds]
-    table = [header_group, header_threshold, *rows]
-    widths = [max(len(r[c]) for r in table) for c in range(len(header_threshold))]
-    lines = [title] if title else []
-    for row in table:
-        lines.append("  ".join(cell.rjust(w) if c else cell.ljust(w) for c, (cell, w) in enumerate(zip(row, widths))))
-    return "\n".join(lines)
-
-
-def markdown_table(methods: Sequence[MethodResult]) -> str:
-    """The same table as Markdown: columns ``method threshold``, rows N_cs, N_sbb, N_nbt (+ execution)."""
-    groups, thresholds, rows = _table_rows(methods)
-    header = ["", *[f"{g} {t}" for g, t in zip(groups, thresholds)]]
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join(["---"] + ["---:"] * len(groups)) + "|"]
-    lines += ["| " + " | ".join(row) + " |" for row in rows]
-    return "\n".join(lines)
-
-
-def paper_tables(evaluation: Evaluation) -> list[tuple[str, list[MethodResult]]]:
-    """The evaluation's methods grouped as the paper's tables: no pre-selection (Tables 1/2), then
-    with pre-selection and the baseline (Tables 3/4); other methods in a table of their own."""
-    task = evaluation.task or "dataset"
-    plain = [m for m in evaluation.methods if m.method.preselect == "none" and m.method.selector != "baseline"]
-    order = {"dt": 0, "corr": 1}
-    combined = sorted((m for m in evaluation.methods
-                       if m.method.preselect in order and m.method.selector != "baseline"),
-                      key=lambda m: (("vad", "ssd", "vca").index(m.method.selector), order[m.method.preselect]))
-    baseline = [m for m in evaluation.methods if m.method.selector == "baseline"]
-    tables = []
-    number = {"trash": (1, 3), "stacking": (2, 4)}.get(task)
-    if plain:
-        name = f"Table {number[0]}" if number else "Condition selection"
-        tables.append((f"{name}: {task}, condition selection (no pre-selection)", plain))
-    if combined or baseline:
-        name = f"Table {number[1]}" if number else "Pre-selection"
-        tables.append((f"{name}: {task}, feature pre-selection + condition selection", combined + baseline))
-    return tables
-
-
-def format_evaluation(evaluation: Evaluation) -> str:
-    """Every table of the evaluation as plain text."""
-    parts = [format_table(methods, title) for title, methods in paper_tables(evaluation)]
-    exec_note = ("exec / exec+p: share of participants whose tree reached the goal in the simulated world, "
-                 "undisturbed / with an object knocked away mid-task (no tree built = failure)")
-    if any(not math.isnan(m.exec_success) for m in evaluation.methods):
-        parts.append(exec_note)
-    parts.append(f"{len(evaluation.participants)} participants, {evaluation.seconds:.1f} s")
-    return "\n\n".join(parts)
-
-
-def evaluation_markdown(evaluation: Evaluation) -> str:
-    """``evaluation.md``: the tables in Markdown."""
-    lines = [f"# Evaluation: {evaluation.task} ({evaluation.dataset})", "",
-             f"{len(evaluation.participants)} participants; settings: `{json.dumps(evaluation.settings)}`; "
-             f"{evaluation.seconds:.1f} s.", ""]
-    for title, methods in paper_tables(evaluation):
-        lines += [f"## {title}", "", markdown_table(methods), ""]
-    return "\n".join(lines)
-
-
-def write_evaluation(evaluation: Evaluation, out: Path | str) -> tuple[Path, Path]:
-    """Write ``evaluation.json`` and ``evaluation.md`` into ``out``; returns both paths."""
-    out = Path(out)
-    json_path, md_path = out / "evaluation.json", out / "evaluation.md"
-    atomic_write_text(json_path, json.dumps(evaluation.to_json(), indent=2, allow_nan=False, default=_json_default)
-                      + "\n")
-    atomic_write_text(md_path, evaluation_markdown(evaluation))
-    return json_path, md_path
-
-
-def _json_default(value: object) -> object:
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    raise TypeError(f"not JSON serialisable: {value!r}")
-
-
-def parse_thresholds(text: str) -> dict[str, tuple[float, float]]:
-    """``vad=2e-5,3e-4;ssd=...`` -> {selector: (restrictive, permissive)}, the others from :data:`THRESHOLDS`."""
-    thresholds = dict(THRESHOLDS)
-    for part in filter(None, (p.strip() for p in text.split(";"))):
-        name, _, values = part.partition("=")
-        name = name.strip()
-        if name not in THRESHOLDS:
-            raise ConfigError(f"thresholds: unknown selector {name!r}; expected one of {', '.join(THRESHOLDS)}")
-        try:
-            low, high = (float(v) for v in values.split(","))
-        except ValueError as err:
-            raise ConfigError(f"thresholds: expected {name}=RESTRICTIVE,PERMISSIVE, got {part!r}") from err
-        thresholds[name] = (low, high)
-    return thresholds

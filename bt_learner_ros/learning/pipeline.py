@@ -2,15 +2,17 @@
 
 :func:`learn` runs the paper's method on one participant's demonstrations (figure 1):
 
-1. optional jittering augmentation (:func:`bt_learner_ros.preprocessing.jitter`);
+1. optional jittering augmentation (:func:`bt_learner_ros.learning.preprocessing.jitter`);
 2. interpolation of missing values, segmentation by label, per-action uniform scaling
-   (:func:`bt_learner_ros.preprocessing.align_actions`);
-3. optional pre-selection of candidate features, F-hat (:mod:`bt_learner_ros.preselection`): ``dt`` on
+   (:func:`bt_learner_ros.learning.preprocessing.align_actions`);
+3. optional pre-selection of candidate features, F-hat (:mod:`bt_learner_ros.learning.preselection`): ``dt`` on
    all labelled samples, ``corr`` on the demonstrations stretched whole to the longest one;
 4. condition selection with VAD, SSD or VCA, or the baseline's fixed feature list
-   (:mod:`bt_learner_ros.conditions`), and the ranges ``[min, max]`` per selected feature;
-5. the goal: the post-conditions of the last action (they hold at the end of every demonstration);
-6. backchaining (:mod:`bt_learner_ros.backchain`).
+   (:mod:`bt_learner_ros.learning.selection`), and the ranges ``[min, max]`` per selected feature
+   (:mod:`bt_learner_ros.learning.ranges`);
+5. the action models and the goal: the post-conditions of the last action (they hold at the end of
+   every demonstration) (:mod:`bt_learner_ros.learning.action_models`);
+6. backchaining (:mod:`bt_learner_ros.learning.backchain`).
 
 :func:`write_outputs` writes ``tree.xml`` (when built), ``conditions.json`` and ``report.json``.
 """
@@ -27,98 +29,23 @@ from typing import Sequence
 
 import numpy as np
 
-from bt_learner_ros.backchain import ActionModel, BackchainResult, GoalCondition, PreCondition, backchain
-from bt_learner_ros.conditions import (
-    DEFAULT_MARGIN,
-    DEFAULT_N_P,
-    DEFAULT_THRESHOLDS,
-    DEFAULT_WINDOW,
-    MIN_DEMONSTRATIONS,
-    ActionConditions,
-    condition_ranges,
-    make_selector,
-)
-from bt_learner_ros.dataset import Demonstration, atomic_write_text
+from bt_learner_ros.bt.tree import Condition, Node, count_nodes, to_xml
+from bt_learner_ros.data.dataset import Demonstration
+from bt_learner_ros.data.files import atomic_write_text
 from bt_learner_ros.errors import LearningError
-from bt_learner_ros.preprocessing import (
+from bt_learner_ros.learning.action_models import action_models, goal_conditions
+from bt_learner_ros.learning.backchain import BackchainResult, backchain
+from bt_learner_ros.learning.config import MIN_DEMONSTRATIONS, LearnConfig
+from bt_learner_ros.learning.preprocessing import (
     AlignedDemonstrations,
     align_actions,
     jitter,
-    postcondition_phase,
     stretch_to_longest,
     where,
 )
-from bt_learner_ros.preselection import CorrelationPreselector, DecisionTreePreselector
-from bt_learner_ros.tree import Condition, Node, count_nodes, to_xml
-
-__all__ = ["LearnConfig", "ActionConditions", "LearnResult", "learn", "write_outputs", "SELECTORS", "PRESELECTORS"]
-
-SELECTORS = ("vad", "ssd", "vca", "baseline")
-PRESELECTORS = ("none", "dt", "corr")
-DEFAULT_JITTER_SIGMA = 0.005
-"""Jittering noise, metres (standard deviation)."""
-
-
-@dataclass
-class LearnConfig:
-    """How to learn.
-
-    Attributes:
-        selector: ``vad`` | ``ssd`` | ``vca`` | ``baseline``.
-        threshold: the selector's M; ``None`` = its default (VAD 1e-3 m^2, SSD 1e-4 m^2, VCA -1e-3 m^2,
-            see :mod:`bt_learner_ros.conditions`). Ignored by the baseline.
-        preselect: ``none`` | ``dt`` | ``corr``. Ignored by the baseline (its list is fixed).
-        n_p: phase length N_p, stretched samples (default 5).
-        window: VCA rolling window omega, stretched samples (default 10).
-        baseline_features: the baseline's feature list.
-        jitter_copies: jittering augmentation, extra noisy copies per demonstration.
-        jitter_sigma: jittering noise standard deviation, metres (default 0.005).
-        seed: seed of the jittering noise and of the decision tree.
-        margin: metres added on both sides of every learned range (default 0.005).
-        dt_max_depth: depth limit of the decision-tree pre-selection (``None`` = grow until pure).
-        split_transient: check pre-conditions that the action itself invalidates only once before it
-            starts (default); ``False`` re-checks all every tick (naive layout, for comparison).
-        reactive_fallback: expand conditions into ReactiveFallback (achievers halted the moment their
-            condition holds) instead of Fallback (achievers run to completion); see
-            :mod:`bt_learner_ros.backchain`.
-        check_scene_conditions: also check, in the tree, the learned conditions that no action achieves
-            and that hold in the initial state (default: left out and reported, see
-            :mod:`bt_learner_ros.backchain`).
-    """
-
-    selector: str = "vad"
-    threshold: float | None = None
-    preselect: str = "none"
-    n_p: int = DEFAULT_N_P
-    window: int = DEFAULT_WINDOW
-    baseline_features: list[str] | None = None
-    jitter_copies: int = 0
-    jitter_sigma: float = DEFAULT_JITTER_SIGMA
-    seed: int = 0
-    margin: float = DEFAULT_MARGIN
-    dt_max_depth: int | None = None
-    split_transient: bool = True
-    reactive_fallback: bool = False
-    check_scene_conditions: bool = False
-
-    def effective_threshold(self) -> float | None:
-        """The threshold actually used (the default filled in); ``None`` for the baseline."""
-        if self.selector == "baseline":
-            return None
-        return DEFAULT_THRESHOLDS[self.selector] if self.threshold is None else float(self.threshold)
-
-    def validate(self) -> None:
-        """Raise :class:`LearningError` on an unknown selector / pre-selection or a bad number."""
-        if self.selector not in SELECTORS:
-            raise LearningError(f"unknown selector {self.selector!r}; expected one of {', '.join(SELECTORS)}")
-        if self.preselect not in PRESELECTORS:
-            raise LearningError(f"unknown pre-selection {self.preselect!r}; expected one of {', '.join(PRESELECTORS)}")
-        if self.n_p < 1:
-            raise LearningError(f"n_p must be >= 1 sample, got {self.n_p}")
-        if self.window < 1:
-            raise LearningError(f"window must be >= 1 sample, got {self.window}")
-        if self.threshold is not None and not np.isfinite(self.threshold):
-            raise LearningError(f"threshold must be a finite number, got {self.threshold}")
+from bt_learner_ros.learning.preselection import CorrelationPreselector, DecisionTreePreselector
+from bt_learner_ros.learning.ranges import ActionConditions, condition_ranges
+from bt_learner_ros.learning.selection import make_selector
 
 
 @dataclass
@@ -128,7 +55,7 @@ class LearnResult:
     Attributes:
         built: whether backchaining built a tree.
         reason: why not ("" when built).
-        tree: the tree (``bt_learner_ros.tree`` model), ``None`` when not built.
+        tree: the tree (``bt_learner_ros.bt.tree`` model), ``None`` when not built.
         conditions: action -> its learned conditions, in demonstrated order.
         goal: the goal conditions (the last action's post-conditions).
         actions: the actions in demonstrated order.
@@ -142,9 +69,9 @@ class LearnResult:
         participants: the participants of the demonstrations.
         plan: the order the tree runs the actions in, from the initial state, in the learned model.
         transient: action -> its pre-condition features checked once before it starts (see
-            :mod:`bt_learner_ros.backchain`).
+            :mod:`bt_learner_ros.learning.backchain`).
         scene_conditions: (action or "goal", feature) of the learned conditions left out of the tree:
-            no action achieves them and they hold in the initial state (see :mod:`bt_learner_ros.backchain`).
+            no action achieves them and they hold in the initial state (see :mod:`bt_learner_ros.learning.backchain`).
     """
 
     built: bool
@@ -249,72 +176,6 @@ def _preselect(aligned: AlignedDemonstrations, config: LearnConfig) -> list[str]
     return list(selected)
 
 
-def _in_range_since(series: np.ndarray, index: int, low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """Per column, the first sample of the run of in-range samples that ends at ``index`` (inclusive).
-
-    Args:
-        series: shape (T, m); low, high: shape (m,).
-
-    Returns:
-        Shape (m,), sample indices.
-    """
-    head = series[: index + 1]
-    outside = ((head < low) | (head > high))[::-1]  # newest first
-    found = outside.any(axis=0)
-    newest_outside = index - np.argmax(outside, axis=0)
-    return np.where(found, newest_outside + 1, 0)
-
-
-def _action_models(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
-                   n_p: int) -> list[ActionModel]:
-    """Backchaining's view of each action: ordered, stable/transient pre-conditions, effects, starts."""
-    index = {n: i for i, n in enumerate(aligned.feature_names)}
-    used = sorted({f for c in conditions.values() for f in (*c.pre, *c.post)}, key=index.__getitem__)
-    models = []
-    for action in aligned.actions:
-        block = aligned.aligned[action]
-        learned = conditions[action]
-        names = list(learned.pre)
-        pres = []
-        if names:
-            columns = [index[f] for f in names]
-            low = np.array([learned.pre[f][0] for f in names])
-            high = np.array([learned.pre[f][1] for f in names])
-            during = block.values[:, :, columns]
-            stable = np.all((during >= low) & (during <= high), axis=(0, 1))
-            since = np.mean([
-                _in_range_since(aligned.demos[d].values[:, columns], seg.start, low, high)
-                / aligned.demos[d].values.shape[0]
-                for d, seg in block.instances
-            ], axis=0)
-            pres = [PreCondition(Condition(f, float(lo), float(hi)), bool(st), float(o))
-                    for f, lo, hi, st, o in zip(names, low, high, stable, since)]
-        phase = postcondition_phase(block.length, n_p)
-        effects = {f: float(block.values[:, phase, index[f]].mean()) for f in learned.post}
-        start = {f: float(block.values[:, 0, index[f]].mean()) for f in used}
-        end = {f: float(block.values[:, phase, index[f]].mean()) for f in used}
-        models.append(ActionModel(action, pres, dict(learned.post), effects, start, end))
-    return models
-
-
-def _goal(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions]) -> list[GoalCondition]:
-    """The last action's post-conditions, ordered by when they became true for good."""
-    index = {n: i for i, n in enumerate(aligned.feature_names)}
-    last = conditions[aligned.actions[-1]] if aligned.actions else ActionConditions("")
-    goal = []
-    names = list(last.post)
-    if not names:
-        return []
-    columns = [index[f] for f in names]
-    low = np.array([last.post[f][0] for f in names])
-    high = np.array([last.post[f][1] for f in names])
-    since = np.mean([_in_range_since(d.values[:, columns], d.segments[-1].stop - 1, low, high) / d.values.shape[0]
-                     for d in aligned.demos], axis=0)
-    for feature, lo, hi, order in zip(names, low, high, since):
-        goal.append(GoalCondition(Condition(feature, float(lo), float(hi)), float(order)))
-    return goal
-
-
 def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> LearnResult:
     """Learn action conditions and a Behavior Tree from demonstrations (one participant's).
 
@@ -347,8 +208,8 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
     selector = make_selector(config.selector, config.threshold, config.n_p, config.window, config.baseline_features)
     selector.fit(aligned, candidates)
     conditions = condition_ranges(aligned, selector.pre_, selector.post_, config.n_p, config.margin)
-    models = _action_models(aligned, conditions, config.n_p)
-    goal = _goal(aligned, conditions)
+    models = action_models(aligned, conditions, config.n_p)
+    goal = goal_conditions(aligned, conditions)
     initial = dict(zip(aligned.feature_names, aligned.initial_values().tolist()))
     chained: BackchainResult = backchain(goal, models, initial, split_transient=config.split_transient,
                                          reactive_fallback=config.reactive_fallback,

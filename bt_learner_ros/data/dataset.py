@@ -4,7 +4,7 @@ A demonstration set is a folder with one CSV file per demonstration, in sub-fold
 ``DATASET/<participant>/<demo>.csv``. Columns: ``t`` (seconds, strictly increasing), ``action`` (the
 label active at that sample; empty = none), then one column per feature (float; empty or ``nan`` =
 not observed). An optional ``DATASET/task.yaml`` names the goal and the manually defined necessary
-conditions used for the N_cs metric.
+conditions used for the N_cs metric (:mod:`bt_learner_ros.data.task`).
 """
 
 from __future__ import annotations
@@ -12,20 +12,18 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
-import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Literal, Sequence
+from typing import Iterable, Sequence
 
 import numpy as np
-import yaml
 
-from bt_learner_ros.errors import ConfigError, DatasetError
+from bt_learner_ros.data.files import atomic_write_text
+from bt_learner_ros.data.task import TASK_FILE, TaskSpec, read_task
+from bt_learner_ros.errors import DatasetError
 
 TIME_COLUMN = "t"
 ACTION_COLUMN = "action"
-TASK_FILE = "task.yaml"
 
 
 @dataclass
@@ -74,25 +72,6 @@ class Demonstration:
             return self.values[:, self.feature_names.index(name)]
         except ValueError as err:
             raise DatasetError(f"{self.label}: no feature {name!r}") from err
-
-
-@dataclass(frozen=True)
-class NecessaryCondition:
-    """A manually defined condition the task needs: ``feature`` is a ``kind`` condition of ``action``."""
-
-    action: str
-    kind: Literal["pre", "post"]
-    feature: str
-
-
-@dataclass
-class TaskSpec:
-    """What ``task.yaml`` says about a task: its name, goal description, necessary conditions."""
-
-    name: str = ""
-    goal: str = ""
-    necessary_conditions: list[NecessaryCondition] = field(default_factory=list)
-    extra: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -180,7 +159,8 @@ def read_demonstration(path: str | Path, participant: str | None = None) -> Demo
                                path.stem)
 
 
-def _format_value(value: float) -> str:
+def format_value(value: float) -> str:
+    """A feature cell of the contract's CSV: ``repr`` of the float (round-trips exactly), ``""`` for NaN."""
     return "" if math.isnan(value) else repr(float(value))
 
 
@@ -190,33 +170,8 @@ def demonstration_csv(demo: Demonstration) -> str:
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow([TIME_COLUMN, ACTION_COLUMN, *demo.feature_names])
     for t, action, row in zip(demo.t, demo.actions, demo.values):
-        writer.writerow([repr(float(t)), action, *(_format_value(v) for v in row)])
+        writer.writerow([repr(float(t)), action, *(format_value(v) for v in row)])
     return buffer.getvalue()
-
-
-def atomic_write_text(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` so that a crash leaves either the old file or the whole new one.
-
-    The text goes to a temporary file in the same folder, is flushed and fsynced, then renamed over
-    ``path``; the folder is fsynced so the rename itself survives a power cut.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
-    dir_fd = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(dir_fd)
-    finally:
-        os.close(dir_fd)
 
 
 def write_demonstration(demo: Demonstration, path: str | Path) -> Path:
@@ -254,42 +209,6 @@ def read_dataset(root: str | Path) -> DemonstrationSet:
             task = read_task(candidate)
             break
     return DemonstrationSet(root, demos, task)
-
-
-def read_task(path: str | Path) -> TaskSpec:
-    """Read ``task.yaml``; raise :class:`ConfigError` naming the file and the problem."""
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
-    except (OSError, yaml.YAMLError) as err:
-        raise ConfigError(f"{path}: cannot read task file ({err})") from err
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping at top level, got {type(data).__name__}")
-    conditions = []
-    for index, entry in enumerate(data.get("necessary_conditions") or []):
-        if not isinstance(entry, dict) or not {"action", "kind", "feature"} <= set(entry):
-            raise ConfigError(f"{path}: necessary_conditions[{index}] needs action, kind and feature; got {entry!r}")
-        if entry["kind"] not in ("pre", "post"):
-            raise ConfigError(f"{path}: necessary_conditions[{index}].kind must be pre or post, got {entry['kind']!r}")
-        conditions.append(NecessaryCondition(str(entry["action"]), entry["kind"], str(entry["feature"])))
-    extra = {k: v for k, v in data.items() if k not in ("name", "goal", "necessary_conditions")}
-    return TaskSpec(str(data.get("name", "")), str(data.get("goal", "")), conditions, extra)
-
-
-def write_task(task: TaskSpec, path: str | Path) -> Path:
-    """Write ``task.yaml`` atomically."""
-    data: dict = {}
-    if task.name:
-        data["name"] = task.name
-    if task.goal:
-        data["goal"] = task.goal
-    data.update(task.extra)
-    data["necessary_conditions"] = [
-        {"action": c.action, "kind": c.kind, "feature": c.feature} for c in task.necessary_conditions
-    ]
-    path = Path(path)
-    atomic_write_text(path, yaml.safe_dump(data, sort_keys=False))
-    return path
 
 
 def action_sequence(actions: Sequence[str] | np.ndarray) -> list[str]:

@@ -33,7 +33,7 @@ from typing import Sequence
 
 import numpy as np
 
-from bt_learner_ros.dataset import Demonstration
+from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.errors import DatasetError, LearningError
 
 

@@ -10,13 +10,11 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Sequence
 
-from bt_learner_ros.dataset import TASK_FILE, Demonstration, demonstration_files, read_demonstration, read_task
-from bt_learner_ros.errors import BtLearnerError
-from bt_learner_ros.learn import LearnConfig, LearnResult, learn
-
-
-class LearnRequestError(BtLearnerError):
-    """A learn request names no usable demonstrations."""
+from bt_learner_ros.data.dataset import Demonstration, demonstration_files, read_demonstration
+from bt_learner_ros.data.task import TASK_FILE, read_task
+from bt_learner_ros.errors import LearnRequestError
+from bt_learner_ros.learning.config import LearnConfig
+from bt_learner_ros.learning.pipeline import LearnResult, learn
 
 
 def select_demonstrations(root: Path, selection: Sequence[str]) -> list[Demonstration]:

@@ -37,8 +37,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Mapping, Sequence
 
-from bt_learner_ros.dataset import ACTION_COLUMN, TIME_COLUMN, atomic_write_text
-from bt_learner_ros.errors import BtLearnerError
+from bt_learner_ros.data.dataset import ACTION_COLUMN, TIME_COLUMN, format_value
+from bt_learner_ros.data.files import atomic_write_text, fsync_path, fsync_tree
+from bt_learner_ros.errors import RecordingError
 
 RECORDING_DIR = ".recording"
 INTERRUPTED_DIR = "interrupted"
@@ -51,10 +52,6 @@ STATE_RECORDING = "recording"
 STATE_FINALISING = "finalising"
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
 _NUMBERED_RE = re.compile(rf"^{DEMO_PREFIX}(\d+)$")
-
-
-class RecordingError(BtLearnerError):
-    """A recording request cannot be honoured (not recording, name taken, nothing labelled, ...)."""
 
 
 @dataclass(frozen=True)
@@ -160,31 +157,11 @@ def next_demonstration_name(output_dir: str | Path, participant: str) -> str:
     return f"{DEMO_PREFIX}{highest + 1:03d}"
 
 
-def _fsync_path(path: Path) -> None:
-    """fsync a file, or a folder's entries (so renames and new files inside it survive a power cut)."""
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def _fsync_tree(folder: Path) -> None:
-    for entry in folder.iterdir():
-        if entry.is_file():
-            _fsync_path(entry)
-    _fsync_path(folder)
-
-
 def _remove_if_empty(folder: Path) -> None:
     try:
         folder.rmdir()
     except OSError:  # not empty (another demonstration's journal), or gone
         pass
-
-
-def _format_value(value: float) -> str:
-    return "" if math.isnan(value) else repr(value)
 
 
 class _BagStream:
@@ -206,7 +183,7 @@ class _BagStream:
 
     def close(self) -> None:
         self.writer.close()
-        _fsync_tree(self.path)
+        fsync_tree(self.path)
 
 
 def make_typestore(custom_types: Mapping[str, str] | None = None) -> object:
@@ -306,10 +283,10 @@ class DemonstrationRecorder:
         csv_tmp, csv_final = journal / f"{name}{CSV_SUFFIX}{PARTIAL_SUFFIX}", folder / f"{name}{CSV_SUFFIX}"
         if bag_tmp.exists() and not bag_final.exists():
             os.replace(bag_tmp, bag_final)
-            _fsync_path(folder)
+            fsync_path(folder)
         if csv_tmp.exists():
             os.replace(csv_tmp, csv_final)
-            _fsync_path(folder)
+            fsync_path(folder)
         shutil.rmtree(journal, ignore_errors=True)
         _remove_if_empty(journal.parent)
         return csv_final
@@ -385,7 +362,7 @@ class DemonstrationRecorder:
             progress.skipped += 1
             return same
         self._last_t = t
-        self._csv_writer.writerow([repr(t), self.label, *[_format_value(float(v)) for v in values]])
+        self._csv_writer.writerow([repr(t), self.label, *[format_value(float(v)) for v in values]])
         progress.n_samples += 1
         if self.label:
             progress.n_labelled += 1
@@ -421,7 +398,7 @@ class DemonstrationRecorder:
             self._csv.close()
             if self._bag is not None:
                 self._bag.close()
-            _fsync_path(journal)
+            fsync_path(journal)
             state = json.loads((journal / JOURNAL_FILE).read_text(encoding="utf-8"))
             state["state"] = STATE_FINALISING
             atomic_write_text(journal / JOURNAL_FILE, json.dumps(state))

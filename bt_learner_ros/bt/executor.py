@@ -1,6 +1,6 @@
 """Ticking a learned tree reactively against live features: the core of the executor node (no rclpy).
 
-:class:`TreeExecutor` owns the py_trees tree built from the model (:func:`bt_learner_ros.pytrees.build`)
+:class:`TreeExecutor` owns the py_trees tree built from the model (:func:`bt_learner_ros.bt.behaviours.build`)
 and ticks it against a :class:`FeatureCache`. The policies the node relies on live here so that they
 are testable without ROS:
 
@@ -29,9 +29,9 @@ from typing import Callable, Mapping
 
 import py_trees
 
+from bt_learner_ros.bt.behaviours import SkillRunner, SkillState, build, halt
+from bt_learner_ros.bt.tree import ACTION_TAG, CONDITION_TAG, Action, Condition, Node, from_xml, render_ascii
 from bt_learner_ros.errors import InvalidTreeError
-from bt_learner_ros.pytrees import SkillRunner, SkillState, build, halt
-from bt_learner_ros.tree import ACTION_TAG, CONDITION_TAG, Action, Condition, Node, from_xml, render_ascii
 
 # Same values as bt_learner_msgs/NodeStatus STATUS_* and ExecutorStatus STATE_*.
 STATUS_INVALID, STATUS_RUNNING, STATUS_SUCCESS, STATUS_FAILURE = 0, 1, 2, 3

@@ -32,11 +32,11 @@ from std_srvs.srv import Trigger
 
 from bt_learner_msgs.msg import ExecutorStatus, FeatureFrame
 from bt_learner_msgs.srv import Learn, Replay
-from bt_learner_ros.learn import LearnConfig
-from bt_learner_ros.metrics import missing_from, score_from
+from bt_learner_ros.bt.tree import from_xml, render_ascii
+from bt_learner_ros.evaluation.metrics import missing_from, score_from
+from bt_learner_ros.learning.config import LearnConfig
 from bt_learner_ros.nodes.services import call_service
 from bt_learner_ros.simulation.tasks import get_task
-from bt_learner_ros.tree import from_xml, render_ascii
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -120,7 +120,7 @@ def render_picture(xml: str, out: Path) -> str:
     """A PNG of the tree when Graphviz's ``dot`` exists, else the ``.dot`` file; returns the path."""
     import py_trees
 
-    from bt_learner_ros.pytrees import SkillState, build
+    from bt_learner_ros.bt.behaviours import SkillState, build
 
     class NoSkills:
         def start(self, action: str) -> None: ...

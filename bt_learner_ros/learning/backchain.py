@@ -80,8 +80,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
+from bt_learner_ros.bt.tree import Action, Condition, Control, Node
 from bt_learner_ros.errors import TreeBuildError
-from bt_learner_ros.tree import Action, Condition, Control, Node
 
 DEFAULT_MAX_EXPANSIONS = 2000
 DEFAULT_MAX_NODES = 200_000

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Container, Mapping, Sequence
 
-from bt_learner_ros.dataset import TaskSpec
+from bt_learner_ros.data.task import TaskSpec
 from bt_learner_ros.errors import LearningError
 
 if TYPE_CHECKING:  # pragma: no cover
-    from bt_learner_ros.learn import LearnResult
+    from bt_learner_ros.learning.pipeline import LearnResult
 
 
 LearnedConditions = Mapping[str, Mapping[str, Container[str]]]

@@ -1,4 +1,4 @@
-"""Build a tree of the model (:mod:`bt_learner_ros.tree`) as a py_trees tree that can be ticked.
+"""Build a tree of the model (:mod:`bt_learner_ros.bt.tree`) as a py_trees tree that can be ticked.
 
 Control nodes map to py_trees composites: ``ReactiveSequence`` -> ``Sequence(memory=False)``,
 ``ReactiveFallback`` -> ``Selector(memory=False)``, ``Sequence`` -> ``Sequence(memory=True)``,
@@ -20,7 +20,7 @@ from typing import Callable, Iterator, Protocol
 
 import py_trees
 
-from bt_learner_ros.tree import Action, Condition, Control, Node
+from bt_learner_ros.bt.tree import Action, Condition, Control, Node
 
 FeatureSource = Callable[[str], float]
 _SUCCESS, _FAILURE = py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE

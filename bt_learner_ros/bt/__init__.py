@@ -1,0 +1,6 @@
+"""Behavior Trees: the tree model and its BehaviorTree.CPP v4 XML, the py_trees behaviours, the executor.
+
+``tree`` (the model, XML, validation, a text picture), ``behaviours`` (the model as a py_trees tree
+that can be ticked), ``executor`` (ticking it reactively against live features: the executor node's
+core). Depends only on :mod:`bt_learner_ros.errors` (and py_trees).
+"""

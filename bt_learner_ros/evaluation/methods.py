@@ -1,0 +1,68 @@
+"""The methods compared in the paper's tables: a condition selector, its threshold and a pre-selection.
+
+:class:`Method` is one table column; :func:`paper_methods` the six columns of Table 1/2 (or of one
+pre-selection of Tables 3/4), :func:`grid_methods` the whole grid of Tables 1-4 plus the baseline.
+:data:`THRESHOLDS` holds our "restrictive" and "permissive" thresholds (found by
+:func:`~bt_learner_ros.evaluation.runner.threshold_sweep` on the simulated data, see ``docs/results.md``);
+the paper's own values fit its feature scales, not ours (:data:`PAPER_THRESHOLDS`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+SELECTOR_LABELS = {"vad": "VAD", "ssd": "SSD", "vca": "VCA", "baseline": "ILBERT"}
+PRESELECT_LABELS = {"none": "", "dt": "+DT", "corr": "+C"}
+
+# Our thresholds (metres^2: the selectors compare variances of features in metres), chosen from the
+# sweep in docs/results.md: (restrictive, permissive) per selector -- fewer conditions, more conditions.
+THRESHOLDS: dict[str, tuple[float, float]] = {"vad": (1e-4, 1e-3), "ssd": (1e-5, 1e-4), "vca": (-1e-4, -1e-3)}
+# The paper's (Tables 1-4), for its own feature scales.
+PAPER_THRESHOLDS: dict[str, tuple[float, float]] = {"vad": (0.025, 0.2), "ssd": (2.0, 15.0), "vca": (-0.005, -0.075)}
+SWEEP_THRESHOLDS: dict[str, tuple[float, ...]] = {
+    "vad": (3e-6, 1e-5, 2e-5, 5e-5, 1e-4, 3e-4, 1e-3, 3e-3),
+    "ssd": (1e-6, 3e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3),
+    "vca": (-3e-6, -1e-5, -2e-5, -5e-5, -1e-4, -3e-4, -1e-3, -3e-3),
+}
+
+
+@dataclass(frozen=True)
+class Method:
+    """One column of the tables: a condition selector with its threshold and pre-selection.
+
+    Attributes:
+        selector: ``vad``, ``ssd``, ``vca`` or ``baseline`` (ILBERT's pre-defined features).
+        threshold: the selector's M (metres^2), None for the baseline.
+        preselect: ``none``, ``dt`` or ``corr``.
+        role: ``restrictive`` or ``permissive`` (or ``""``) -- which of the paper's two columns it plays.
+    """
+
+    selector: str
+    threshold: float | None = None
+    preselect: str = "none"
+    role: str = ""
+
+    @property
+    def label(self) -> str:
+        """The paper's column name: ``VAD``, ``VAD+DT``, ``SSD+C``, ``ILBERT``."""
+        suffix = "" if self.selector == "baseline" else PRESELECT_LABELS[self.preselect]
+        return SELECTOR_LABELS[self.selector] + suffix
+
+    @property
+    def key(self) -> str:
+        """A unique key, e.g. ``vad+dt@2e-05``."""
+        pre = "" if self.preselect == "none" else f"+{self.preselect}"
+        return f"{self.selector}{pre}" + ("" if self.threshold is None else f"@{self.threshold:g}")
+
+
+def paper_methods(preselect: str = "none", thresholds: dict[str, tuple[float, float]] | None = None) -> list[Method]:
+    """The six columns of Table 1/2 (or of one pre-selection of Tables 3/4): 3 selectors x 2 thresholds."""
+    thresholds = thresholds or THRESHOLDS
+    return [Method(s, thresholds[s][i], preselect, role) for s in ("vad", "ssd", "vca")
+            for i, role in enumerate(("restrictive", "permissive"))]
+
+
+def grid_methods(thresholds: dict[str, tuple[float, float]] | None = None) -> list[Method]:
+    """The whole grid of Tables 1-4: 3 selectors x 2 thresholds x {none, DT, correlation}, and the baseline."""
+    methods = [m for pre in ("none", "dt", "corr") for m in paper_methods(pre, thresholds)]
+    return methods + [Method("baseline")]

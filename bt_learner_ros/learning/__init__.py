@@ -1,0 +1,11 @@
+"""Learning: the paper's method, from aligned demonstrations to a Behavior Tree.
+
+In the order of the method: ``config`` (how to learn: selectors, thresholds, defaults), ``preprocessing``
+(jittering, interpolation, segmentation, per-action scaling), ``preselection`` (F-hat: decision tree or
+correlation clustering), ``criteria`` (eqs. 2-8: VAD, VWD, SSD), ``kmeans`` (1-D K-means for SSD),
+``selection`` (the selectors), ``ranges`` (eq. 1), ``action_models`` (what backchaining knows of each
+action, the goal), ``backchain`` (the tree), ``pipeline`` (:func:`~bt_learner_ros.learning.pipeline.learn`
+and its outputs), ``from_folder`` (learning from a recorder's folder).
+
+Depends on :mod:`bt_learner_ros.data` and the tree model :mod:`bt_learner_ros.bt.tree`.
+"""
