@@ -34,7 +34,7 @@ import numpy as np
 from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.simulation.tasks import TaskDefinition
 from bt_learner_ros.simulation.world import ExecutionResult, World, run_tree
-from bt_learner_ros.tree import ACTION_TAG, CONDITION_TAG, Condition, Node, to_xml
+from bt_learner_ros.bt.tree import ACTION_TAG, CONDITION_TAG, Condition, Node, to_xml
 
 N_SCENES = 10
 """Scenes per participant (each run once undisturbed and once perturbed)."""
@@ -136,7 +136,7 @@ def btcpp_ticker(xml_text: str, world: World) -> tuple[Callable[[], str], Callab
     """
     import behaviortreepy as bt  # only needed to run trees in BehaviorTree.CPP
 
-    from bt_learner_ros.pytrees import SkillState
+    from bt_learner_ros.bt.behaviours import SkillState
 
     root = ET.fromstring(xml_text)
     model = root.find("TreeNodesModel")

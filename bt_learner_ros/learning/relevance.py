@@ -16,9 +16,10 @@ The rule, on the feature names of the perception contract (``d_<a>_<b>``, ``dx_<
 2. it **interacts** when it moves and, during the same action in every demonstration, the distance
    comes within ``contact_radius`` (a hand-sized 10 cm between the markers: the hand at a grasp, an
    object in a container or on another);
-3. the **task objects** are the objects of the interacting pairs, and F-hat is every feature whose
-   objects are all task objects (a feature whose name does not follow the contract is kept: nothing
-   can be said about it).
+3. the **task objects** are the objects of the interacting pairs; an object whose distance to some
+   other object is tracked but that takes part in no interaction is **scenery**, and F-hat is every
+   feature that involves no scenery (a feature whose name does not follow the contract, or whose
+   objects' distances are not tracked, is kept: nothing can be said about it).
 
 When no pair interacts (a task with no contact, or features named otherwise) every feature is kept.
 The distances come from ``d_<a>_<b>``, or from the three components when only those are tracked.
@@ -33,9 +34,7 @@ from typing import Sequence
 import numpy as np
 
 from bt_learner_ros.errors import LearningError
-
-DEFAULT_CONTACT_RADIUS = 0.10
-"""Metres between two markers that count as contact (a hand-sized distance)."""
+from bt_learner_ros.learning.config import DEFAULT_CONTACT_RADIUS
 DEFAULT_MIN_MOTION = 0.05
 """Metres a pair's distance must change within every demonstration for the pair to count as moving."""
 
@@ -68,6 +67,7 @@ class TaskRelevancePreselector:
     Attributes:
         selected_: F-hat, in column order.
         task_objects_: the objects of the interacting pairs, in order of first appearance in the names.
+        scenery_: the objects judged not to take part in the task (tracked, no interaction).
         interactions_: the interacting pairs, with the action and the distance of their contact.
         moving_pairs_: the pairs whose distance changes in every demonstration.
     """
@@ -100,6 +100,7 @@ class TaskRelevancePreselector:
                 pairs.setdefault(objects, []).append(index[name])
         self.interactions_: list[Interaction] = []
         self.moving_pairs_: list[tuple[str, str]] = []
+        judged: set[str] = set()
         for (a, b) in pairs:
             distances = []
             for values, labels in demos:
@@ -110,6 +111,7 @@ class TaskRelevancePreselector:
                 distances.append((self._distance(values, index, a, b), np.asarray(labels, dtype=object)))
             if any(d is None for d, _ in distances):
                 continue
+            judged |= {a, b}
             if not all(self._moves(d) for d, _ in distances):
                 continue
             self.moving_pairs_.append((a, b))
@@ -122,10 +124,9 @@ class TaskRelevancePreselector:
                 order.setdefault(obj, len(order))
         found = {o for i in self.interactions_ for o in (i.a, i.b)}
         self.task_objects_ = sorted(found, key=order.__getitem__)
-        if not found:
-            self.selected_ = names
-            return self
-        self.selected_ = [n for n in names if (feature_objects(n) is None or set(feature_objects(n)) <= found)]
+        scenery = judged - found if found else set()
+        self.scenery_ = sorted(scenery, key=order.__getitem__)
+        self.selected_ = [n for n in names if not set(feature_objects(n) or ()) & scenery]
         return self
 
     @staticmethod
