@@ -38,13 +38,23 @@ def in_range_since(series: np.ndarray, index: int, low: np.ndarray, high: np.nda
 
 
 def action_models(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
-                  n_p: int) -> list[ActionModel]:
+                  n_p: int, invariant_share: float | None = None) -> list[ActionModel]:
     """Backchaining's view of each action: ordered, stable/transient pre-conditions, effects, starts.
+
+    A pre-condition is *stable* (re-checked every tick while the action runs) when its feature stays in
+    the range throughout the action in every demonstration; otherwise it is transient (checked once
+    before the action starts, see :mod:`~bt_learner_ros.learning.backchain`). With ``invariant_share``,
+    stable also requires the feature to stay put during the action: it moves by at most that share of the
+    range's width from its value at the action's start -- an invariant of the action (the carried object
+    stays in the hand), not a feature the person's motion happened to keep in range (the hand's height
+    over the table during a carry, which a robot's higher arc leaves; re-checking it halts the carry
+    half-way, every time). Not in the paper.
 
     Args:
         aligned: the demonstrations on the per-action stretched axis.
         conditions: action -> its learned conditions (:func:`~bt_learner_ros.learning.ranges.condition_ranges`).
         n_p: phase length N_p, stretched samples.
+        invariant_share: see above; None = in range is enough.
 
     Returns:
         One model per action, in demonstrated order.
@@ -63,6 +73,10 @@ def action_models(aligned: AlignedDemonstrations, conditions: dict[str, ActionCo
             high = np.array([learned.pre[f][1] for f in names])
             during = block.values[:, :, columns]
             stable = np.all((during >= low) & (during <= high), axis=(0, 1))
+            if invariant_share is not None:
+                # an invariant of the action, not just a feature its motion happened to keep in range
+                excursion = np.abs(during - during[:, :1]).max(axis=(0, 1))
+                stable &= excursion <= invariant_share * (high - low)
             since = np.mean([
                 in_range_since(aligned.demos[d].values[:, columns], seg.start, low, high)
                 / aligned.demos[d].values.shape[0]

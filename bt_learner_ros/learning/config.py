@@ -40,6 +40,9 @@ DEFAULT_RELATIVE_MARGIN = 0.25
 DEFAULT_ACTOR = "hand"
 """The demonstrator's (and robot's) hand: the goal leaves out its relations (see
 :func:`~.action_models.goal_conditions`)."""
+DEFAULT_INVARIANT_SHARE = 0.25
+"""A pre-condition is re-checked while its action runs only if the feature moves by at most this share of
+the range during the action (see :func:`~.action_models.action_models`)."""
 DEFAULT_CONTACT_RADIUS = 0.10
 """Metres between two markers that count as contact, for the ``task`` pre-selection (:mod:`.relevance`)."""
 
@@ -67,6 +70,9 @@ class LearnConfig:
             paper's ranges, min/max plus ``margin``), see :func:`bt_learner_ros.learning.ranges.condition_ranges`.
         tolerance_interval: widen ranges to the tolerance interval of the demonstrations (default; see
             :func:`bt_learner_ros.learning.ranges.condition_ranges`).
+        invariant_share: re-check a pre-condition while its action runs only when the feature stays put
+            (moves by at most this share of its range; default 0.25; None = the paper's layout: in range
+            is enough), see :func:`bt_learner_ros.learning.action_models.action_models`.
         actor: the object that acts (the hand): the goal leaves out the last action's post-conditions on
             its relations -- where a person's hand retreats to is not part of the task (``""`` keeps them).
         contact_radius: metres of contact for the ``task`` pre-selection.
@@ -93,6 +99,7 @@ class LearnConfig:
     margin: float = DEFAULT_MARGIN
     relative_margin: float = DEFAULT_RELATIVE_MARGIN
     tolerance_interval: bool = True
+    invariant_share: float | None = DEFAULT_INVARIANT_SHARE
     actor: str = DEFAULT_ACTOR
     contact_radius: float = DEFAULT_CONTACT_RADIUS
     dt_max_depth: int | None = None

@@ -227,7 +227,7 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
     conditions = condition_ranges(recorded, selector.pre_, selector.post_, config.n_p, config.margin,
                                   config.relative_margin, config.tolerance_interval)
     aligned = recorded
-    models = action_models(aligned, conditions, config.n_p)
+    models = action_models(aligned, conditions, config.n_p, config.invariant_share)
     goal = goal_conditions(aligned, conditions, config.actor)
     initial = dict(zip(aligned.feature_names, aligned.initial_values().tolist()))
     chained: BackchainResult = backchain(goal, models, initial, split_transient=config.split_transient,
