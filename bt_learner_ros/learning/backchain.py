@@ -394,10 +394,12 @@ def _expand_for_recovery(slots: list[_Slot], actions: Sequence[ActionModel], in_
     achiever, depth first. Conditions of one PPA (or of the goal) with the same achiever share one
     subtree: ``Fallback(Sequence(c1, c2), PPA(a))``, so each achieving action appears once per PPA.
     ``budget[0]`` is the number of nodes it may still add; an expansion that does not fit is skipped."""
-    by_action: dict[str, _Slot] = {}
+    # keyed by (achieving action, stable): a condition checked once (transient) must not share the
+    # check of a condition re-checked every tick, or it would be re-checked too
+    by_action: dict[tuple[str, bool], _Slot] = {}
     for slot in slots:
         if slot.expansion is not None and len(slot.expansion) == 1:
-            by_action.setdefault(slot.expansion[0].model.action, slot)
+            by_action.setdefault((slot.expansion[0].model.action, slot.stable), slot)
     merged: list[_Slot] = []
     for slot in list(slots):
         if slot.expansion is not None:
@@ -407,8 +409,8 @@ def _expand_for_recovery(slots: list[_Slot], actions: Sequence[ActionModel], in_
         if not usable:
             continue
         model = usable[0]
-        if model.action in by_action:
-            by_action[model.action].also.append(slot.condition)
+        if (model.action, slot.stable) in by_action:
+            by_action[(model.action, slot.stable)].also.append(slot.condition)
             budget[0] -= 1
             merged.append(slot)
             continue
@@ -419,7 +421,7 @@ def _expand_for_recovery(slots: list[_Slot], actions: Sequence[ActionModel], in_
         pres = sorted((p for p in model.pre if in_tree(p.condition, model.action)), key=lambda p: p.order)
         path = slot.path + (model.action,)
         slot.expansion = [_PPA(model, [_Slot(p.condition, p.stable, model.action, path) for p in pres])]
-        by_action[model.action] = slot
+        by_action[(model.action, slot.stable)] = slot
     for slot in merged:
         slots.remove(slot)
     for slot in slots:
