@@ -34,9 +34,9 @@ from bt_learner_msgs.msg import ExecutorStatus, FeatureFrame
 from bt_learner_msgs.srv import Learn, Replay
 from bt_learner_ros.bt.tree import from_xml, render_ascii
 from bt_learner_ros.evaluation.metrics import missing_from, score_from
-from bt_learner_ros.learning.config import LearnConfig
+from bt_learner_ros.learning.config import PRESELECTORS, SELECTORS, LearnConfig
 from bt_learner_ros.nodes.services import call_service
-from bt_learner_ros.simulation.tasks import get_task
+from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -144,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
         shutil.rmtree(out)
     demos_dir, learned_dir = out / "demonstrations", out / "learned"
     task = get_task(args.task)
-    config = LearnConfig(selector=args.selector, preselect=args.preselect)
+    config = LearnConfig.from_options(selector=args.selector, preselect=args.preselect)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     processes = Processes(out / "logs")
     rclpy.init()
@@ -247,13 +247,13 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--task", default="trash", choices=["trash", "stacking"])
+    parser.add_argument("--task", default="trash", choices=TASK_NAMES)
     parser.add_argument("--out", default="out/demo", help="folder for demonstrations, tree and logs")
     parser.add_argument("--participant", type=int, default=3, help="simulated participant (0-based) who demonstrates")
     parser.add_argument("--demos", type=int, default=0, help="demonstrations to record (0 = the task's usual)")
-    parser.add_argument("--selector", default="vad", choices=["vad", "ssd", "vca", "baseline"])
+    parser.add_argument("--selector", default="vad", choices=SELECTORS)
     parser.add_argument("--threshold", type=float, default=None)
-    parser.add_argument("--preselect", default="dt", choices=["none", "dt", "corr"])
+    parser.add_argument("--preselect", default="dt", choices=PRESELECTORS)
     parser.add_argument("--jitter-copies", type=int, default=None, help="default: the task's (trash: as the paper)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--replay-speed", type=float, default=4.0)

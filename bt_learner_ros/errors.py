@@ -11,6 +11,7 @@ the CLI can print it as one line (exit status 2) and the nodes can log it and ke
     ├── InvalidTreeError      a tree (XML or model) is not a valid tree of the contract
     ├── LearnRequestError     a learn request names no usable demonstrations
     ├── RecordingError        a recording request cannot be honoured
+    ├── MessageError          a message breaks its interface contract (FeatureFrame names vs values)
     └── PerceptionError       images and videos (bt_learner_ros.perception.errors: ImageError, VideoError)
 """
 
@@ -47,4 +48,8 @@ class LearnRequestError(BtLearnerError):
 
 class RecordingError(BtLearnerError):
     """A recording request cannot be honoured (not recording, name taken, nothing labelled, ...)."""
+
+
+class MessageError(BtLearnerError):
+    """A message does not follow its interface contract (a FeatureFrame with more names than values, ...)."""
 

@@ -21,7 +21,7 @@ from bt_learner_ros.bt.executor import (
     parse_tree,
 )
 from bt_learner_ros.bt.tree import Action, Condition, Control, to_xml
-from bt_learner_ros.errors import InvalidTreeError
+from bt_learner_ros.errors import ConfigError, InvalidTreeError
 
 
 class RecordingSkills:
@@ -152,7 +152,7 @@ def test_feature_cache_staleness() -> None:
     assert cache.fresh_values(0.0) is None and math.isinf(cache.age(0.0))
     cache.update({"a": 1.0}, 10.0)
     assert cache.fresh_values(10.5) == {"a": 1.0} and cache.fresh_values(10.51) is None
-    with pytest.raises(ValueError, match="must be > 0"):
+    with pytest.raises(ConfigError, match="must be > 0"):
         FeatureCache(0.0)
 
 

@@ -21,6 +21,7 @@ from typing import Callable, Iterator, Protocol
 import py_trees
 
 from bt_learner_ros.bt.tree import Action, Condition, Control, Node
+from bt_learner_ros.errors import InvalidTreeError
 
 FeatureSource = Callable[[str], float]
 _SUCCESS, _FAILURE = py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE
@@ -139,7 +140,7 @@ def build(node: Node, features: FeatureSource, skills: SkillRunner) -> py_trees.
         children = [build(child, features, skills) for child in node.children]
         behaviour = composite(name=node.name or node.kind, memory=memory, children=children)
     else:
-        raise TypeError(f"not a tree node: {node!r}")
+        raise InvalidTreeError(f"not a tree node: {node!r}")
     behaviour.model = node  # type: ignore[attr-defined]
     return behaviour
 

@@ -31,7 +31,7 @@ import py_trees
 
 from bt_learner_ros.bt.behaviours import SkillRunner, SkillState, build, halt
 from bt_learner_ros.bt.tree import ACTION_TAG, CONDITION_TAG, Action, Condition, Node, from_xml, render_ascii
-from bt_learner_ros.errors import InvalidTreeError
+from bt_learner_ros.errors import ConfigError, InvalidTreeError
 
 # Same values as bt_learner_msgs/NodeStatus STATUS_* and ExecutorStatus STATE_*.
 STATUS_INVALID, STATUS_RUNNING, STATUS_SUCCESS, STATUS_FAILURE = 0, 1, 2, 3
@@ -92,7 +92,7 @@ class FeatureCache:
 
     def __init__(self, timeout_s: float) -> None:
         if not timeout_s > 0:
-            raise ValueError(f"feature timeout must be > 0 seconds, got {timeout_s}")
+            raise ConfigError(f"feature timeout must be > 0 seconds, got {timeout_s}")
         self.timeout_s = timeout_s
         self._lock = threading.Lock()
         self._values: Mapping[str, float] = {}

@@ -13,7 +13,6 @@ import sys
 from pathlib import Path
 
 from bt_learner_ros.data.dataset import read_dataset
-from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.learning.config import (
     DEFAULT_JITTER_SIGMA,
     DEFAULT_MARGIN,
@@ -22,6 +21,7 @@ from bt_learner_ros.learning.config import (
     PRESELECTORS,
     SELECTORS,
     LearnConfig,
+    thresholds_help,
 )
 from bt_learner_ros.learning.pipeline import learn, write_outputs
 
@@ -34,20 +34,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="folder of demonstration CSVs (one participant's, typically)")
     parser.add_argument("--selector", choices=SELECTORS, default="vad", help="condition selection (default vad)")
     parser.add_argument("--threshold", type=float, default=None,
-                        help="the selector's threshold M, m^2 (default: vad 1e-3, ssd 1e-4, vca -1e-3)")
+                        help=f"the selector's threshold M, m^2 (default: {thresholds_help()})")
     parser.add_argument("--preselect", choices=PRESELECTORS, default="none", help="feature pre-selection")
     parser.add_argument("--out", type=Path, required=True, metavar="OUT_DIR", help="where to write the outputs")
-    parser.add_argument("--n-p", type=int, default=DEFAULT_N_P, help=f"phase length N_p, samples ({DEFAULT_N_P})")
-    parser.add_argument("--window", type=int, default=DEFAULT_WINDOW,
-                        help=f"VCA rolling window, samples ({DEFAULT_WINDOW})")
-    parser.add_argument("--margin", type=float, default=DEFAULT_MARGIN,
+    parser.add_argument("--n-p", type=int, default=None, help=f"phase length N_p, samples ({DEFAULT_N_P})")
+    parser.add_argument("--window", type=int, default=None, help=f"VCA rolling window, samples ({DEFAULT_WINDOW})")
+    parser.add_argument("--margin", type=float, default=None,
                         help=f"margin added to every range, metres ({DEFAULT_MARGIN})")
     parser.add_argument("--baseline-features", default=None, metavar="A,B,C",
                         help="the baseline's feature list (default: baseline_features of task.yaml)")
-    parser.add_argument("--jitter-copies", type=int, default=0, help="jittering: noisy copies per demonstration")
-    parser.add_argument("--jitter-sigma", type=float, default=DEFAULT_JITTER_SIGMA,
+    parser.add_argument("--jitter-copies", type=int, default=None, help="jittering: noisy copies per demonstration")
+    parser.add_argument("--jitter-sigma", type=float, default=None,
                         help=f"jittering noise, metres ({DEFAULT_JITTER_SIGMA})")
-    parser.add_argument("--seed", type=int, default=0, help="seed of jittering and the decision tree")
+    parser.add_argument("--seed", type=int, default=None, help="seed of jittering and the decision tree (0)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -55,15 +54,11 @@ def run(args: argparse.Namespace) -> int:
     baseline = None
     if args.baseline_features:
         baseline = [f.strip() for f in args.baseline_features.split(",") if f.strip()]
-    elif dataset.task is not None and dataset.task.extra.get("baseline_features"):
-        listed = dataset.task.extra["baseline_features"]
-        if not isinstance(listed, list) or not all(isinstance(f, str) for f in listed):
-            raise ConfigError(f"{args.demos_dir}: task.yaml baseline_features must be a list of feature names, "
-                              f"got {listed!r}")
-        baseline = list(listed)
-    config = LearnConfig(selector=args.selector, threshold=args.threshold, preselect=args.preselect, n_p=args.n_p,
-                         window=args.window, baseline_features=baseline, jitter_copies=args.jitter_copies,
-                         jitter_sigma=args.jitter_sigma, seed=args.seed, margin=args.margin)
+    config = LearnConfig.from_options(task=dataset.task, selector=args.selector, threshold=args.threshold,
+                                      preselect=args.preselect, n_p=args.n_p, window=args.window,
+                                      margin=args.margin, baseline_features=baseline,
+                                      jitter_copies=args.jitter_copies, jitter_sigma=args.jitter_sigma,
+                                      seed=args.seed)
     result = learn(dataset.demonstrations, config)
     write_outputs(result, args.out)
     if not result.built:

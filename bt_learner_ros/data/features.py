@@ -19,7 +19,7 @@ from typing import Sequence
 
 import numpy as np
 
-from bt_learner_ros.errors import ConfigError
+from bt_learner_ros.errors import ConfigError, DatasetError
 
 COMPONENTS: tuple[str, ...] = ("d", "dx", "dy", "dz")
 
@@ -85,7 +85,7 @@ class FeatureLayout:
         """
         positions = np.asarray(positions, dtype=float)
         if positions.shape[-2:] != (len(self.objects), 3):
-            raise ValueError(
+            raise DatasetError(
                 f"positions: expected shape (..., {len(self.objects)}, 3), got {positions.shape}"
             )
         # an object with any unknown coordinate is unseen as a whole

@@ -31,12 +31,35 @@ class NecessaryCondition:
 
 @dataclass
 class TaskSpec:
-    """What ``task.yaml`` says about a task: its name, goal description, necessary conditions."""
+    """What ``task.yaml`` says about a task: its name, goal description, necessary conditions.
+
+    Attributes:
+        name: the task's name (``trash``, ``stacking``, ...).
+        goal: a description of the goal.
+        necessary_conditions: the manually defined conditions of the N_cs metric.
+        extra: every other key of the file (``baseline_features``, ``jitter``, ``simulation``, ...).
+        source: the file it was read from ("" when built in memory), for error messages.
+    """
 
     name: str = ""
     goal: str = ""
     necessary_conditions: list[NecessaryCondition] = field(default_factory=list)
     extra: dict = field(default_factory=dict)
+    source: str = field(default="", compare=False)
+
+    def baseline_features(self) -> list[str] | None:
+        """The ``baseline_features`` list of the file (the baseline selector's features), ``None`` when absent.
+
+        Raises:
+            ConfigError: the entry is not a list of feature names.
+        """
+        listed = self.extra.get("baseline_features")
+        if not listed:
+            return None
+        if not isinstance(listed, list) or not all(isinstance(f, str) for f in listed):
+            raise ConfigError(f"{self.source or TASK_FILE}: baseline_features must be a list of feature names, "
+                              f"got {listed!r}")
+        return list(listed)
 
 
 def read_task(path: str | Path) -> TaskSpec:
@@ -56,7 +79,7 @@ def read_task(path: str | Path) -> TaskSpec:
             raise ConfigError(f"{path}: necessary_conditions[{index}].kind must be pre or post, got {entry['kind']!r}")
         conditions.append(NecessaryCondition(str(entry["action"]), entry["kind"], str(entry["feature"])))
     extra = {k: v for k, v in data.items() if k not in ("name", "goal", "necessary_conditions")}
-    return TaskSpec(str(data.get("name", "")), str(data.get("goal", "")), conditions, extra)
+    return TaskSpec(str(data.get("name", "")), str(data.get("goal", "")), conditions, extra, str(path))
 
 
 def write_task(task: TaskSpec, path: str | Path) -> Path:

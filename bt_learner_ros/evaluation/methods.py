@@ -11,8 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-SELECTOR_LABELS = {"vad": "VAD", "ssd": "SSD", "vca": "VCA", "baseline": "ILBERT"}
-PRESELECT_LABELS = {"none": "", "dt": "+DT", "corr": "+C"}
+from bt_learner_ros.learning.config import PRESELECT_LABELS, SELECTOR_REGISTRY
 
 # Our thresholds (metres^2: the selectors compare variances of features in metres), chosen from the
 # sweep in docs/results.md: (restrictive, permissive) per selector -- fewer conditions, more conditions.
@@ -46,7 +45,7 @@ class Method:
     def label(self) -> str:
         """The paper's column name: ``VAD``, ``VAD+DT``, ``SSD+C``, ``ILBERT``."""
         suffix = "" if self.selector == "baseline" else PRESELECT_LABELS[self.preselect]
-        return SELECTOR_LABELS[self.selector] + suffix
+        return SELECTOR_REGISTRY[self.selector].label + suffix
 
     @property
     def key(self) -> str:

@@ -21,7 +21,7 @@ import multiprocessing
 import os
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Iterable, Sequence
 
 import numpy as np
@@ -30,6 +30,7 @@ from bt_learner_ros.data.dataset import DemonstrationSet
 from bt_learner_ros.data.task import TaskSpec
 from bt_learner_ros.errors import ConfigError, DatasetError, LearningError
 from bt_learner_ros.evaluation.methods import SWEEP_THRESHOLDS, Method
+from bt_learner_ros.learning.config import LearnConfig
 
 SCENES = ("demonstrated", "new")
 PERTURB_FRACTION = 0.5  # perturb at this fraction of the undisturbed run's duration
@@ -160,13 +161,10 @@ def _no_nan(record: dict) -> dict:
 _WORKER: dict = {}
 
 
-def _learn_config(method: Method, settings: dict, baseline: list[str] | None):
-    from bt_learner_ros.learning.config import LearnConfig
-
-    return LearnConfig(selector=method.selector, threshold=method.threshold, preselect=method.preselect,
-                       baseline_features=baseline, jitter_copies=settings["jitter_copies"],
-                       jitter_sigma=settings["jitter_sigma"], seed=settings["seed"], n_p=settings["n_p"],
-                       window=settings["window"])
+def _learn_config(method: Method) -> LearnConfig:
+    """The evaluation's common configuration with the method's selector, threshold and pre-selection."""
+    return replace(_WORKER["config"], selector=method.selector, threshold=method.threshold,
+                   preselect=method.preselect)
 
 
 def _participant_seed(seed: int, participant: str) -> int:
@@ -181,7 +179,7 @@ def _run_one(method: Method, participant: str) -> ParticipantResult:
     demos = _WORKER["demos"][participant]
     spec: TaskSpec = _WORKER["task"]
     settings: dict = _WORKER["settings"]
-    config = _learn_config(method, settings, _WORKER["baseline"])
+    config = _learn_config(method)
     try:
         result = learn(demos, config)
     except (LearningError, DatasetError) as err:
@@ -269,8 +267,6 @@ def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: b
             datasets) or ``new`` (a fresh scene from the task's start regions: generalisation).
         progress: a tqdm progress bar on stderr.
     """
-    from bt_learner_ros.learning.config import LearnConfig
-
     if scene not in SCENES:
         raise ConfigError(f"unknown scene {scene!r}; expected one of {', '.join(SCENES)}")
     if dataset.task is None:
@@ -282,25 +278,29 @@ def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: b
     unknown = sorted(set(names) - set(dataset.participants()))
     if unknown:
         raise DatasetError(f"{dataset.root}: no participants {unknown}; have {dataset.participants()}")
-    baseline = spec.extra.get("baseline_features")
-    if any(m.selector == "baseline" for m in methods) and not baseline:
+    if any(m.selector == "baseline" for m in methods) and not spec.baseline_features():
         raise DatasetError(f"{dataset.root}/task.yaml: the baseline needs a baseline_features list")
     hint = spec.extra.get("jitter") or {}
-    defaults = LearnConfig()
+    config = LearnConfig.from_options(
+        task=spec, n_p=n_p, window=window, seed=int(seed),
+        jitter_copies=hint.get("copies") if jitter_copies is None else jitter_copies,
+        jitter_sigma=hint.get("sigma") if jitter_sigma is None else jitter_sigma)
+    config = replace(config, jitter_copies=int(config.jitter_copies), jitter_sigma=float(config.jitter_sigma),
+                     n_p=int(config.n_p), window=int(config.window))
     settings = {
         "execute": bool(execute),
-        "jitter_copies": int(hint.get("copies", 0) if jitter_copies is None else jitter_copies),
-        "jitter_sigma": float(hint.get("sigma", defaults.jitter_sigma) if jitter_sigma is None else jitter_sigma),
-        "n_p": int(defaults.n_p if n_p is None else n_p),
-        "window": int(defaults.window if window is None else window),
-        "seed": int(seed),
+        "jitter_copies": config.jitter_copies,
+        "jitter_sigma": config.jitter_sigma,
+        "n_p": config.n_p,
+        "window": config.window,
+        "seed": config.seed,
         "tick_hz": float(tick_hz),
         "scene": scene,
     }
     definition = _definition_of(spec) if execute else None
     settings["executed_in_world"] = definition is not None
     state = {"demos": {p: dataset.of_participant(p) for p in names}, "task": spec, "settings": settings,
-             "baseline": list(baseline) if baseline else None, "definition": definition, "methods": list(methods)}
+             "config": config, "definition": definition, "methods": list(methods)}
     jobs = [(i, p) for i in range(len(methods)) for p in names]
     workers = min(2, os.cpu_count() or 1) if workers is None else max(1, int(workers))
     started = time.perf_counter()

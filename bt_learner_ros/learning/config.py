@@ -1,25 +1,65 @@
-"""How to learn: :class:`LearnConfig`, the selector and pre-selector registries and their defaults.
+"""How to learn: :class:`LearnConfig`, the one registry of selectors and pre-selectors, and the defaults.
 
-Every front end (the ``bt-learn`` command, the learner node, the evaluation) builds its
-:class:`LearnConfig` here. Default thresholds are for features in metres (distances and coordinate
-differences). The paper's thresholds (VAD 0.025 / 0.2, SSD 2.0 / 15, VCA -0.005 / -0.075) belong to its
-own feature scales. Ours: ``M_VAD = 1e-3 m^2`` (a feature whose spread across demonstrations stays
-below ~3 cm standard deviation in the phase), ``M_SSD = 1e-4 m^2`` (SSD(1) is the variance, but more
-clusters lower it: for a feature spread evenly over its range SSD(2) is an eighth of the variance, so
-1e-4 matches the VAD default at the K_max = 2 of six demonstrations), ``M_VCA = -1e-3 m^2`` (VAD may
-exceed the within-demonstration variance by at most 1e-3).
+Every front end -- the ``bt-learn`` command, the learner node, the evaluation -- builds its
+:class:`LearnConfig` with :meth:`LearnConfig.from_options`, where ``None`` means "not set": the
+default below, or the dataset's ``task.yaml`` for the baseline's feature list.
+
+:data:`SELECTOR_REGISTRY` names each condition selector once: its table label and its default
+threshold. Default thresholds are for features in metres (distances and coordinate differences). The
+paper's thresholds (VAD 0.025 / 0.2, SSD 2.0 / 15, VCA -0.005 / -0.075) belong to its own feature
+scales. Ours: ``M_VAD = 1e-3 m^2`` (a feature whose spread across demonstrations stays below ~3 cm
+standard deviation in the phase), ``M_SSD = 1e-4 m^2`` (SSD(1) is the variance, but more clusters
+lower it: for a feature spread evenly over its range SSD(2) is an eighth of the variance, so 1e-4
+matches the VAD default at the K_max = 2 of six demonstrations), ``M_VCA = -1e-3 m^2`` (VAD may exceed
+the within-demonstration variance by at most 1e-3).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bt_learner_ros.errors import LearningError
 
-SELECTORS = ("vad", "ssd", "vca", "baseline")
-PRESELECTORS = ("none", "dt", "corr")
+if TYPE_CHECKING:  # pragma: no cover
+    from bt_learner_ros.data.task import TaskSpec
+
+
+@dataclass(frozen=True)
+class SelectorInfo:
+    """One condition selector of the registry.
+
+    Attributes:
+        name: the name used on the command line, in parameters and in ``report.json`` (``vad``).
+        label: the column name of the paper's tables (``VAD``; the baseline is ``ILBERT``).
+        default_threshold: M when none is given, m^2; ``None`` for the baseline (it has no threshold).
+        description: one line for help texts.
+    """
+
+    name: str
+    label: str
+    default_threshold: float | None
+    description: str
+
+
+SELECTOR_REGISTRY: dict[str, SelectorInfo] = {info.name: info for info in (
+    SelectorInfo("vad", "VAD", 1e-3, "variance across demonstrations, eqs. 2-4"),
+    SelectorInfo("ssd", "SSD", 1e-4, "average squared intra-cluster distance after 1-D K-means, eq. 5"),
+    SelectorInfo("vca", "VCA", -1e-3, "variance component analysis, eqs. 6-8"),
+    SelectorInfo("baseline", "ILBERT", None, "a pre-defined feature list (task.yaml's baseline_features)"),
+)}
+"""The condition selectors, in the order of the paper's tables."""
+SELECTORS: tuple[str, ...] = tuple(SELECTOR_REGISTRY)
+DEFAULT_THRESHOLDS: dict[str, float] = {
+    name: info.default_threshold for name, info in SELECTOR_REGISTRY.items() if info.default_threshold is not None
+}
+"""The selectors' default thresholds M (m^2), see the module doc."""
+
+PRESELECT_LABELS: dict[str, str] = {"none": "", "dt": "+DT", "corr": "+C"}
+"""The feature pre-selections and their suffix in the paper's table columns (``VAD+DT``)."""
+PRESELECTORS: tuple[str, ...] = tuple(PRESELECT_LABELS)
 
 DEFAULT_N_P = 5
 """Phase length N_p, stretched samples (at 30 Hz about 0.17 s at each end of an action)."""
@@ -27,14 +67,15 @@ DEFAULT_WINDOW = 10
 """VCA rolling window omega, stretched samples: VWD(t) uses samples t-5 .. t+5."""
 DEFAULT_MARGIN = 0.005
 """Margin added on both sides of every learned range, metres (tolerates sensor noise at run time)."""
-
-DEFAULT_THRESHOLDS: dict[str, float] = {"vad": 1e-3, "ssd": 1e-4, "vca": -1e-3}
-"""The selectors' default thresholds M (m^2), see the module doc."""
-
-MIN_DEMONSTRATIONS = 2
-"""VAD, SSD and VCA compare demonstrations: each action needs at least this many instances."""
 DEFAULT_JITTER_SIGMA = 0.005
 """Jittering noise, metres (standard deviation)."""
+MIN_DEMONSTRATIONS = 2
+"""VAD, SSD and VCA compare demonstrations: each action needs at least this many instances."""
+
+
+def thresholds_help() -> str:
+    """``vad 0.001, ssd 0.0001, vca -0.001``: the default thresholds, for help texts."""
+    return ", ".join(f"{name} {value:g}" for name, value in DEFAULT_THRESHOLDS.items())
 
 
 @dataclass
@@ -43,8 +84,8 @@ class LearnConfig:
 
     Attributes:
         selector: ``vad`` | ``ssd`` | ``vca`` | ``baseline``.
-        threshold: the selector's M; ``None`` = its default (VAD 1e-3 m^2, SSD 1e-4 m^2, VCA -1e-3 m^2,
-            see :mod:`bt_learner_ros.learning.config`). Ignored by the baseline.
+        threshold: the selector's M, m^2; ``None`` = its default (:data:`DEFAULT_THRESHOLDS`: VAD 1e-3,
+            SSD 1e-4, VCA -1e-3). Ignored by the baseline.
         preselect: ``none`` | ``dt`` | ``corr``. Ignored by the baseline (its list is fixed).
         n_p: phase length N_p, stretched samples (default 5).
         window: VCA rolling window omega, stretched samples (default 10).
@@ -79,11 +120,37 @@ class LearnConfig:
     reactive_fallback: bool = False
     check_scene_conditions: bool = False
 
+    @classmethod
+    def from_options(cls, *, task: TaskSpec | None = None, **options: object) -> LearnConfig:
+        """The configuration of a front end: each option that is ``None`` (not set) keeps its default.
+
+        Args:
+            task: the dataset's ``task.yaml``; when ``baseline_features`` is not set, its
+                ``baseline_features`` list is used (validated: a list of feature names).
+            options: any :class:`LearnConfig` field by name; ``None`` = not set. An empty
+                ``baseline_features`` list is not set too.
+
+        Raises:
+            LearningError: an option that is not a field of :class:`LearnConfig`.
+            ConfigError: ``task.yaml``'s ``baseline_features`` is not a list of feature names.
+        """
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(options) - names)
+        if unknown:
+            raise LearningError(f"unknown learning option(s) {', '.join(unknown)}; expected {', '.join(sorted(names))}")
+        given = {k: v for k, v in options.items() if v is not None}
+        if "baseline_features" in given:
+            given["baseline_features"] = [str(f) for f in given["baseline_features"]] or None  # type: ignore[union-attr]
+        if given.get("baseline_features") is None and task is not None:
+            given["baseline_features"] = task.baseline_features()
+        return cls(**given)  # type: ignore[arg-type]
+
     def effective_threshold(self) -> float | None:
         """The threshold actually used (the default filled in); ``None`` for the baseline."""
-        if self.selector == "baseline":
+        default = SELECTOR_REGISTRY[self.selector].default_threshold
+        if default is None:
             return None
-        return DEFAULT_THRESHOLDS[self.selector] if self.threshold is None else float(self.threshold)
+        return default if self.threshold is None else float(self.threshold)
 
     def validate(self) -> None:
         """Raise :class:`LearningError` on an unknown selector / pre-selection or a bad number."""

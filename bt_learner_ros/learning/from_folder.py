@@ -6,7 +6,7 @@ The recorder writes ``<folder>/<participant>/<demo>.csv``; a learn request names
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import asdict
 from pathlib import Path
 from typing import Sequence
 
@@ -44,10 +44,14 @@ def select_demonstrations(root: Path, selection: Sequence[str]) -> list[Demonstr
 def learn_from_folder(root: Path, selection: Sequence[str], config: LearnConfig) -> tuple[LearnResult, list[str]]:
     """Learn from the selected demonstrations; returns the result and the ``participant/demo`` labels used.
 
-    The baseline selector takes its feature list from ``config`` or else from ``root/task.yaml``.
+    The baseline's feature list comes from ``config`` or else from ``root/task.yaml``
+    (:meth:`~bt_learner_ros.learning.config.LearnConfig.from_options`, as for ``bt-learn learn``).
+
+    Raises:
+        LearnRequestError: the selection names no demonstrations of ``root``.
+        DatasetError, ConfigError, LearningError: bad demonstrations, task file or configuration.
     """
     demos = select_demonstrations(root, selection)
-    if config.selector == "baseline" and not config.baseline_features and (root / TASK_FILE).is_file():
-        features = read_task(root / TASK_FILE).extra.get("baseline_features") or None
-        config = replace(config, baseline_features=list(features) if features else None)
+    if not config.baseline_features and (root / TASK_FILE).is_file():
+        config = LearnConfig.from_options(task=read_task(root / TASK_FILE), **asdict(config))
     return learn(demos, config), [d.label for d in demos]

@@ -25,7 +25,13 @@ from typing import Iterator, Sequence
 import numpy as np
 
 from bt_learner_ros.errors import LearningError
-from bt_learner_ros.learning.config import DEFAULT_N_P, DEFAULT_THRESHOLDS, DEFAULT_WINDOW, MIN_DEMONSTRATIONS
+from bt_learner_ros.learning.config import (
+    DEFAULT_N_P,
+    DEFAULT_THRESHOLDS,
+    DEFAULT_WINDOW,
+    MIN_DEMONSTRATIONS,
+    SELECTORS,
+)
 from bt_learner_ros.learning.criteria import max_clusters, ssd, vad, vwd
 from bt_learner_ros.learning.kmeans import kmeans_1d_wcss
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, precondition_phase
@@ -40,8 +46,8 @@ class _PhaseSelector:
         self.threshold = threshold
         self.n_p = n_p
 
-    @property
-    def threshold_(self) -> float:
+    def _threshold(self) -> float:
+        """M: the configured threshold, or the registry's default for this selector (m^2)."""
         return DEFAULT_THRESHOLDS[self.name] if self.threshold is None else float(self.threshold)
 
     def _select(self, values: np.ndarray, phase: slice, threshold: float) -> np.ndarray:
@@ -62,7 +68,7 @@ class _PhaseSelector:
             LearningError: an action has fewer than 2 instances, or a bad parameter.
         """
         names, phases = self._phases(aligned, features)
-        threshold = self.threshold_
+        threshold = self._threshold()
         for action, target, values, phase in phases:
             mask = self._select(values, phase, threshold)
             target[action] = [n for n, keep in zip(names, mask) if keep]
@@ -133,7 +139,7 @@ class SSDSelector(_PhaseSelector):
     def fit(self, aligned: AlignedDemonstrations, features: Sequence[str] | None = None) -> "SSDSelector":
         """As :meth:`_PhaseSelector.fit`; the K-means of all phases with the same N run as one batch."""
         names, phases = self._phases(aligned, features)
-        threshold = self.threshold_
+        threshold = self._threshold()
         batches: dict[int, list[tuple[str, dict[str, list[str]], np.ndarray]]] = {}
         for action, target, values, phase in phases:
             points = values[:, phase].reshape(-1, len(names))
@@ -216,7 +222,11 @@ class BaselineSelector:
 
 def make_selector(name: str, threshold: float | None = None, n_p: int = DEFAULT_N_P, window: int = DEFAULT_WINDOW,
                   baseline_features: Sequence[str] | None = None) -> _PhaseSelector | BaselineSelector:
-    """The selector called ``name`` (``vad``, ``ssd``, ``vca`` or ``baseline``)."""
+    """The selector called ``name``, one of :data:`~bt_learner_ros.learning.config.SELECTORS`.
+
+    Raises:
+        LearningError: ``name`` is not a selector of the registry.
+    """
     if name == "vad":
         return VADSelector(threshold, n_p)
     if name == "ssd":
@@ -225,4 +235,4 @@ def make_selector(name: str, threshold: float | None = None, n_p: int = DEFAULT_
         return VCASelector(threshold, n_p, window)
     if name == "baseline":
         return BaselineSelector(baseline_features)
-    raise LearningError(f"unknown selector {name!r}; expected vad, ssd, vca or baseline")
+    raise LearningError(f"unknown selector {name!r}; expected one of {', '.join(SELECTORS)}")

@@ -14,7 +14,9 @@ from bt_learner_msgs.msg import ActionConditions as ActionConditionsMsg
 from bt_learner_msgs.msg import Condition as ConditionMsg
 from bt_learner_msgs.msg import ConditionSet, FeatureFrame, LearnedTree, NodeStatus, RecorderStatus
 from bt_learner_ros.bt.tree import to_xml
+from bt_learner_ros.errors import MessageError
 from bt_learner_ros.perception.config import CameraModel, make_camera
+from bt_learner_ros.perception.errors import ImageError
 
 if TYPE_CHECKING:
     from bt_learner_ros.bt.executor import TreeNodeInfo
@@ -44,9 +46,9 @@ def feature_frame(names: Sequence[str], values: np.ndarray, stamp: Time, frame_i
 
 
 def frame_values(msg: FeatureFrame) -> dict[str, float]:
-    """The frame as ``{name: value}``; raises ValueError when names and values differ in length."""
+    """The frame as ``{name: value}``; raises MessageError when names and values differ in length."""
     if len(msg.names) != len(msg.values):
-        raise ValueError(f"FeatureFrame has {len(msg.names)} names but {len(msg.values)} values")
+        raise MessageError(f"FeatureFrame has {len(msg.names)} names but {len(msg.values)} values")
     return dict(zip(msg.names, (float(v) for v in msg.values)))
 
 
@@ -139,22 +141,22 @@ def image_to_array(msg: Image) -> np.ndarray:
     """The pixels of a ``sensor_msgs/Image`` as an array of shape (height, width) or (height, width, channels).
 
     Row padding (``step`` larger than a row) is dropped and multi-byte pixels are read in the message's
-    byte order (``is_bigendian``). Raises ValueError for an encoding not in :data:`IMAGE_LAYOUTS` or a
+    byte order (``is_bigendian``). Raises ImageError for an encoding not in :data:`IMAGE_LAYOUTS` or a
     buffer too small for ``height`` x ``step``.
     """
     if msg.encoding not in IMAGE_LAYOUTS:
-        raise ValueError(f"unsupported image encoding {msg.encoding!r} (expected one of {', '.join(IMAGE_LAYOUTS)})")
+        raise ImageError(f"unsupported image encoding {msg.encoding!r} (expected one of {', '.join(IMAGE_LAYOUTS)})")
     kind, channels = IMAGE_LAYOUTS[msg.encoding]
     dtype = np.dtype(kind).newbyteorder(">" if msg.is_bigendian else "<")
     height, width, step = int(msg.height), int(msg.width), int(msg.step)
     row_bytes = width * channels * dtype.itemsize
     if height == 0 or width == 0:
-        raise ValueError(f"empty image ({width}x{height})")
+        raise ImageError(f"empty image ({width}x{height})")
     if step < row_bytes:
-        raise ValueError(f"{msg.encoding} image: step {step} is less than a row of {width} pixels ({row_bytes} bytes)")
+        raise ImageError(f"{msg.encoding} image: step {step} is less than a row of {width} pixels ({row_bytes} bytes)")
     buffer = np.frombuffer(msg.data, dtype=np.uint8)
     if buffer.size < height * step:
-        raise ValueError(f"{msg.encoding} image: {buffer.size} bytes of data for {height} rows of {step} bytes")
+        raise ImageError(f"{msg.encoding} image: {buffer.size} bytes of data for {height} rows of {step} bytes")
     rows = buffer[: height * step].reshape(height, step)[:, :row_bytes]
     pixels = np.ascontiguousarray(rows).view(dtype).reshape(height, width, channels)
     pixels = pixels.astype(dtype.newbyteorder("="), copy=False)
@@ -164,13 +166,13 @@ def image_to_array(msg: Image) -> np.ndarray:
 def array_to_image(pixels: np.ndarray, encoding: str, stamp: Time | None = None, frame_id: str = "") -> Image:
     """A ``sensor_msgs/Image`` of ``pixels`` (shape (H, W) or (H, W, C), matching ``encoding``), rows unpadded."""
     if encoding not in IMAGE_LAYOUTS:
-        raise ValueError(f"unsupported image encoding {encoding!r}")
+        raise ImageError(f"unsupported image encoding {encoding!r}")
     kind, channels = IMAGE_LAYOUTS[encoding]
     pixels = np.ascontiguousarray(pixels, dtype=np.dtype(kind))
     if pixels.ndim == 2:
         pixels = pixels[:, :, None]
     if pixels.ndim != 3 or pixels.shape[2] != channels:
-        raise ValueError(f"{encoding}: expected {channels} channel(s), got an array of shape {pixels.shape}")
+        raise ImageError(f"{encoding}: expected {channels} channel(s), got an array of shape {pixels.shape}")
     msg = Image()
     if stamp is not None:
         msg.header.stamp = stamp
