@@ -9,7 +9,6 @@ from typing import Callable
 
 import rclpy
 from action_msgs.msg import GoalStatus
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.action import ActionClient
 from rclpy.action.client import ClientGoalHandle
 from rclpy.node import Node
@@ -20,13 +19,14 @@ from bt_learner_msgs.action import ExecuteSkill
 from bt_learner_msgs.msg import ConditionSet, ExecutorStatus, FeatureFrame, LearnedTree
 from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.bt.executor import TreeExecutor, parse_tree
-from bt_learner_ros.errors import InvalidTreeError
+from bt_learner_ros.errors import InvalidTreeError, MessageError
 from bt_learner_ros.nodes.conversions import (
     frame_values,
     node_status_msgs,
     post_conditions_by_action,
     update_node_status_msgs,
 )
+from bt_learner_ros.nodes.params import declare, parameter
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
 
 
@@ -37,11 +37,12 @@ _FINAL = (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_CANCELED, GoalStatus.ST
 class ExecutorConfig:
     """The executor's parameters (see :class:`ExecutorNode`)."""
 
-    tick_rate_hz: float
-    feature_timeout_s: float
-    stop_on_success: bool
-    tick_on_events: bool
-    snapshot_period_s: float
+    tick_rate_hz: float = parameter(20.0, "Timer tick rate, Hz", low=0.1, high=10000.0)
+    feature_timeout_s: float = parameter(0.5, "Features older than this are unknown, s", low=0.001, high=3600.0)
+    stop_on_success: bool = parameter(False, "Stop ticking at the first root SUCCESS")
+    tick_on_events: bool = parameter(True, "Also tick on a new feature frame, tree or skill result")
+    snapshot_period_s: float = parameter(1.0, "Per-node snapshot at least this often, s; 0 = every tick", low=0.0,
+                                         high=3600.0)
 
 
 @dataclass
@@ -168,7 +169,7 @@ class ExecutorNode(Node):
 
     def __init__(self) -> None:
         super().__init__("executor")
-        self.config = self._declare_parameters()
+        self.config = declare(self, ExecutorConfig)
         self._lock = threading.Lock()
         self._pending_tree: LearnedTree | None = None
         self._post_conditions: dict[str, list] = {}
@@ -196,29 +197,11 @@ class ExecutorNode(Node):
                                f"{self.config.feature_timeout_s:g} s); waiting for a tree on "
                                f"{self.resolve_topic_name('tree')}")
 
-    def _declare_parameters(self) -> ExecutorConfig:
-        def declare(name: str, default: object, description: str, low: float | None = None,
-                    high: float | None = None) -> object:
-            ranges = [FloatingPointRange(from_value=low, to_value=high)] if low is not None else []
-            descriptor = ParameterDescriptor(description=description, floating_point_range=ranges)
-            return self.declare_parameter(name, default, descriptor).value
-
-        return ExecutorConfig(
-            tick_rate_hz=float(declare("tick_rate_hz", 20.0, "Timer tick rate, Hz", 0.1, 10000.0)),
-            feature_timeout_s=float(declare("feature_timeout_s", 0.5, "Features older than this are unknown, s",
-                                            0.001, 3600.0)),
-            stop_on_success=bool(declare("stop_on_success", False, "Stop ticking at the first root SUCCESS")),
-            tick_on_events=bool(declare("tick_on_events", True, "Also tick on a new feature frame, tree or skill "
-                                        "result")),
-            snapshot_period_s=float(declare("snapshot_period_s", 1.0, "Per-node snapshot at least this often, s; "
-                                            "0 = every tick", 0.0, 3600.0)),
-        )
-
     # -- callbacks: cache only ----------------------------------------------------------------------------
     def _on_features(self, msg: FeatureFrame) -> None:
         try:
             values = frame_values(msg)
-        except ValueError as err:
+        except MessageError as err:
             self.get_logger().warning(f"feature frame ignored: {err}", throttle_duration_sec=5.0)
             return
         self.tree_executor.features.update(values, time.monotonic())
@@ -252,7 +235,7 @@ class ExecutorNode(Node):
         try:
             tree = parse_tree(msg.xml, msg.built, msg.reason)
             self.tree_executor.set_tree(tree)  # halts the old tree (cancels its skill), then swaps
-        except (InvalidTreeError, TypeError, ValueError) as err:
+        except InvalidTreeError as err:
             self._rejected = str(err)
             keep = "the previous tree keeps running" if self.tree_executor.tree is not None else "no tree to run"
             self.get_logger().error(f"tree rejected: {err}; {keep}")

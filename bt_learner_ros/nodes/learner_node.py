@@ -2,44 +2,54 @@
 
 from __future__ import annotations
 
-import math
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from bt_learner_msgs.msg import ConditionSet, LearnedTree, RecorderStatus
 from bt_learner_msgs.srv import Learn
-from bt_learner_ros.errors import BtLearnerError, LearnRequestError
-from bt_learner_ros.learning.config import LearnConfig
+from bt_learner_ros.errors import BtLearnerError
+from bt_learner_ros.learning.config import (
+    DEFAULT_N_P,
+    DEFAULT_WINDOW,
+    PRESELECTORS,
+    SELECTORS,
+    LearnConfig,
+    thresholds_help,
+)
 from bt_learner_ros.learning.from_folder import learn_from_folder
 from bt_learner_ros.learning.pipeline import LearnResult, write_outputs
 from bt_learner_ros.nodes.conversions import condition_set_msg, learned_tree_msg
+from bt_learner_ros.nodes.params import declare, parameter
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-@dataclass
+@dataclass(frozen=True)
 class LearnerParameters:
-    """The node's parameters, read once at start-up."""
+    """The node's parameters, read once at start-up (see :class:`LearnerNode`)."""
 
-    demonstrations_dir: str = "demonstrations"
-    output_dir: str = "learned"
-    selector: str = "vad"
-    threshold: float = math.nan
-    preselect: str = "none"
-    n_p: int = 0
-    window: int = 0
-    baseline_features: list[str] = field(default_factory=list)
-    jitter_copies: int = 0
-    learn_on_new_demonstration: bool = False
-    min_demonstrations: int = 2
+    demonstrations_dir: str = parameter("demonstrations", "folder of recorded demonstrations "
+                                        "(<participant>/<demo>.csv)")
+    output_dir: str = parameter("learned", "folder for tree.xml, conditions.json and report.json")
+    selector: str = parameter("vad", f"condition selection: {', '.join(SELECTORS)}")
+    threshold: float | None = parameter(None, f"selector threshold M, m^2; not set = the selector's default "
+                                        f"({thresholds_help()})", ros_type=float)
+    preselect: str = parameter("none", f"feature pre-selection: {', '.join(PRESELECTORS)}")
+    n_p: int = parameter(DEFAULT_N_P, "pre/post-condition phase length N_p, samples", low=1, high=10000)
+    window: int = parameter(DEFAULT_WINDOW, "VCA rolling window, samples", low=1, high=10000)
+    baseline_features: list[str] = parameter([], "pre-defined features of the baseline selector "
+                                             "(not set = task.yaml's baseline_features)", ros_type=list)
+    jitter_copies: int = parameter(0, "jittering augmentation: extra noisy copies per demonstration", low=0,
+                                   high=1000)
+    learn_on_new_demonstration: bool = parameter(False, "learn again after every new demonstration")
+    min_demonstrations: int = parameter(2, "fewest demonstrations to learn from automatically", low=1, high=100000)
 
 
 class LearnerNode(Node):
@@ -49,10 +59,11 @@ class LearnerNode(Node):
         demonstrations_dir (string): the recorder's output folder (``<participant>/<demo>.csv``).
         output_dir (string): where ``tree.xml``, ``conditions.json`` and ``report.json`` are written.
         selector (string): condition selection, ``vad``, ``ssd``, ``vca`` or ``baseline``.
-        threshold (double): the selector's threshold; NaN = the selector's default.
+        threshold (double): the selector's threshold, m^2; not set = the selector's default.
         preselect (string): feature pre-selection, ``none``, ``dt`` or ``corr``.
-        n_p (int): phase length in samples; 0 = default. window (int): VCA window; 0 = default.
-        baseline_features (string[]): the pre-defined feature list of the ``baseline`` selector.
+        n_p (int): phase length N_p in samples (5). window (int): VCA window in samples (10).
+        baseline_features (string[]): the pre-defined feature list of the ``baseline`` selector (not set =
+            ``task.yaml``'s ``baseline_features``).
         jitter_copies (int): jittering augmentation, extra noisy copies of each demonstration (0 = none).
         learn_on_new_demonstration (bool): learn again whenever the recorder reports a new demonstration.
         min_demonstrations (int): do not learn automatically from fewer demonstrations than this.
@@ -72,7 +83,7 @@ class LearnerNode(Node):
 
     def __init__(self) -> None:
         super().__init__("learner")
-        self.params = self._declare_parameters()
+        self.params = declare(self, LearnerParameters)
         self._lock = threading.Lock()
         self._known_demonstrations: set[str] | None = None
         self.tree_pub = self.create_publisher(LearnedTree, "~/tree", LATCHED)
@@ -86,44 +97,12 @@ class LearnerNode(Node):
             f"preselect={self.params.preselect}; results in {self.params.output_dir}"
         )
 
-    def _declare_parameters(self) -> LearnerParameters:
-        defaults = LearnerParameters()
-        descriptions = {
-            "demonstrations_dir": "folder of recorded demonstrations (<participant>/<demo>.csv)",
-            "output_dir": "folder for tree.xml, conditions.json and report.json",
-            "selector": "condition selection: vad, ssd, vca or baseline",
-            "threshold": "selector threshold; NaN = the selector's default",
-            "preselect": "feature pre-selection: none, dt or corr",
-            "n_p": "pre/post-condition phase length in samples; 0 = default",
-            "window": "VCA rolling window in samples; 0 = default",
-            "baseline_features": "pre-defined features of the baseline selector",
-            "jitter_copies": "jittering augmentation: extra noisy copies per demonstration",
-            "learn_on_new_demonstration": "learn again after every new demonstration",
-            "min_demonstrations": "fewest demonstrations to learn from automatically",
-        }
-        values = {}
-        for name, description in descriptions.items():
-            default = getattr(defaults, name)
-            if name == "baseline_features":
-                descriptor = ParameterDescriptor(description=description, type=ParameterType.PARAMETER_STRING_ARRAY)
-                values[name] = list(self.declare_parameter(name, [""], descriptor).value or [])
-                values[name] = [v for v in values[name] if v]
-            else:
-                values[name] = self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
-        return LearnerParameters(**values)
-
     def config(self) -> LearnConfig:
-        """The LearnConfig for the current parameters (0/NaN = the core's defaults)."""
-        config = LearnConfig(selector=self.params.selector, preselect=self.params.preselect,
-                             baseline_features=self.params.baseline_features or None,
-                             jitter_copies=self.params.jitter_copies)
-        if not math.isnan(self.params.threshold):
-            config.threshold = self.params.threshold
-        if self.params.n_p > 0:
-            config.n_p = self.params.n_p
-        if self.params.window > 0:
-            config.window = self.params.window
-        return config
+        """The LearnConfig for the current parameters (not set = the core's defaults)."""
+        p = self.params
+        return LearnConfig.from_options(selector=p.selector, threshold=p.threshold, preselect=p.preselect, n_p=p.n_p,
+                                        window=p.window, baseline_features=p.baseline_features,
+                                        jitter_copies=p.jitter_copies)
 
     def learn(self, selection: list[str]) -> tuple[LearnedTree, str]:
         """Learn from the selected demonstrations, publish, and write the outputs; returns (msg, error)."""
@@ -132,7 +111,7 @@ class LearnerNode(Node):
             started = time.perf_counter()
             try:
                 result, labels = learn_from_folder(Path(self.params.demonstrations_dir), selection, self.config())
-            except (BtLearnerError, LearnRequestError) as err:
+            except BtLearnerError as err:
                 msg = LearnedTree(built=False, reason=str(err), selector=self.params.selector,
                                   preselect=self.params.preselect, learning_seconds=time.perf_counter() - started)
                 msg.header.stamp = stamp

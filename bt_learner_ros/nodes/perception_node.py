@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from builtin_interfaces.msg import Time
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
@@ -29,6 +28,7 @@ from bt_learner_ros.nodes.conversions import (
     image_to_array,
     stamp_to_seconds,
 )
+from bt_learner_ros.nodes.params import declare, parameter
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
 from bt_learner_ros.perception.config import load_camera, load_markers
 from bt_learner_ros.perception.pipeline import FeatureFrameResult, PerceptionPipeline
@@ -50,14 +50,17 @@ def _default_markers_file() -> str:
 
 @dataclass(frozen=True)
 class PerceptionNodeConfig:
-    """The node's parameters (see :class:`PerceptionNode`)."""
+    """The node's parameters (see :class:`PerceptionNode`); all read-only."""
 
-    markers_file: str
-    camera_file: str
-    video: str
-    video_rate: float
-    video_loop: bool
-    publish_debug_image: bool
+    markers_file: str = parameter(None, "markers YAML: dictionary, marker_length, markers (id: object), reference, ...",
+                                  read_only=True, default_factory=_default_markers_file)
+    camera_file: str = parameter("", "camera_info YAML; empty = intrinsics from the camera_info topic", read_only=True)
+    video: str = parameter("", "video file to read instead of subscribing to image", read_only=True)
+    video_rate: float = parameter(0.0, "video playback rate, frames per second (0 = the file's)", low=0.0,
+                                  high=1000.0, read_only=True)
+    video_loop: bool = parameter(False, "restart the video at its end instead of exiting", read_only=True)
+    publish_debug_image: bool = parameter(False, "publish ~/debug_image with the detected markers and axes drawn",
+                                          read_only=True)
 
 
 class PerceptionNode(Node):
@@ -89,29 +92,11 @@ class PerceptionNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         try:
-            self.config = self._declare_parameters()
+            self.config = declare(self, PerceptionNodeConfig)
             self._set_up()
         except BaseException:
             self.destroy_node()
             raise
-
-    def _declare_parameters(self) -> PerceptionNodeConfig:
-        def declare(name: str, default: object, description: str, **extra: object) -> object:
-            descriptor = ParameterDescriptor(description=description, read_only=True, **extra)
-            return self.declare_parameter(name, default, descriptor).value
-
-        return PerceptionNodeConfig(
-            markers_file=str(declare("markers_file", _default_markers_file(),
-                                     "markers YAML: dictionary, marker_length, markers (id: object), reference, ...")),
-            camera_file=str(declare("camera_file", "",
-                                    "camera_info YAML; empty = intrinsics from the camera_info topic")),
-            video=str(declare("video", "", "video file to read instead of subscribing to image")),
-            video_rate=float(declare("video_rate", 0.0, "video playback rate, frames per second (0 = the file's)",
-                                     floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1000.0)])),
-            video_loop=bool(declare("video_loop", False, "restart the video at its end instead of exiting")),
-            publish_debug_image=bool(declare("publish_debug_image", False,
-                                             "publish ~/debug_image with the detected markers and axes drawn")),
-        )
 
     def _set_up(self) -> None:
         config = self.config
@@ -160,7 +145,7 @@ class PerceptionNode(Node):
         try:
             pixels = image_to_array(msg)
             self._process(pixels, msg.encoding, stamp, msg.header.frame_id)
-        except (BtLearnerError, ValueError) as err:
+        except BtLearnerError as err:
             self.get_logger().error(f"skipping image: {err}", throttle_duration_sec=ERROR_THROTTLE)
 
     def _on_video_timer(self) -> None:

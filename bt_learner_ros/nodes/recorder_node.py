@@ -8,7 +8,6 @@ from pathlib import Path
 
 import rclpy
 from ament_index_python.packages import get_package_share_directory
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
@@ -19,6 +18,7 @@ from bt_learner_msgs.srv import StartDemonstration, StopDemonstration
 from bt_learner_ros.data.recording import DemonstrationRecorder, RawTopic, make_typestore
 from bt_learner_ros.errors import BtLearnerError
 from bt_learner_ros.nodes.conversions import recorder_status_msg, stamp_to_seconds
+from bt_learner_ros.nodes.params import declare, parameter
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
 
 FEATURE_FRAME_TYPE = "bt_learner_msgs/msg/FeatureFrame"
@@ -29,13 +29,14 @@ STRING_TYPE = "std_msgs/msg/String"
 class RecorderConfig:
     """The recorder's parameters (see :class:`RecorderNode`)."""
 
-    output_dir: str
-    participant: str
-    bag: bool
-    max_duration_s: float
-    flush_period_s: float
-    status_period_s: float
-    queue_depth: int
+    output_dir: str = parameter("demonstrations", "Dataset folder: <output_dir>/<participant>/")
+    participant: str = parameter("participant", "Participant used when a start request names none")
+    bag: bool = parameter(True, "Also write a rosbag2 MCAP bag of the raw topics per demonstration")
+    max_duration_s: float = parameter(0.0, "Stop (and write) a demonstration after this long, seconds; 0 = unlimited",
+                                      low=0.0, high=86400.0)
+    flush_period_s: float = parameter(0.5, "Journal flush period while recording, seconds", low=0.01, high=3600.0)
+    status_period_s: float = parameter(1.0, "Status period while recording, seconds", low=0.01, high=3600.0)
+    queue_depth: int = parameter(200, "Depth of the reliable subscription queues, messages", low=1, high=100000)
 
 
 def _feature_frame_msg_text() -> str:
@@ -78,7 +79,7 @@ class RecorderNode(Node):
 
     def __init__(self) -> None:
         super().__init__("recorder")
-        self.config = self._declare_parameters()
+        self.config = declare(self, RecorderConfig)
         self._features_topic = self.resolve_topic_name("features")
         self._label_topic = self.resolve_topic_name("action_label")
         topics, typestore = [], None
@@ -112,25 +113,6 @@ class RecorderNode(Node):
             f"recording to {Path(self.config.output_dir).resolve()} ({len(self.recorder.finished())} finished "
             f"demonstrations there); bag={'on' if self.config.bag else 'off'}")
         self.publish_status()
-
-    def _declare_parameters(self) -> RecorderConfig:
-        def declare(name: str, default: object, description: str, **kwargs: object) -> object:
-            return self.declare_parameter(name, default, ParameterDescriptor(description=description, **kwargs)).value
-
-        positive = [FloatingPointRange(from_value=0.01, to_value=3600.0)]
-        return RecorderConfig(
-            output_dir=str(declare("output_dir", "demonstrations", "Dataset folder: <output_dir>/<participant>/")),
-            participant=str(declare("participant", "participant", "Participant used when a start request names none")),
-            bag=bool(declare("bag", True, "Also write a rosbag2 MCAP bag of the raw topics per demonstration")),
-            max_duration_s=float(declare("max_duration_s", 0.0, "Stop (and write) a demonstration after this long; "
-                                         "0 = unlimited", floating_point_range=[
-                                             FloatingPointRange(from_value=0.0, to_value=86400.0)])),
-            flush_period_s=float(declare("flush_period_s", 0.5, "Journal flush period while recording, seconds",
-                                         floating_point_range=positive)),
-            status_period_s=float(declare("status_period_s", 1.0, "Status period while recording, seconds",
-                                          floating_point_range=positive)),
-            queue_depth=int(declare("queue_depth", 200, "Depth of the reliable subscription queues")),  # type: ignore
-        )
 
     # -- callbacks ---------------------------------------------------------------------------------------
     def _on_features(self, data: bytes) -> None:

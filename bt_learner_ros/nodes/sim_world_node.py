@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import threading
 import time
+from dataclasses import dataclass
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
@@ -23,12 +23,25 @@ from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.errors import BtLearnerError
 from bt_learner_ros.nodes.conversions import feature_frame, seconds_to_stamp, stamp_to_seconds
 from bt_learner_ros.nodes.services import call_service
+from bt_learner_ros.nodes.params import declare, parameter
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
 from bt_learner_ros.simulation.demonstrations import demonstrated_scene, simulate_demonstration
-from bt_learner_ros.simulation.tasks import get_task
+from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task
 from bt_learner_ros.simulation.world import World, skill_geometry
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+@dataclass(frozen=True)
+class SimWorldConfig:
+    """The world's parameters (see :class:`SimWorldNode`)."""
+
+    task: str = parameter("trash", f"simulated task: {', '.join(TASK_NAMES)}")
+    seed: int = parameter(0, "world and demonstration seed")
+    rate_hz: float = parameter(30.0, "simulation step and feature publishing rate, Hz", low=0.1, high=10000.0)
+    replay_speed: float = parameter(1.0, "default playback speed factor of ~/replay", low=0.01, high=1000.0)
+    recorder: str = parameter("/recorder", "namespace of the recorder's services")
+    participant: int = parameter(0, "whose scene and skill geometry the robot's world has", low=0, high=100000)
 
 
 class SimWorldNode(Node):
@@ -61,16 +74,10 @@ class SimWorldNode(Node):
 
     def __init__(self) -> None:
         super().__init__("sim_world")
-        describe = ParameterDescriptor
-        self.task_name = self.declare_parameter("task", "trash", describe(description="trash or stacking")).value
-        self.seed = int(self.declare_parameter("seed", 0, describe(description="world and demonstration seed")).value)
-        self.rate_hz = float(self.declare_parameter("rate_hz", 30.0, describe(description="step/publish rate")).value)
-        self.replay_speed = float(self.declare_parameter(
-            "replay_speed", 1.0, describe(description="default playback speed factor of ~/replay")).value)
-        recorder = str(self.declare_parameter(
-            "recorder", "/recorder", describe(description="namespace of the recorder's services")).value)
-        self.participant = int(self.declare_parameter(
-            "participant", 0, describe(description="whose scene and skill geometry the robot's world has")).value)
+        self.config = declare(self, SimWorldConfig)
+        self.task_name, self.seed, self.participant = self.config.task, self.config.seed, self.config.participant
+        self.rate_hz, self.replay_speed = self.config.rate_hz, self.config.replay_speed
+        recorder = self.config.recorder
         self.task = get_task(self.task_name)
         self._lock = threading.RLock()
         self.world = self._make_world(self.participant)
