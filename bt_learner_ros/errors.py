@@ -11,6 +11,7 @@ the CLI can print it as one line (exit status 2) and the nodes can log it and ke
     ├── InvalidTreeError      a tree (XML or model) is not a valid tree of the contract
     ├── LearnRequestError     a learn request names no usable demonstrations
     ├── RecordingError        a recording request cannot be honoured
+    ├── OutputError           an output cannot be written there (``--out`` names a file, ...)
     ├── MessageError          a message breaks its interface contract (FeatureFrame names vs values)
     └── PerceptionError       images and videos (bt_learner_ros.perception.errors: ImageError, VideoError)
 """
@@ -48,6 +49,10 @@ class LearnRequestError(BtLearnerError):
 
 class RecordingError(BtLearnerError):
     """A recording request cannot be honoured (not recording, name taken, nothing labelled, ...)."""
+
+
+class OutputError(BtLearnerError):
+    """An output cannot be written where it was asked for (a file where a folder is meant, no permission)."""
 
 
 class MessageError(BtLearnerError):

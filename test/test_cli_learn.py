@@ -101,3 +101,35 @@ def test_a_single_demonstration_is_too_few_for_a_variance_method(demos_dir, tmp_
     stderr = _one_line_error(capsys, demos_dir, tmp_path, "--selector", "ssd")
     expected = f"selector ssd compares demonstrations and needs at least 2, got 1 ({demos_dir / 'demo0.csv'})"
     assert expected in stderr
+
+
+@pytest.mark.parametrize("cell", ["inf", "-inf", "1e308", "-2e6"])
+def test_a_feature_value_that_is_not_a_finite_measurement_exits_2_naming_file_row_and_column(
+        demos_dir, tmp_path, capsys, cell):
+    _rewrite(demos_dir / "demo2.csv", lambda lines: [*lines[:5], lines[5].rsplit(",", 1)[0] + "," + cell, *lines[6:]])
+    stderr = _one_line_error(capsys, demos_dir, tmp_path)
+    assert (f"demo2.csv: row 6, column 'dz_table_lamp': expected a finite number of metres, at most 1e+06 in "
+            f"magnitude, got '{cell}'") in stderr
+
+
+def test_a_file_that_is_not_utf8_exits_2_naming_it(demos_dir, tmp_path, capsys):
+    (demos_dir / "demo9.csv").write_bytes(b"t,action,d\n0.0,Reach,\xff\xfe\n")
+    stderr = _one_line_error(capsys, demos_dir, tmp_path)
+    # 11 + 10 bytes before the first bad one
+    assert f"{demos_dir / 'demo9.csv'}: not a UTF-8 text file (byte 0xff at offset 21)" in stderr
+
+
+def test_out_naming_an_existing_file_exits_2_naming_it(demos_dir, tmp_path, capsys):
+    (tmp_path / "out").write_text("not a folder\n")
+    stderr = _one_line_error(capsys, demos_dir, tmp_path)
+    assert stderr == (f"bt-learn learn: error: {tmp_path / 'out'}: exists and is not a folder; expected an output "
+                      "folder\n")
+    assert (tmp_path / "out").read_text() == "not a folder\n"  # left as it was
+
+
+def test_out_below_an_existing_file_exits_2_naming_the_file_in_the_way(demos_dir, tmp_path, capsys):
+    (tmp_path / "file").write_text("")
+    code, _, stderr = _run(capsys, "learn", str(demos_dir), "--out", str(tmp_path / "file" / "out"))
+    assert code == 2
+    assert stderr == (f"bt-learn learn: error: {tmp_path / 'file' / 'out'}: cannot be created: {tmp_path / 'file'} "
+                      "is a file; expected an output folder\n")

@@ -14,7 +14,7 @@ import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
@@ -24,6 +24,9 @@ from bt_learner_ros.errors import DatasetError
 
 TIME_COLUMN = "t"
 ACTION_COLUMN = "action"
+MAX_ABS_FEATURE = 1e6
+"""The largest magnitude of a feature value, metres (1000 km): larger values (``1e308``, ``inf``) are not
+measurements, and their squares overflow the variances of the method. ``t`` must only be finite."""
 
 
 @dataclass
@@ -90,19 +93,35 @@ class DemonstrationSet:
         return [d for d in self.demonstrations if d.participant == participant]
 
 
-def _parse_float(cell: str, path: Path, row: int, column: str) -> float:
+def _parse_float(cell: str, path: Path, row: int, column: str, limit: float = math.inf) -> float:
+    """A cell as a float: empty or ``nan`` is NaN; anything else must be a number of magnitude <= ``limit``."""
     text = cell.strip()
     if text == "" or text.lower() == "nan":
         return math.nan
     try:
-        return float(text)
+        value = float(text)
     except ValueError as err:
         raise DatasetError(f"{path}: row {row}, column {column!r}: expected a number, got {cell!r}") from err
+    if not abs(value) <= limit or math.isinf(value):
+        bound = "a finite number" if math.isinf(limit) else f"a finite number of metres, at most {limit:g} in magnitude"
+        raise DatasetError(f"{path}: row {row}, column {column!r}: expected {bound}, got {cell!r}")
+    return value
 
 
 def parse_demonstration(text: str, path: Path, participant: str = "", name: str = "") -> Demonstration:
-    """Parse the CSV text of one demonstration; errors name ``path`` and the problem."""
-    reader = csv.reader(io.StringIO(text))
+    """Parse the CSV text of one demonstration; errors name ``path`` and the problem.
+
+    Raises:
+        DatasetError: the text is not a demonstration of the contract (and nothing else, whatever the text).
+    """
+    reader = csv.reader(io.StringIO(text, newline=""))
+    try:
+        return _parse_rows(reader, path, participant, name)
+    except csv.Error as err:
+        raise DatasetError(f"{path}: line {reader.line_num}: not valid CSV ({err})") from err
+
+
+def _parse_rows(reader: Iterator[list[str]], path: Path, participant: str, name: str) -> Demonstration:
     try:
         header = next(reader)
     except StopIteration as err:
@@ -130,7 +149,7 @@ def parse_demonstration(text: str, path: Path, participant: str = "", name: str 
             raise DatasetError(f"{path}: row {row_number}: column 't' is empty")
         times.append(t)
         actions.append(row[a_index].strip())
-        rows.append([_parse_float(row[i], path, row_number, header[i]) for i in feature_indices])
+        rows.append([_parse_float(row[i], path, row_number, header[i], MAX_ABS_FEATURE) for i in feature_indices])
     if not times:
         raise DatasetError(f"{path}: no samples")
     t_array = np.asarray(times)
@@ -153,6 +172,9 @@ def read_demonstration(path: str | Path, participant: str | None = None) -> Demo
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as err:
+        raise DatasetError(f"{path}: not a UTF-8 text file (byte 0x{err.object[err.start]:02x} at offset "
+                           f"{err.start}); expected a demonstration CSV") from err
     except OSError as err:
         raise DatasetError(f"{path}: cannot read ({err.strerror})") from err
     return parse_demonstration(text, path, participant if participant is not None else path.parent.name,

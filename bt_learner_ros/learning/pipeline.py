@@ -31,7 +31,7 @@ import numpy as np
 
 from bt_learner_ros.bt.tree import Condition, Node, count_nodes, to_xml
 from bt_learner_ros.data.dataset import Demonstration
-from bt_learner_ros.data.files import atomic_write_text
+from bt_learner_ros.data.files import atomic_write_text, ensure_folder
 from bt_learner_ros.errors import LearningError
 from bt_learner_ros.learning.action_models import action_models, goal_conditions
 from bt_learner_ros.learning.backchain import BackchainResult, backchain
@@ -239,9 +239,12 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
 
 def write_outputs(result: LearnResult, out_dir: Path | str) -> None:
     """Write ``tree.xml`` (only when built; a stale one is removed), ``conditions.json`` and
-    ``report.json`` into ``out_dir``, each atomically."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    ``report.json`` into ``out_dir``, each atomically.
+
+    Raises:
+        OutputError: ``out_dir`` exists and is not a folder, or cannot be created.
+    """
+    out = ensure_folder(out_dir)
     if result.tree is not None:
         atomic_write_text(out / "tree.xml", to_xml(result.tree))
     else:

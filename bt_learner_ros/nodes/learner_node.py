@@ -135,7 +135,7 @@ class LearnerNode(Node):
     def _write(self, result: LearnResult) -> None:
         try:
             write_outputs(result, Path(self.params.output_dir))
-        except OSError as err:
+        except (BtLearnerError, OSError) as err:
             self.get_logger().error(f"could not write results to {self.params.output_dir}: {err}")
 
     def _on_learn(self, request: Learn.Request, response: Learn.Response) -> Learn.Response:

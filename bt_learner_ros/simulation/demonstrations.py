@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from bt_learner_ros.data.dataset import Demonstration, DemonstrationSet, write_demonstration
+from bt_learner_ros.data.files import ensure_folder
 from bt_learner_ros.data.task import TASK_FILE, write_task
 from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.simulation.tasks import GRAVITY, RETREAT_HEIGHT, TaskDefinition, get_task, reach_path
@@ -362,7 +363,7 @@ def simulate_dataset(task: str, out: Path, participants: int | None = None, demo
     if participants < 1 or demos < 1:
         raise ConfigError(f"expected at least 1 participant and 1 demonstration, got {participants} x {demos}")
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    ensure_folder(out)
     spec = definition.task_spec()
     spec.extra["simulation"] = {"seed": int(seed), "participants": participants, "demos": demos}
     written = []
