@@ -25,7 +25,13 @@ from typing import Iterator, Sequence
 import numpy as np
 
 from bt_learner_ros.errors import LearningError
-from bt_learner_ros.learning.config import DEFAULT_N_P, DEFAULT_THRESHOLDS, DEFAULT_WINDOW, MIN_DEMONSTRATIONS
+from bt_learner_ros.learning.config import (
+    DEFAULT_N_P,
+    DEFAULT_THRESHOLDS,
+    DEFAULT_WINDOW,
+    MIN_DEMONSTRATIONS,
+    SELECTORS,
+)
 from bt_learner_ros.learning.criteria import max_clusters, vad, vwd
 from bt_learner_ros.learning.kmeans import kmeans_1d_wcss
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, precondition_phase
@@ -304,7 +310,12 @@ class BaselineSelector:
 def make_selector(name: str, threshold: float | None = None, n_p: int = DEFAULT_N_P, window: int = DEFAULT_WINDOW,
                   baseline_features: Sequence[str] | None = None,
                   n_sources: int | None = None) -> _PhaseSelector | BaselineSelector:
-    """The selector called ``name`` (``vad``, ``ssd``, ``vca`` or ``baseline``)."""
+    """The selector called ``name``, one of :data:`~bt_learner_ros.learning.config.SELECTORS`
+    (``n_sources``: how many demonstrations are real, for SSD's K_max).
+
+    Raises:
+        LearningError: ``name`` is not a selector of the registry.
+    """
     if name == "vad":
         return VADSelector(threshold, n_p)
     if name == "ssd":
@@ -313,4 +324,4 @@ def make_selector(name: str, threshold: float | None = None, n_p: int = DEFAULT_
         return VCASelector(threshold, n_p, window)
     if name == "baseline":
         return BaselineSelector(baseline_features)
-    raise LearningError(f"unknown selector {name!r}; expected vad, ssd, vca or baseline")
+    raise LearningError(f"unknown selector {name!r}; expected one of {', '.join(SELECTORS)}")
