@@ -1,10 +1,12 @@
 """``bt-learn evaluate DATASET``: learn per participant, score N_cs / N_sbb / N_nbt, run the trees, print
 the paper's tables and write ``evaluation.json`` and ``evaluation.md``.
 
-Default: the paper's Table 1/2 columns (VAD, SSD, VCA at our restrictive and permissive thresholds,
-no pre-selection) and the baseline, with execution in the simulated world. ``--grid``: the whole grid
-of Tables 1-4 (3 selectors x 2 thresholds x {none, DT, correlation}) plus the baseline. ``--sweep``:
-every selector over a range of thresholds (how the numbers move with the threshold).
+Default: our default learner (what ``bt-learn learn`` does with no options), the paper's Table 1/2
+columns (VAD, SSD, VCA at our restrictive and permissive thresholds, no pre-selection) and the baseline,
+with execution in new scenes of the simulated world (10 per participant, undisturbed and perturbed;
+see :mod:`bt_learner_ros.simulation.scenes`) and, secondary, in the participant's demonstrated scene.
+``--grid``: the whole grid of Tables 1-4 (3 selectors x 2 thresholds x {none, DT, correlation}) plus
+the baseline and the default. ``--sweep``: every selector over a range of thresholds.
 """
 
 from __future__ import annotations
@@ -34,8 +36,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--thresholds", default="",
                         help="our thresholds as 'vad=R,P;ssd=R,P;vca=R,P' (restrictive, permissive; metres^2)")
     parser.add_argument("--no-execute", action="store_true", help="do not run the trees in the simulated world")
-    parser.add_argument("--scene", choices=("demonstrated", "new"), default="demonstrated",
-                        help="world start scene: the participant's first demonstrated one, or a new one")
+    parser.add_argument("--scenes", type=int, default=None,
+                        help="new scenes per participant, each run undisturbed and perturbed (default 10)")
+    parser.add_argument("--btcpp-scenes", type=int, default=1,
+                        help="of those, how many also run in BehaviorTree.CPP to compare engines (default 1)")
     parser.add_argument("--participants", nargs="+", default=None, help="only these participants")
     parser.add_argument("--jitter-copies", type=int, default=None,
                         help="jittering augmentation copies per demonstration (default: task.yaml's hint)")
@@ -49,7 +53,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from bt_learner_ros.data.dataset import read_dataset
-    from bt_learner_ros.evaluation.methods import Method, grid_methods, paper_methods
+    from bt_learner_ros.evaluation.methods import Method, default_method, grid_methods, paper_methods
     from bt_learner_ros.evaluation.runner import evaluate, threshold_sweep
     from bt_learner_ros.evaluation.tables import format_evaluation, format_table, write_evaluation
 
@@ -70,10 +74,11 @@ def run(args: argparse.Namespace) -> int:
         if args.grid:
             methods = grid_methods(thresholds)
         else:
-            methods = paper_methods(args.preselect, thresholds) + [Method("baseline")]
+            methods = [default_method()] + paper_methods(args.preselect, thresholds) + [Method("baseline")]
         if selectors:
             methods = [m for m in methods if m.selector in selectors]
-        evaluation = evaluate(dataset, methods, execute=not args.no_execute, scene=args.scene, **common)
+        evaluation = evaluate(dataset, methods, execute=not args.no_execute, n_scenes=args.scenes,
+                              btcpp_scenes=args.btcpp_scenes, **common)
         text = format_evaluation(evaluation)
     out = args.out if args.out is not None else args.dataset / "evaluation"
     json_path, md_path = write_evaluation(evaluation, out)

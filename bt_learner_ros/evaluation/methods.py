@@ -1,7 +1,10 @@
 """The methods compared in the paper's tables: a condition selector, its threshold and a pre-selection.
 
 :class:`Method` is one table column; :func:`paper_methods` the six columns of Table 1/2 (or of one
-pre-selection of Tables 3/4), :func:`grid_methods` the whole grid of Tables 1-4 plus the baseline.
+pre-selection of Tables 3/4), :func:`grid_methods` the whole grid of Tables 1-4 plus the baseline and
+our default (:func:`default_method`: what ``bt-learn learn`` does with no options -- VAD on the
+``task`` pre-selection with the automatic threshold and our range, goal and re-check steps; the paper's
+columns run with those steps off, :meth:`~bt_learner_ros.learning.config.LearnConfig.as_in_paper`).
 :data:`THRESHOLDS` holds our "restrictive" and "permissive" thresholds (found by
 :func:`~bt_learner_ros.evaluation.runner.threshold_sweep` on the simulated data, see ``docs/results.md``);
 the paper's own values fit its feature scales, not ours (:data:`PAPER_THRESHOLDS`).
@@ -33,25 +36,41 @@ class Method:
         selector: ``vad``, ``ssd``, ``vca`` or ``baseline`` (ILBERT's pre-defined features).
         threshold: the selector's M (metres^2), None for the baseline.
         preselect: ``none``, ``dt`` or ``corr``.
-        role: ``restrictive`` or ``permissive`` (or ``""``) -- which of the paper's two columns it plays.
+        role: ``restrictive`` or ``permissive`` (or ``""``) -- which of the paper's two columns it plays;
+            ``default`` for our default.
+        paper: learn with the paper's steps only (:meth:`LearnConfig.as_in_paper`); ``False`` = ours.
     """
 
     selector: str
     threshold: float | None = None
     preselect: str = "none"
     role: str = ""
+    paper: bool = True
 
     @property
     def label(self) -> str:
-        """The paper's column name: ``VAD``, ``VAD+DT``, ``SSD+C``, ``ILBERT``."""
+        """The paper's column name: ``VAD``, ``VAD+DT``, ``SSD+C``, ``ILBERT``; ours ``default``."""
+        if self.role == "default":
+            return "default"
         suffix = "" if self.selector == "baseline" else PRESELECT_LABELS[self.preselect]
         return SELECTOR_REGISTRY[self.selector].label + suffix
 
     @property
     def key(self) -> str:
-        """A unique key, e.g. ``vad+dt@2e-05``."""
+        """A unique key, e.g. ``vad+dt@2e-05``; ``default`` for ours."""
+        if self.role == "default":
+            return "default"
         pre = "" if self.preselect == "none" else f"+{self.preselect}"
         return f"{self.selector}{pre}" + ("" if self.threshold is None else f"@{self.threshold:g}")
+
+
+def default_method() -> Method:
+    """Our default: ``LearnConfig()`` as ``bt-learn learn`` runs it (VAD, ``task`` pre-selection, the
+    automatic threshold, our steps)."""
+    from bt_learner_ros.learning.config import LearnConfig
+
+    config = LearnConfig()
+    return Method(config.selector, config.threshold, config.preselect, "default", paper=False)
 
 
 def paper_methods(preselect: str = "none", thresholds: dict[str, tuple[float, float]] | None = None) -> list[Method]:
@@ -64,4 +83,4 @@ def paper_methods(preselect: str = "none", thresholds: dict[str, tuple[float, fl
 def grid_methods(thresholds: dict[str, tuple[float, float]] | None = None) -> list[Method]:
     """The whole grid of Tables 1-4: 3 selectors x 2 thresholds x {none, DT, correlation}, and the baseline."""
     methods = [m for pre in ("none", "dt", "corr") for m in paper_methods(pre, thresholds)]
-    return methods + [Method("baseline")]
+    return [default_method()] + methods + [Method("baseline")]

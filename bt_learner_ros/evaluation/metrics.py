@@ -5,12 +5,22 @@
   learned ``pre`` (kind ``pre``) or ``post`` (kind ``post``) set. Averaged over participants.
 - N_sbb: the fraction of participants whose Behavior Tree was built.
 - N_nbt: the number of nodes of the built tree (controls and leaves), averaged over built trees.
+
+Beside the paper's (not in it):
+
+- N_cs in the tree (:func:`in_tree_score`): the fraction of the necessary conditions that the built
+  tree checks -- a learned condition can be left out of the tree (a scene condition) or never be
+  reached by backchaining, and then it does not make the robot do anything;
+- the distractor share (:func:`distractor_share`): the fraction of the tree's condition leaves that
+  involve an object the task does not use (``task.yaml``'s ``distractors``) -- N_cs never penalises
+  extra conditions, and these are the ones that stop a robot when the room changes.
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Container, Mapping, Sequence
 
+from bt_learner_ros.bt.tree import Condition, iter_nodes
 from bt_learner_ros.data.task import TaskSpec
 from bt_learner_ros.errors import LearningError
 
@@ -68,3 +78,35 @@ def mean_tree_size(results: Sequence["LearnResult"]) -> float:
 def missing_conditions(result: "LearnResult", task: TaskSpec) -> list[tuple[str, str, str]]:
     """The necessary conditions ``(action, kind, feature)`` the method did not find."""
     return missing_from(_learned(result), task)
+
+
+def in_tree_score(result: "LearnResult", task: TaskSpec) -> float:
+    """N_cs counting only the necessary conditions the built tree checks, in [0, 1] (0 when no tree).
+
+    A necessary ``(action, "pre", f)`` counts when the tree checks ``f`` as a pre-condition in the PPA of
+    ``action``; ``(action, "post", f)`` when the tree achieves a condition on ``f`` by running ``action``.
+
+    Raises:
+        LearningError: ``task`` defines no necessary conditions.
+    """
+    needed = task.necessary_conditions
+    if not needed:
+        raise LearningError("task.yaml defines no necessary_conditions: N_cs needs at least one")
+    if result.tree is None:
+        return 0.0
+    return sum((c.action, c.kind, c.feature) in result.in_tree for c in needed) / len(needed)
+
+
+def distractor_share(result: "LearnResult", distractors: Sequence[str]) -> float:
+    """The fraction of the tree's ``FeatureInRange`` leaves whose feature involves a distractor (an
+    object named in ``distractors``; the objects of ``d_<a>_<b>`` are ``a`` and ``b``). NaN without a
+    tree or without conditions."""
+    from bt_learner_ros.learning.relevance import feature_objects
+
+    if result.tree is None:
+        return float("nan")
+    leaves = [n for n in iter_nodes(result.tree) if isinstance(n, Condition)]
+    if not leaves:
+        return float("nan")
+    names = set(distractors)
+    return sum(bool(set(feature_objects(c.feature) or ()) & names) for c in leaves) / len(leaves)

@@ -4,10 +4,18 @@ For every method (condition selector, threshold, pre-selection -- or the ILBERT-
 its pre-defined features) and every participant of a dataset: learn from that participant's
 demonstrations (:func:`bt_learner_ros.learning.pipeline.learn`), score N_cs against the necessary
 conditions of ``task.yaml`` (:func:`bt_learner_ros.evaluation.metrics.necessary_condition_score`),
-record whether a tree was built (N_sbb) and its size (N_nbt), and -- when the dataset's task is one the
-simulation knows --
-run the built tree in the :class:`~bt_learner_ros.simulation.world.World`, once undisturbed and once
-with an object knocked away mid-task (execution success, ``exec`` and ``exec+p``).
+record whether a tree was built (N_sbb) and its size (N_nbt), N_cs in the tree and the share of the
+tree's conditions on distractors -- and, when the dataset's task is one the simulation knows, run the
+built tree:
+
+- ``exec`` / ``exec+p`` (the headline): in ``n_scenes`` **new scenes** per participant, undisturbed and
+  with a perturbation, with the robot's nominal skills, marker noise and occlusions, success = the tree
+  returns SUCCESS and the goal holds (:mod:`bt_learner_ros.simulation.scenes`); the first
+  ``btcpp_scenes`` scenes run in BehaviorTree.CPP too, and the outcomes of both engines are compared;
+- ``exec demo`` / ``exec+p demo`` (secondary, the earlier protocol): once in the participant's own first
+  demonstrated scene with skills ending where this participant's hand did
+  (:func:`~bt_learner_ros.simulation.world.skill_geometry`), no noise, success = the goal held at some
+  tick, with an object knocked away mid-task for ``+p``.
 
 The methods (table columns) are :mod:`bt_learner_ros.evaluation.methods`; the tables made of the
 results are :mod:`bt_learner_ros.evaluation.tables`. Jobs (method x participant) run in up to two
@@ -32,9 +40,10 @@ from bt_learner_ros.errors import ConfigError, DatasetError, LearningError
 from bt_learner_ros.evaluation.methods import SWEEP_THRESHOLDS, Method
 from bt_learner_ros.learning.config import LearnConfig
 
-SCENES = ("demonstrated", "new")
-PERTURB_FRACTION = 0.5  # perturb at this fraction of the undisturbed run's duration
+PERTURB_FRACTION = 0.5  # demonstrated scene: perturb at this fraction of the undisturbed run's duration
 DEFAULT_PERTURB_AT = {"trash": 2.5, "stacking": 5.0}  # s, when the undisturbed run failed
+BTCPP_SCENES = 1
+"""New scenes per participant also run in BehaviorTree.CPP (undisturbed and perturbed) to compare engines."""
 
 
 @dataclass
@@ -49,9 +58,16 @@ class ParticipantResult:
         n_nodes: tree size (0 when not built).
         n_conditions: learned pre- plus post-conditions over all actions.
         learn_seconds: learning time, seconds.
-        executed, success, success_perturbed: whether the tree was run; the outcomes (None = not run).
-        exec_time, exec_time_perturbed: simulated seconds the runs took.
-        exec_reason: why the undisturbed run ended.
+        n_cs_tree: N_cs counting the necessary conditions the tree checks (NaN when learning raised).
+        distractors: share of the tree's condition leaves on distractors (NaN: no tree or no list).
+        threshold: the threshold used (chosen from the data for the default), None for the baseline.
+        executed: whether the tree was run.
+        success, success_perturbed: share of the new scenes in which it succeeded, undisturbed / perturbed
+            (None = not run; 0 when no tree was built).
+        failures: why runs in new scenes failed (the first few, ``kind: reason``).
+        engine_runs, engine_agree: runs executed in both py_trees and BehaviorTree.CPP, and how many of
+            them had the same outcome.
+        demo_success, demo_success_perturbed: the demonstrated-scene protocol's outcomes.
     """
 
     participant: str
@@ -61,12 +77,17 @@ class ParticipantResult:
     n_nodes: int
     n_conditions: int
     learn_seconds: float
+    n_cs_tree: float = math.nan
+    distractors: float = math.nan
+    threshold: float | None = None
     executed: bool = False
-    success: bool | None = None
-    success_perturbed: bool | None = None
-    exec_time: float | None = None
-    exec_time_perturbed: float | None = None
-    exec_reason: str = ""
+    success: float | None = None
+    success_perturbed: float | None = None
+    failures: list[str] = field(default_factory=list)
+    engine_runs: int = 0
+    engine_agree: int = 0
+    demo_success: bool | None = None
+    demo_success_perturbed: bool | None = None
 
 
 @dataclass
@@ -97,15 +118,46 @@ class MethodResult:
         """Execution success over all participants (an unbuilt tree counts as a failure); NaN if not run."""
         if not any(p.executed for p in self.participants):
             return math.nan
-        return float(np.mean([bool(getattr(p, attribute)) for p in self.participants]))
+        return float(np.mean([float(getattr(p, attribute) or 0.0) for p in self.participants]))
+
+    def _mean(self, attribute: str) -> float:
+        values = [getattr(p, attribute) for p in self.participants if not math.isnan(getattr(p, attribute))]
+        return float(np.mean(values)) if values else math.nan
 
     @property
     def exec_success(self) -> float:
+        """Share of new-scene runs that succeeded, undisturbed (mean over participants)."""
         return self._rate("success")
 
     @property
     def exec_success_perturbed(self) -> float:
+        """Share of new-scene runs that succeeded with a perturbation (mean over participants)."""
         return self._rate("success_perturbed")
+
+    @property
+    def demo_success(self) -> float:
+        """Share of participants whose tree reached the goal in the demonstrated scene (earlier protocol)."""
+        return self._rate("demo_success")
+
+    @property
+    def demo_success_perturbed(self) -> float:
+        return self._rate("demo_success_perturbed")
+
+    @property
+    def n_cs_tree(self) -> float:
+        """N_cs counting only the necessary conditions in the tree, mean over participants."""
+        return self._mean("n_cs_tree")
+
+    @property
+    def distractors(self) -> float:
+        """Share of the trees' conditions on distractors, mean over built trees."""
+        return self._mean("distractors")
+
+    @property
+    def engine_agreement(self) -> float:
+        """Share of the runs executed in both engines with the same outcome (NaN when none was)."""
+        runs = sum(p.engine_runs for p in self.participants)
+        return sum(p.engine_agree for p in self.participants) / runs if runs else math.nan
 
     @property
     def learn_seconds(self) -> float:
@@ -118,7 +170,10 @@ class MethodResult:
         return {"label": self.method.label, "key": self.method.key, "selector": self.method.selector,
                 "threshold": self.method.threshold, "preselect": self.method.preselect, "role": self.method.role,
                 "N_cs": clean(self.n_cs), "N_sbb": clean(self.n_sbb), "N_nbt": clean(self.n_nbt),
+                "N_cs_tree": clean(self.n_cs_tree), "distractors": clean(self.distractors),
                 "exec": clean(self.exec_success), "exec_perturbed": clean(self.exec_success_perturbed),
+                "exec_demo": clean(self.demo_success), "exec_perturbed_demo": clean(self.demo_success_perturbed),
+                "engine_agreement": clean(self.engine_agreement),
                 "learn_seconds": round(self.learn_seconds, 4)}
 
 
@@ -162,9 +217,11 @@ _WORKER: dict = {}
 
 
 def _learn_config(method: Method) -> LearnConfig:
-    """The evaluation's common configuration with the method's selector, threshold and pre-selection."""
-    return replace(_WORKER["config"], selector=method.selector, threshold=method.threshold,
-                   preselect=method.preselect)
+    """The evaluation's common configuration with the method's selector, threshold and pre-selection
+    (and the paper's steps only, for the paper's methods)."""
+    config = replace(_WORKER["config"], selector=method.selector, threshold=method.threshold,
+                     preselect=method.preselect)
+    return config.as_in_paper() if method.paper else config
 
 
 def _participant_seed(seed: int, participant: str) -> int:
@@ -173,7 +230,7 @@ def _participant_seed(seed: int, participant: str) -> int:
 
 def _run_one(method: Method, participant: str) -> ParticipantResult:
     """Learn, score and (optionally) execute one method on one participant (in a worker)."""
-    from bt_learner_ros.evaluation.metrics import necessary_condition_score
+    from bt_learner_ros.evaluation.metrics import distractor_share, in_tree_score, necessary_condition_score
     from bt_learner_ros.learning.pipeline import learn
 
     demos = _WORKER["demos"][participant]
@@ -187,28 +244,49 @@ def _run_one(method: Method, participant: str) -> ParticipantResult:
     n_cs = necessary_condition_score(result, spec) if spec.necessary_conditions else math.nan
     n_conditions = sum(len(c.pre) + len(c.post) for c in result.conditions.values())
     out = ParticipantResult(participant, result.built, result.reason, n_cs, result.n_nodes, n_conditions,
-                            result.seconds)
+                            result.seconds, threshold=result.threshold)
+    out.n_cs_tree = in_tree_score(result, spec) if spec.necessary_conditions else math.nan
+    distractors = spec.extra.get("distractors")
+    if distractors:
+        out.distractors = distractor_share(result, [str(d) for d in distractors])
     definition = _WORKER["definition"]
-    if settings["execute"] and definition is not None and result.built and result.tree is not None:
-        from bt_learner_ros.simulation.world import run_tree
+    if not (settings["execute"] and definition is not None):
+        return out
+    out.executed = True
+    if not result.built or result.tree is None:
+        out.success = out.success_perturbed = 0.0
+        out.demo_success = out.demo_success_perturbed = False
+        return out
+    from bt_learner_ros.simulation.scenes import make_scenes, run_scene
+    from bt_learner_ros.simulation.world import run_tree
 
-        plain = run_tree(result.tree, _world(participant), tick_hz=settings["tick_hz"])
-        at = plain.time * PERTURB_FRACTION if plain.success else DEFAULT_PERTURB_AT.get(definition.name, 3.0)
-        perturbed = run_tree(result.tree, _world(participant), tick_hz=settings["tick_hz"], perturb_at=at)
-        out.executed = True
-        out.success, out.success_perturbed = plain.success, perturbed.success
-        out.exec_time, out.exec_time_perturbed = plain.time, perturbed.time
-        out.exec_reason = plain.reason
-    elif settings["execute"] and definition is not None:
-        out.executed, out.success, out.success_perturbed = True, False, False
+    tick_hz = settings["tick_hz"]
+    scenes = make_scenes(definition, _participant_seed(settings["seed"], participant), settings["n_scenes"])
+    outcomes: dict[bool, list[bool]] = {False: [], True: []}
+    for scene in scenes:
+        for perturbed in (False, True):
+            run = run_scene(result.tree, definition, scene, perturbed, tick_hz=tick_hz)
+            outcomes[perturbed].append(run.success)
+            if not run.success and len(out.failures) < 3:
+                out.failures.append(f"{scene.perturbation if perturbed else 'undisturbed'}: {run.reason}")
+            if scene.index < settings["btcpp_scenes"]:
+                other = run_scene(result.tree, definition, scene, perturbed, engine="btcpp", tick_hz=tick_hz)
+                out.engine_runs += 1
+                out.engine_agree += int(other.success == run.success)
+    out.success = float(np.mean(outcomes[False]))
+    out.success_perturbed = float(np.mean(outcomes[True]))
+    plain = run_tree(result.tree, _world(participant), tick_hz=tick_hz, success_rule="goal")
+    at = plain.time * PERTURB_FRACTION if plain.success else DEFAULT_PERTURB_AT.get(definition.name, 3.0)
+    perturbed = run_tree(result.tree, _world(participant), tick_hz=tick_hz, perturb_at=at, success_rule="goal")
+    out.demo_success, out.demo_success_perturbed = plain.success, perturbed.success
     return out
 
 
 def _world(participant: str):
-    """The world a participant's tree runs in: the robot's skills end where this participant's
+    """The world of the demonstrated-scene protocol: the robot's skills end where this participant's
     demonstrations end each action (:func:`~bt_learner_ros.simulation.world.skill_geometry`); the scene
-    is the participant's first demonstrated start scene (``scene=demonstrated``, simulated datasets)
-    or a new one drawn from the task's start regions (``scene=new``)."""
+    is the participant's first demonstrated start scene (simulated datasets; else one drawn from the
+    task's start regions)."""
     from bt_learner_ros.simulation.demonstrations import demonstrated_scene, participant_index
     from bt_learner_ros.simulation.world import World, skill_geometry
 
@@ -220,7 +298,7 @@ def _world(participant: str):
         positions = None
         index = participant_index(participant)
         simulation = (_WORKER["task"].extra.get("simulation") or {})
-        if settings["scene"] == "demonstrated" and index is not None and "seed" in simulation:
+        if index is not None and "seed" in simulation:
             positions = demonstrated_scene(definition, index, 0, int(simulation["seed"]))
         cache[participant] = (positions, geometry)
     positions, geometry = cache[participant]
@@ -247,8 +325,8 @@ def _definition_of(spec: TaskSpec):
 def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: bool = True,
              participants: Sequence[str] | None = None, jitter_copies: int | None = None,
              jitter_sigma: float | None = None, n_p: int | None = None, window: int | None = None,
-             seed: int = 0, workers: int | None = None, tick_hz: float = 10.0, scene: str = "demonstrated",
-             progress: bool = True) -> Evaluation:
+             seed: int = 0, workers: int | None = None, tick_hz: float = 10.0, n_scenes: int | None = None,
+             btcpp_scenes: int = BTCPP_SCENES, progress: bool = True) -> Evaluation:
     """Run ``methods`` on every participant of ``dataset`` (see the module docstring).
 
     Args:
@@ -263,12 +341,17 @@ def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: b
         seed: jittering, decision tree and world seed.
         workers: processes (default: ``min(2, cpus)``; 1 = in this process).
         tick_hz: tree tick rate in the world, Hz.
-        scene: ``demonstrated`` (the participant's first demonstrated start scene, for simulated
-            datasets) or ``new`` (a fresh scene from the task's start regions: generalisation).
+        n_scenes: new scenes per participant (default :data:`~bt_learner_ros.simulation.scenes.N_SCENES`).
+        btcpp_scenes: of those, how many also run in BehaviorTree.CPP (0 = none).
         progress: a tqdm progress bar on stderr.
     """
-    if scene not in SCENES:
-        raise ConfigError(f"unknown scene {scene!r}; expected one of {', '.join(SCENES)}")
+    from bt_learner_ros.simulation.scenes import N_SCENES
+
+    n_scenes = N_SCENES if n_scenes is None else int(n_scenes)
+    if n_scenes < 1:
+        raise ConfigError(f"the number of scenes must be >= 1, got {n_scenes}")
+    if btcpp_scenes < 0:
+        raise ConfigError(f"the number of BehaviorTree.CPP scenes must be >= 0, got {btcpp_scenes}")
     if dataset.task is None:
         raise DatasetError(f"{dataset.root}: no task.yaml; evaluation needs its necessary_conditions")
     spec = dataset.task
@@ -295,7 +378,8 @@ def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: b
         "window": config.window,
         "seed": config.seed,
         "tick_hz": float(tick_hz),
-        "scene": scene,
+        "n_scenes": n_scenes,
+        "btcpp_scenes": min(int(btcpp_scenes), n_scenes),
     }
     definition = _definition_of(spec) if execute else None
     settings["executed_in_world"] = definition is not None

@@ -21,9 +21,22 @@ ROWS: tuple[tuple[str, str, str], ...] = (
     ("N_cs", "n_cs", "{:.2f}"),
     ("N_sbb", "n_sbb", "{:.2f}"),
     ("N_nbt", "n_nbt", "{:.0f}"),
+    ("N_cs tree", "n_cs_tree", "{:.2f}"),
+    ("distractors", "distractors", "{:.2f}"),
     ("exec", "exec_success", "{:.2f}"),
     ("exec+p", "exec_success_perturbed", "{:.2f}"),
+    ("exec demo", "demo_success", "{:.2f}"),
+    ("exec+p demo", "demo_success_perturbed", "{:.2f}"),
 )
+"""Rows of the tables: the paper's three, ours (N_cs of the conditions in the tree, the share of the tree's
+conditions on distractors), and execution -- in new scenes (the headline) and, secondary, in the
+participant's demonstrated scene (the earlier protocol)."""
+EXEC_NOTE = ("exec / exec+p: share of runs in new scenes (start poses drawn anew, distractors displaced, the "
+             "robot's nominal skills, marker noise and occlusions) in which the tree returned SUCCESS with the "
+             "goal holding, undisturbed / with a perturbation (object knocked out of the hand, target moved, "
+             "placed object moved away, distractor moved); exec demo / exec+p demo: the earlier protocol, the "
+             "participant's demonstrated scene with skills fitted to the demonstrator, success when the goal "
+             "held at some tick; no tree built = failure")
 
 
 def _cell(value: float, fmt: str) -> str:
@@ -41,7 +54,7 @@ def _table_rows(methods: Sequence[MethodResult]) -> tuple[list[str], list[str], 
     has_exec = any(not math.isnan(m.exec_success) for m in methods)
     rows = []
     for name, attribute, fmt in ROWS:
-        if attribute.startswith("exec") and not has_exec:
+        if ("success" in attribute) and not has_exec:
             continue
         rows.append([name] + [_cell(getattr(m, attribute), fmt) for m in methods])
     return groups, thresholds, rows
@@ -72,15 +85,19 @@ def markdown_table(methods: Sequence[MethodResult]) -> str:
 
 def paper_tables(evaluation: Evaluation) -> list[tuple[str, list[MethodResult]]]:
     """The evaluation's methods grouped as the paper's tables: no pre-selection (Tables 1/2), then
-    with pre-selection and the baseline (Tables 3/4); other methods in a table of their own."""
+    with pre-selection and the baseline (Tables 3/4); our default first, in a table of its own."""
     task = evaluation.task or "dataset"
-    plain = [m for m in evaluation.methods if m.method.preselect == "none" and m.method.selector != "baseline"]
+    ours = [m for m in evaluation.methods if not m.method.paper]
+    paper = [m for m in evaluation.methods if m.method.paper]
+    plain = [m for m in paper if m.method.preselect == "none" and m.method.selector != "baseline"]
     order = {"dt": 0, "corr": 1}
-    combined = sorted((m for m in evaluation.methods
+    combined = sorted((m for m in paper
                        if m.method.preselect in order and m.method.selector != "baseline"),
                       key=lambda m: (("vad", "ssd", "vca").index(m.method.selector), order[m.method.preselect]))
-    baseline = [m for m in evaluation.methods if m.method.selector == "baseline"]
+    baseline = [m for m in paper if m.method.selector == "baseline"]
     tables = []
+    if ours:
+        tables.append((f"Default: {task}, `bt-learn learn` with no options (not in the paper)", ours))
     number = {"trash": (1, 3), "stacking": (2, 4)}.get(task)
     if plain:
         name = f"Table {number[0]}" if number else "Condition selection"
@@ -94,10 +111,13 @@ def paper_tables(evaluation: Evaluation) -> list[tuple[str, list[MethodResult]]]
 def format_evaluation(evaluation: Evaluation) -> str:
     """Every table of the evaluation as plain text."""
     parts = [format_table(methods, title) for title, methods in paper_tables(evaluation)]
-    exec_note = ("exec / exec+p: share of participants whose tree reached the goal in the simulated world, "
-                 "undisturbed / with an object knocked away mid-task (no tree built = failure)")
     if any(not math.isnan(m.exec_success) for m in evaluation.methods):
-        parts.append(exec_note)
+        parts.append(EXEC_NOTE)
+        agreement = [m.engine_agreement for m in evaluation.methods if not math.isnan(m.engine_agreement)]
+        if agreement:
+            runs = sum(p.engine_runs for m in evaluation.methods for p in m.participants)
+            parts.append(f"py_trees and BehaviorTree.CPP agree on {np.mean(agreement):.0%} of {runs} runs "
+                         "executed in both")
     parts.append(f"{len(evaluation.participants)} participants, {evaluation.seconds:.1f} s")
     return "\n\n".join(parts)
 
@@ -109,6 +129,8 @@ def evaluation_markdown(evaluation: Evaluation) -> str:
              f"{evaluation.seconds:.1f} s.", ""]
     for title, methods in paper_tables(evaluation):
         lines += [f"## {title}", "", markdown_table(methods), ""]
+    if any(not math.isnan(m.exec_success) for m in evaluation.methods):
+        lines += [EXEC_NOTE + ".", ""]
     return "\n".join(lines)
 
 

@@ -145,6 +145,10 @@ class BackchainResult:
         reason: why not ("" when built).
         expansions: how many conditions were expanded.
         plan: the actions in the order the final tree runs them in the model, from the initial state.
+        scene_conditions: ``(owner, condition)`` of the learned conditions left out of the tree.
+        in_tree: which learned conditions the tree checks: ``(action, "pre", feature)`` for a
+            pre-condition of ``action`` in its PPA, ``(action, "post", feature)`` for a condition on
+            ``feature`` that the tree achieves by running ``action``, ``("goal", "goal", feature)``.
     """
 
     tree: Node | None
@@ -152,6 +156,7 @@ class BackchainResult:
     expansions: int = 0
     plan: list[str] = field(default_factory=list)
     scene_conditions: list[tuple[str, Condition]] = field(default_factory=list)
+    in_tree: set[tuple[str, str, str]] = field(default_factory=set)
 
     @property
     def built(self) -> bool:
@@ -336,7 +341,7 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
             if recovery_budget > 0:  # may merge goal slots
                 _expand_for_recovery(goal_slots, actions, in_tree, [int(recovery_budget * n_nodes)], split_transient)
             tree = _to_node(goal_slots, _Layout(split_transient, reactive_fallback))
-            return BackchainResult(tree, "", expansions, run.executed, scene)
+            return BackchainResult(tree, "", expansions, run.executed, scene, _checked(goal_slots))
         slot = run.failed
         if slot is None:  # pragma: no cover - a failing tick always fails at a bare condition
             return BackchainResult(None, "the goal does not hold and no condition can be expanded", expansions)
@@ -427,6 +432,19 @@ def _expand_for_recovery(slots: list[_Slot], actions: Sequence[ActionModel], in_
     for slot in slots:
         for ppa in slot.expansion or []:
             _expand_for_recovery(ppa.slots, actions, in_tree, budget, split_transient)
+
+
+def _checked(slots: Sequence[_Slot]) -> set[tuple[str, str, str]]:
+    """:attr:`BackchainResult.in_tree` of the slots and everything below them."""
+    found: set[tuple[str, str, str]] = set()
+    for slot in slots:
+        for condition in (slot.condition, *slot.also):
+            found.add((slot.owner, "pre", condition.feature) if slot.owner else ("goal", "goal", condition.feature))
+            for ppa in slot.expansion or []:
+                found.add((ppa.model.action, "post", condition.feature))
+        for ppa in slot.expansion or []:
+            found |= _checked(ppa.slots)
+    return found
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ the within-demonstration variance by at most 1e-3).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -82,6 +82,11 @@ DEFAULT_CONTACT_RADIUS = 0.10
 """Metres between two markers that count as contact, for the ``task`` pre-selection (:mod:`.relevance`)."""
 MIN_DEMONSTRATIONS = 2
 """VAD, SSD and VCA compare demonstrations: each action needs at least this many instances."""
+
+
+PAPER_STEPS: dict[str, object] = {"relative_margin": 0.0, "tolerance_interval": False, "actor": "",
+                                  "invariant_share": None}
+"""The :class:`LearnConfig` values that turn our additions off, for the paper's methods."""
 
 
 def thresholds_help() -> str:
@@ -173,6 +178,13 @@ class LearnConfig:
         if given.get("baseline_features") is None and task is not None:
             given["baseline_features"] = task.baseline_features()
         return cls(**given)  # type: ignore[arg-type]
+
+    def as_in_paper(self) -> LearnConfig:
+        """This configuration with the steps that go beyond the paper switched off (:data:`PAPER_STEPS`):
+        ranges are min/max plus ``margin``, the goal is every post-condition of the last action, a
+        pre-condition in range throughout its action is re-checked. Pre-selection and threshold stay as
+        configured (the paper's are ``none``, ``dt``, ``corr`` and a given M)."""
+        return replace(self, **PAPER_STEPS)
 
     def effective_threshold(self) -> float | None:
         """The threshold given (``None``: automatic, or the baseline); the one used is

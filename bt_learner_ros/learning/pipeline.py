@@ -73,6 +73,11 @@ class LearnResult:
             :mod:`bt_learner_ros.learning.backchain`).
         scene_conditions: (action or "goal", feature) of the learned conditions left out of the tree:
             no action achieves them and they hold in the initial state (see :mod:`bt_learner_ros.learning.backchain`).
+        threshold: the selector's threshold M as used (chosen from the data when ``threshold_automatic``);
+            None for the baseline.
+        threshold_automatic: whether M was chosen from the data.
+        task_objects: the objects the ``task`` pre-selection kept (empty for the other pre-selections).
+        in_tree: which learned conditions the tree checks (:attr:`~.backchain.BackchainResult.in_tree`).
     """
 
     built: bool
@@ -95,6 +100,7 @@ class LearnResult:
     threshold: float | None = None
     threshold_automatic: bool = False
     task_objects: list[str] = field(default_factory=list)
+    in_tree: set[tuple[str, str, str]] = field(default_factory=set)
 
     def conditions_json(self) -> dict:
         """``conditions.json``: ``{action: {"pre": {feature: [min, max]}, "post": {...}}}``."""
@@ -117,6 +123,7 @@ class LearnResult:
             "threshold": self.threshold,
             "threshold_automatic": self.threshold_automatic,
             "task_objects": list(self.task_objects),
+            "conditions_in_tree": [{"action": a, "kind": k, "feature": f} for a, k, f in sorted(self.in_tree)],
             "preselect": self.config.preselect,
             "features_selected": list(self.features_selected),
             "actions": list(self.actions),
@@ -257,6 +264,7 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
         threshold_automatic=bool(getattr(selector, "automatic_", False)),
         task_objects=sorted({o for f in candidates for o in (feature_objects(f) or ())})
         if config.preselect == "task" else [],
+        in_tree=set(chained.in_tree),
     )
 
 

@@ -26,6 +26,7 @@ Simulated time only advances in :meth:`World.step`; nothing here sleeps.
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass, field
 from typing import Callable, Generator, Sequence
 
@@ -53,6 +54,7 @@ more than :data:`LIFTED` above where it would rest; ``placed`` -- the first tick
 SUCCESS_RULES: tuple[str, ...] = ("tree", "goal")
 """``tree``: a run succeeds when the root first returns SUCCESS and the goal holds then (DESIGN.md's
 contract); ``goal``: when the goal holds at any tick, whatever the tree returns (the earlier, laxer rule)."""
+MAX_STARTS = 12  # a run in which one action was started this many times is a livelock: it ends as failed
 SETTLE_SECONDS = 0.5  # s the world may take, without ticks, for falling objects to land before a SUCCESS is judged
 LIFTED = 0.05  # m above its rest height: a held object counts as carried
 TARGET_SHIFT = (0.04, 0.08)  # m, horizontal shift of a ``target`` perturbation
@@ -517,7 +519,8 @@ def run_tree(tree: Node, world: World, time_limit: float | None = None, tick_hz:
     perturbation, whatever the tree returns (the laxer rule of the "demonstrated scene" figures). Like
     the executor node, a tick that returns FAILURE does not end the run (the tree is ticked again at its
     rate: a reactive tree often fails for a tick while an object falls); the run ends at the time limit,
-    or early when it is stuck: for ``STUCK_SECONDS`` of consecutive ticks the tree returns SUCCESS or
+    early when one action has been started :data:`MAX_STARTS` times (a livelock: recovering from a
+    perturbation restarts a few actions once or twice), or when it is stuck: for ``STUCK_SECONDS`` of consecutive ticks the tree returns SUCCESS or
     FAILURE, no skill runs, nothing falls, nothing moves and no skill starts. (One such tick is not
     enough: a tree with memory nodes, or a skill that ends at once because the hand is already there,
     fails for a tick and goes on at the next.)
@@ -594,6 +597,9 @@ def run_tree(tree: Node, world: World, time_limit: float | None = None, tick_hz:
                 break
             if world.time >= limit:
                 result.reason = f"time limit ({limit:.0f} s), last tick {status}"
+                break
+            if max(Counter(world.started[first_action:]).values(), default=0) >= MAX_STARTS:
+                result.reason = f"livelock: an action was started {MAX_STARTS} times"
                 break
             world.step(dt)
             idle = (status != "RUNNING" and not pending and world.idle() and len(world.started) == n_started
