@@ -515,15 +515,16 @@ def run_tree(tree: Node, world: World, time_limit: float | None = None, tick_hz:
     ``success_rule`` (:data:`SUCCESS_RULES`): ``tree`` (default, DESIGN.md's contract) -- the run ends
     the first time the root returns SUCCESS (after the perturbation), and succeeds iff the world's goal
     holds at that moment (objects still falling, e.g. a cube released 2 mm above its support, are let
-    land first, for at most ``SETTLE_SECONDS``); ``goal`` -- the run succeeds as soon as the goal holds at any tick after the
-    perturbation, whatever the tree returns (the laxer rule of the "demonstrated scene" figures). Like
-    the executor node, a tick that returns FAILURE does not end the run (the tree is ticked again at its
-    rate: a reactive tree often fails for a tick while an object falls); the run ends at the time limit,
-    early when one action has been started :data:`MAX_STARTS` times (a livelock: recovering from a
-    perturbation restarts a few actions once or twice), or when it is stuck: for ``STUCK_SECONDS`` of consecutive ticks the tree returns SUCCESS or
-    FAILURE, no skill runs, nothing falls, nothing moves and no skill starts. (One such tick is not
-    enough: a tree with memory nodes, or a skill that ends at once because the hand is already there,
-    fails for a tick and goes on at the next.)
+    land first, for at most ``SETTLE_SECONDS``); ``goal`` -- the run succeeds as soon as the goal holds
+    at any tick after the perturbation, whatever the tree returns (the laxer rule of the "demonstrated
+    scene" figures). Like the executor node, a tick that returns FAILURE does not end the run (the tree
+    is ticked again at its rate: a reactive tree often fails for a tick while an object falls). The run
+    ends at the time limit; early when one action has been started :data:`MAX_STARTS` times (a
+    livelock: recovering from a perturbation restarts a few actions once or twice); or when it is stuck:
+    for ``STUCK_SECONDS`` of consecutive ticks the tree returns SUCCESS or FAILURE, no skill runs,
+    nothing falls, nothing moves and no skill starts. (One such tick is not enough: a tree with memory
+    nodes, or a skill that ends at once because the hand is already there, fails for a tick and goes on
+    at the next.)
 
     Args:
         tree: the tree to run (model nodes of :mod:`bt_learner_ros.bt.tree`).
