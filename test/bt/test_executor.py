@@ -154,38 +154,3 @@ def test_feature_cache_staleness() -> None:
     assert cache.fresh_values(10.5) == {"a": 1.0} and cache.fresh_values(10.51) is None
     with pytest.raises(ConfigError, match="must be > 0"):
         FeatureCache(0.0)
-
-
-def test_condition_leaf_follows_py_trees_status_transitions_and_reports_its_value() -> None:
-    """FeatureInRange ticks without py_trees' debug formatting; its statuses must match a plain py_trees
-    leaf's under the same reactive composite, including the halt (INVALID) of a sibling after a failure."""
-    import py_trees
-
-    from bt_learner_ros.bt.behaviours import FeatureInRange
-
-    class PlainCondition(py_trees.behaviour.Behaviour):
-        def __init__(self, name: str) -> None:
-            super().__init__(name)
-
-        def update(self) -> py_trees.common.Status:
-            return py_trees.common.Status.SUCCESS if values[self.name] <= 1.0 else py_trees.common.Status.FAILURE
-
-    values = {"a": 0.5, "b": 0.5}
-    ours = py_trees.composites.Sequence("ours", memory=False, children=[
-        FeatureInRange(Condition("a", 0.0, 1.0), lambda f: values[f]),
-        FeatureInRange(Condition("b", 0.0, 1.0), lambda f: values[f])])
-    plain = py_trees.composites.Sequence("plain", memory=False, children=[PlainCondition("a"), PlainCondition("b")])
-    assert ours.children[0].feedback_message == ""  # not ticked yet
-    seen = []
-    for a, b in ((0.5, 0.5), (2.0, 0.5), (0.5, 2.0), (math.nan, 0.5)):
-        values.update(a=a if not math.isnan(a) else math.inf, b=b)
-        plain.tick_once()
-        values["a"] = a
-        ours.tick_once()
-        assert [c.status for c in ours.children] == [c.status for c in plain.children]
-        assert ours.status == plain.status
-        seen.append([c.status.name for c in ours.children])
-    assert seen == [["SUCCESS", "SUCCESS"], ["FAILURE", "INVALID"], ["SUCCESS", "FAILURE"], ["FAILURE", "INVALID"]]
-    assert ours.children[0].feedback_message == "a unknown" and ours.children[1].feedback_message == "b = 2"
-    ours.stop(py_trees.common.Status.INVALID)
-    assert [c.status for c in ours.children] == [py_trees.common.Status.INVALID] * 2

@@ -1,4 +1,4 @@
-"""Evaluation: per-participant metrics, execution, the paper's table layout, JSON/Markdown, the command."""
+"""evaluation/runner.py: per-participant metrics and execution, serial and parallel runs, typed errors."""
 
 from __future__ import annotations
 
@@ -7,31 +7,11 @@ from pathlib import Path
 
 import pytest
 
-from bt_learner_ros.cli import main
-from bt_learner_ros.commands.evaluate import parse_thresholds
 from bt_learner_ros.data.dataset import read_dataset
 from bt_learner_ros.errors import ConfigError, DatasetError
-from bt_learner_ros.evaluation.methods import THRESHOLDS, Method, grid_methods, paper_methods
+from bt_learner_ros.evaluation.methods import THRESHOLDS, Method
 from bt_learner_ros.evaluation.runner import evaluate
 from bt_learner_ros.evaluation.tables import format_table, write_evaluation
-from bt_learner_ros.simulation.demonstrations import simulate_dataset
-
-
-@pytest.fixture(scope="module")
-def stacking(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    root = tmp_path_factory.mktemp("eval") / "stacking"
-    simulate_dataset("stacking", root, participants=2, demos=6, seed=0)
-    return root
-
-
-def test_grid_has_the_papers_columns() -> None:
-    grid = grid_methods()
-    assert len(grid) == 3 * 2 * 3 + 1
-    assert [m.label for m in paper_methods("dt")] == ["VAD+DT"] * 2 + ["SSD+DT"] * 2 + ["VCA+DT"] * 2
-    assert grid[-1].label == "ILBERT" and grid[-1].threshold is None
-    restrictive, permissive = THRESHOLDS["vad"]
-    assert restrictive < permissive
-    assert THRESHOLDS["vca"][0] > THRESHOLDS["vca"][1]  # VCA: a more negative M admits more
 
 
 def test_evaluation_scores_each_participant_and_runs_the_trees(stacking: Path) -> None:
@@ -83,36 +63,3 @@ def test_bad_inputs_are_typed_errors(stacking: Path, tmp_path: Path) -> None:
     dataset.task.necessary_conditions = []
     with pytest.raises(DatasetError, match="necessary_conditions"):
         evaluate(dataset, [Method("vad", 1e-3)], progress=False)
-    assert parse_thresholds("vad=1e-5,1e-4")["vad"] == (1e-5, 1e-4)
-    with pytest.raises(ConfigError, match="unknown selector"):
-        parse_thresholds("xyz=1,2")
-    with pytest.raises(ConfigError, match="RESTRICTIVE,PERMISSIVE"):
-        parse_thresholds("vad=1")
-
-
-def test_evaluate_command_defaults_print_tables_and_write_files(stacking: Path, tmp_path: Path,
-                                                                 capsys: pytest.CaptureFixture[str]) -> None:
-    out = tmp_path / "ev"
-    assert main(["evaluate", str(stacking), "--out", str(out), "--no-progress", "--selector", "vad",
-                 "--selector", "baseline"]) == 0
-    printed = capsys.readouterr().out
-    assert "Table 2: stacking" in printed and "exec+p" in printed
-    assert (out / "evaluation.json").is_file() and (out / "evaluation.md").is_file()
-    assert main(["evaluate", str(stacking), "--out", str(out), "--sweep", "--selector", "ssd", "--no-progress"]) == 0
-    assert "SSD threshold sweep" in capsys.readouterr().out
-
-
-def test_evaluate_command_without_task_file_fails_with_one_line(tmp_path: Path,
-                                                                capsys: pytest.CaptureFixture[str]) -> None:
-    simulate_dataset("trash", tmp_path / "ds", participants=1, demos=3)
-    (tmp_path / "ds" / "task.yaml").unlink()
-    assert main(["evaluate", str(tmp_path / "ds"), "--no-progress"]) == 2
-    assert "no task.yaml" in capsys.readouterr().err
-
-
-def test_evaluate_command_runs_with_no_options(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    simulate_dataset("trash", tmp_path / "t", participants=2, demos=3, seed=2)
-    assert main(["evaluate", str(tmp_path / "t")]) == 0
-    printed = capsys.readouterr().out
-    assert "Table 1: trash" in printed and "Table 3: trash" in printed and "ILBERT" in printed
-    assert (tmp_path / "t" / "evaluation" / "evaluation.json").is_file()

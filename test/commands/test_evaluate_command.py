@@ -1,0 +1,51 @@
+"""bt-learn evaluate: tables printed, files written, threshold options parsed, one-line errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from bt_learner_ros.cli import main
+from bt_learner_ros.commands.evaluate import parse_thresholds
+from bt_learner_ros.errors import ConfigError
+from bt_learner_ros.evaluation.methods import THRESHOLDS
+from bt_learner_ros.simulation.demonstrations import simulate_dataset
+
+
+def test_evaluate_command_defaults_print_tables_and_write_files(stacking: Path, tmp_path: Path,
+                                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "ev"
+    assert main(["evaluate", str(stacking), "--out", str(out), "--no-progress", "--selector", "vad",
+                 "--selector", "baseline"]) == 0
+    printed = capsys.readouterr().out
+    assert "Table 2: stacking" in printed and "exec+p" in printed
+    assert (out / "evaluation.json").is_file() and (out / "evaluation.md").is_file()
+    assert main(["evaluate", str(stacking), "--out", str(out), "--sweep", "--selector", "ssd", "--no-progress"]) == 0
+    assert "SSD threshold sweep" in capsys.readouterr().out
+
+
+def test_evaluate_command_without_task_file_fails_with_one_line(tmp_path: Path,
+                                                                capsys: pytest.CaptureFixture[str]) -> None:
+    simulate_dataset("trash", tmp_path / "ds", participants=1, demos=3)
+    (tmp_path / "ds" / "task.yaml").unlink()
+    assert main(["evaluate", str(tmp_path / "ds"), "--no-progress"]) == 2
+    assert "no task.yaml" in capsys.readouterr().err
+
+
+def test_evaluate_command_runs_with_no_options(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    simulate_dataset("trash", tmp_path / "t", participants=2, demos=3, seed=2)
+    assert main(["evaluate", str(tmp_path / "t")]) == 0
+    printed = capsys.readouterr().out
+    assert "Table 1: trash" in printed and "Table 3: trash" in printed and "ILBERT" in printed
+    assert (tmp_path / "t" / "evaluation" / "evaluation.json").is_file()
+
+
+def test_thresholds_option_parses_restrictive_and_permissive_pairs() -> None:
+    thresholds = parse_thresholds("vad=1e-5,1e-4; vca=-2e-4,-3e-3")
+    assert thresholds["vad"] == (1e-5, 1e-4) and thresholds["vca"] == (-2e-4, -3e-3)
+    assert thresholds["ssd"] == THRESHOLDS["ssd"]  # the others keep ours
+    with pytest.raises(ConfigError, match="unknown selector 'xyz'"):
+        parse_thresholds("xyz=1,2")
+    with pytest.raises(ConfigError, match="expected vad=RESTRICTIVE,PERMISSIVE, got 'vad=1'"):
+        parse_thresholds("vad=1")

@@ -1,0 +1,85 @@
+"""evaluation/tables.py and the summary numbers of evaluation/runner.py, on hand-made per-participant results."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from bt_learner_ros.evaluation.methods import Method
+from bt_learner_ros.evaluation.runner import Evaluation, MethodResult, ParticipantResult
+from bt_learner_ros.evaluation.tables import (
+    evaluation_markdown,
+    format_evaluation,
+    format_table,
+    markdown_table,
+    paper_tables,
+    write_evaluation,
+)
+
+
+def _p(name: str, built: bool, n_cs: float, n_nodes: int, success: bool | None = None,
+       perturbed: bool | None = None) -> ParticipantResult:
+    return ParticipantResult(name, built, "" if built else "empty goal", n_cs, n_nodes, 4, 0.01,
+                             executed=success is not None, success=success, success_perturbed=perturbed)
+
+
+def _evaluation() -> Evaluation:
+    vad = MethodResult(Method("vad", 1e-4, role="restrictive"),
+                       [_p("p01", True, 0.5, 10, True, False), _p("p02", False, 1.0, 0, False, False)])
+    vad_dt = MethodResult(Method("vad", 1e-3, "dt", "permissive"),
+                          [_p("p01", True, 0.75, 21, True, True), _p("p02", True, 0.25, 30, True, False)])
+    baseline = MethodResult(Method("baseline"), [_p("p01", True, 0.5, 40, False, False),
+                                                 _p("p02", True, math.nan, 40, False, False)])
+    return Evaluation("trash", "/data/trash", ["p01", "p02"], [vad, vad_dt, baseline], 1.25, {"seed": 0})
+
+
+def test_summary_numbers_average_over_participants_as_the_paper_does() -> None:
+    vad, vad_dt, baseline = _evaluation().methods
+    assert (vad.n_cs, vad.n_sbb, vad.n_nbt) == (0.75, 0.5, 10.0)  # N_nbt over built trees only
+    assert (vad.exec_success, vad.exec_success_perturbed) == (0.5, 0.0)
+    assert (vad_dt.n_cs, vad_dt.n_nbt, vad_dt.exec_success_perturbed) == (0.5, 25.5, 0.5)
+    assert baseline.n_cs == 0.5  # a participant where learning raised (NaN) is left out
+    assert vad_dt.summary() == {"label": "VAD+DT", "key": "vad+dt@0.001", "selector": "vad", "threshold": 1e-3,
+                                "preselect": "dt", "role": "permissive", "N_cs": 0.5, "N_sbb": 1.0, "N_nbt": 25.5,
+                                "exec": 1.0, "exec_perturbed": 0.5, "learn_seconds": 0.01}
+
+
+def test_text_table_has_the_papers_rows_and_columns() -> None:
+    lines = format_table(_evaluation().methods, "T").splitlines()
+    assert lines[0] == "T"
+    assert lines[1].split() == ["VAD", "VAD+DT", "ILBERT"]
+    assert lines[2].split() == ["threshold", "0.0001", "0.001", "multiple"]
+    assert lines[3].split() == ["N_cs", "0.75", "0.50", "0.50"]
+    assert lines[4].split() == ["N_sbb", "0.50", "1.00", "1.00"]
+    assert lines[5].split() == ["N_nbt", "10", "26", "40"]  # 25.5 rounds half to even
+    assert lines[6].split() == ["exec", "0.50", "1.00", "0.00"]
+    assert lines[7].split() == ["exec+p", "0.00", "0.50", "0.00"]
+
+
+def test_markdown_table_and_the_papers_grouping() -> None:
+    evaluation = _evaluation()
+    table = markdown_table(evaluation.methods[:1]).splitlines()
+    assert table[0] == "|  | VAD 0.0001 |" and table[1] == "|---|---:|"
+    assert table[2] == "| N_cs | 0.75 |"
+    titles = [(title, [m.method.label for m in methods]) for title, methods in paper_tables(evaluation)]
+    assert titles == [("Table 1: trash, condition selection (no pre-selection)", ["VAD"]),
+                      ("Table 3: trash, feature pre-selection + condition selection", ["VAD+DT", "ILBERT"])]
+    text = format_evaluation(evaluation)
+    assert text.endswith("2 participants, 1.2 s") and "exec / exec+p" in text
+    assert evaluation_markdown(evaluation).startswith("# Evaluation: trash (/data/trash)\n")
+
+
+def test_a_table_without_execution_leaves_out_the_execution_rows() -> None:
+    methods = [MethodResult(Method("ssd", 1e-5), [_p("p01", True, 1.0, 12)])]
+    assert [line.split()[0] for line in format_table(methods).splitlines()[1:]] == ["threshold", "N_cs", "N_sbb",
+                                                                                    "N_nbt"]
+
+
+def test_written_files_are_json_without_nan_and_markdown(tmp_path: Path) -> None:
+    json_path, md_path = write_evaluation(_evaluation(), tmp_path / "out")
+    data = json.loads(json_path.read_text())
+    assert [m["label"] for m in data["methods"]] == ["VAD", "VAD+DT", "ILBERT"]
+    assert data["methods"][2]["per_participant"][1]["n_cs"] is None  # NaN -> null
+    assert data["settings"] == {"seed": 0} and data["seconds"] == 1.25
+    assert md_path.read_text().count("| N_cs |") == 2
