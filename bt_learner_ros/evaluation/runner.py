@@ -190,11 +190,11 @@ def _run_one(method: Method, participant: str) -> ParticipantResult:
                             result.seconds)
     definition = _WORKER["definition"]
     if settings["execute"] and definition is not None and result.built and result.tree is not None:
-        from bt_learner_ros.simulation.world import run_tree
+        from bt_learner_ros.simulation.world import run_simulated
 
-        plain = run_tree(result.tree, _world(participant), tick_hz=settings["tick_hz"])
+        plain = run_simulated(result.tree, _world(participant), tick_hz=settings["tick_hz"])
         at = plain.time * PERTURB_FRACTION if plain.success else DEFAULT_PERTURB_AT.get(definition.name, 3.0)
-        perturbed = run_tree(result.tree, _world(participant), tick_hz=settings["tick_hz"], perturb_at=at)
+        perturbed = run_simulated(result.tree, _world(participant), tick_hz=settings["tick_hz"], perturb_at=at)
         out.executed = True
         out.success, out.success_perturbed = plain.success, perturbed.success
         out.exec_time, out.exec_time_perturbed = plain.time, perturbed.time

@@ -2,7 +2,7 @@
 
 :class:`World` is both a :class:`~bt_learner_ros.bt.behaviours.SkillRunner` (``start``/``poll``/``cancel``)
 and a feature source (``feature(name)``), so :func:`bt_learner_ros.bt.behaviours.build` turns any tree into
-something that runs against it, and :func:`run_tree` does exactly that. The simulated-world ROS node
+something that runs against it, and :func:`run_simulated` does exactly that. The simulated-world ROS node
 wraps the same class.
 
 Kinematics are those of the human demonstrations (:mod:`.tasks`): the hand moves along minimum-jerk
@@ -55,7 +55,7 @@ SkillPlan = Generator[None, None, SkillState]
 
 @dataclass
 class ExecutionResult:
-    """The outcome of :func:`run_tree`.
+    """The outcome of :func:`run_simulated`.
 
     Attributes:
         success: the goal held (after the perturbation, when one was requested) within the time limit.
@@ -393,9 +393,16 @@ def skill_geometry(task: TaskDefinition, demos: Sequence[Demonstration], n_p: in
     return geometry
 
 
-def run_tree(tree: Node, world: World, time_limit: float | None = None, tick_hz: float = 10.0,
+def run_simulated(tree: Node, world: World, time_limit: float | None = None, tick_hz: float = 10.0,
              perturb_at: float | None = None, perturb_kind: str = "default") -> ExecutionResult:
-    """Tick ``tree`` against ``world`` until the goal holds, the tree fails, or time runs out.
+    """The simulated-time runner of the evaluation: tick ``tree`` against ``world`` until the goal holds, the
+    tree is stuck, or simulated time runs out.
+
+    This is not a second executor: the executor node's :class:`~bt_learner_ros.bt.executor.TreeExecutor`
+    ticks on the wall clock against live features (staleness, tree swaps, status). Here the world's
+    clock advances exactly ``1 / tick_hz`` simulated seconds per tick, so a run is deterministic and
+    much faster than real time -- what :mod:`bt_learner_ros.evaluation.runner` needs for its
+    execution-success rows.
 
     Each tick: perturb when due (at simulated ``perturb_at`` seconds, or as soon as the goal holds
     before that), tick the tree once, check the goal, then advance the world by ``1 / tick_hz`` s.
