@@ -14,14 +14,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from bt_learner_msgs.msg import ConditionSet, LearnedTree, RecorderStatus
 from bt_learner_msgs.srv import Learn
 from bt_learner_ros.errors import BtLearnerError
-from bt_learner_ros.learning.config import (
-    DEFAULT_N_P,
-    DEFAULT_WINDOW,
-    PRESELECTORS,
-    SELECTORS,
-    LearnConfig,
-    thresholds_help,
-)
+from bt_learner_ros.learning import config as learning
+from bt_learner_ros.learning.config import LearnConfig
 from bt_learner_ros.learning.from_folder import learn_from_folder
 from bt_learner_ros.learning.pipeline import LearnResult, write_outputs
 from bt_learner_ros.nodes.conversions import condition_set_msg, learned_tree_msg
@@ -38,12 +32,12 @@ class LearnerParameters:
     demonstrations_dir: str = parameter("demonstrations", "folder of recorded demonstrations "
                                         "(<participant>/<demo>.csv)")
     output_dir: str = parameter("learned", "folder for tree.xml, conditions.json and report.json")
-    selector: str = parameter("vad", f"condition selection: {', '.join(SELECTORS)}")
+    selector: str = parameter("vad", f"condition selection: {', '.join(learning.SELECTORS)}")
     threshold: float | None = parameter(None, f"selector threshold M, m^2; not set = the selector's default "
-                                        f"({thresholds_help()})", ros_type=float)
-    preselect: str = parameter("none", f"feature pre-selection: {', '.join(PRESELECTORS)}")
-    n_p: int = parameter(DEFAULT_N_P, "pre/post-condition phase length N_p, samples", low=1, high=10000)
-    window: int = parameter(DEFAULT_WINDOW, "VCA rolling window, samples", low=1, high=10000)
+                                        f"({learning.thresholds_help()})", ros_type=float)
+    preselect: str = parameter("none", f"feature pre-selection: {', '.join(learning.PRESELECTORS)}")
+    n_p: int = parameter(learning.DEFAULT_N_P, "pre/post-condition phase length N_p, samples", low=1, high=10000)
+    window: int = parameter(learning.DEFAULT_WINDOW, "VCA rolling window, samples", low=1, high=10000)
     baseline_features: list[str] = parameter([], "pre-defined features of the baseline selector "
                                              "(not set = task.yaml's baseline_features)", ros_type=list)
     jitter_copies: int = parameter(0, "jittering augmentation: extra noisy copies per demonstration", low=0,

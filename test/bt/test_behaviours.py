@@ -6,30 +6,13 @@ import math
 
 import py_trees
 import pytest
+from recording_skills import RecordingSkills
 
 from bt_learner_ros.bt.behaviours import FeatureInRange, RunAction, SkillState, build, halt
 from bt_learner_ros.bt.tree import Action, Condition, Control
 from bt_learner_ros.errors import InvalidTreeError
 
 Status = py_trees.common.Status
-
-
-class Skills:
-    """A SkillRunner whose skills run until told otherwise; it records every call."""
-
-    def __init__(self) -> None:
-        self.calls: list[tuple[str, str]] = []
-        self.states: dict[str, SkillState] = {}
-
-    def start(self, action: str) -> None:
-        self.calls.append(("start", action))
-        self.states[action] = SkillState.RUNNING
-
-    def poll(self, action: str) -> SkillState:
-        return self.states[action]
-
-    def cancel(self, action: str) -> None:
-        self.calls.append(("cancel", action))
 
 
 @pytest.mark.parametrize(("kind", "composite", "memory"), [
@@ -40,7 +23,7 @@ class Skills:
 ])
 def test_controls_map_to_py_trees_composites_with_the_right_memory(kind, composite, memory) -> None:
     model = Control(kind, [Condition("d", 0.0, 1.0), Action("Grasp")], name="n")
-    root = build(model, lambda f: 0.5, Skills())
+    root = build(model, lambda f: 0.5, RecordingSkills())
     assert type(root) is composite and root.memory is memory and root.name == "n"
     assert [type(c) for c in root.children] == [FeatureInRange, RunAction]
     assert root.model is model and root.children[1].model is model.children[1]
@@ -59,7 +42,7 @@ def test_feature_in_range_is_success_inside_the_closed_range_and_failure_outside
 
 
 def test_run_action_starts_once_polls_and_reports_the_skills_outcome() -> None:
-    skills = Skills()
+    skills = RecordingSkills()
     leaf = RunAction(Action("Grasp"), skills)
     leaf.tick_once()
     leaf.tick_once()
@@ -76,7 +59,7 @@ def test_run_action_starts_once_polls_and_reports_the_skills_outcome() -> None:
 
 def test_a_failing_condition_halts_the_running_action_of_a_reactive_sequence() -> None:
     values = {"d": 0.5}
-    skills = Skills()
+    skills = RecordingSkills()
     root = build(Control("ReactiveSequence", [Condition("d", 0.0, 1.0), Action("Carry")]), values.__getitem__,
                  skills)
     root.tick_once()
@@ -88,7 +71,7 @@ def test_a_failing_condition_halts_the_running_action_of_a_reactive_sequence() -
 
 
 def test_halt_stops_every_running_node_and_cancels_its_skill() -> None:
-    skills = Skills()
+    skills = RecordingSkills()
     root = build(Control("Sequence", [Action("Reach"), Action("Grasp")]), lambda f: 0.0, skills)
     root.tick_once()
     halt(root)
@@ -100,7 +83,7 @@ def test_halt_stops_every_running_node_and_cancels_its_skill() -> None:
 
 def test_building_something_that_is_not_a_tree_node_is_an_invalid_tree_error() -> None:
     with pytest.raises(InvalidTreeError, match="not a tree node: 'Grasp'"):
-        build(Control("Sequence", ["Grasp"]), lambda f: 0.0, Skills())  # type: ignore[list-item]
+        build(Control("Sequence", ["Grasp"]), lambda f: 0.0, RecordingSkills())  # type: ignore[list-item]
 
 
 def test_condition_leaf_follows_py_trees_status_transitions_and_reports_its_value() -> None:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 
 import pytest
+from recording_skills import RecordingSkills
 
-from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.bt.executor import (
     STATE_FAILURE,
     STATE_NO_TREE,
@@ -22,28 +22,6 @@ from bt_learner_ros.bt.executor import (
 )
 from bt_learner_ros.bt.tree import Action, Condition, Control, to_xml
 from bt_learner_ros.errors import ConfigError, InvalidTreeError
-
-
-class RecordingSkills:
-    """A SkillRunner that records calls; skills run until ``finish`` is called."""
-
-    def __init__(self) -> None:
-        self.calls: list[tuple[str, str]] = []
-        self.states: dict[str, SkillState] = {}
-
-    def start(self, action: str) -> None:
-        self.calls.append(("start", action))
-        self.states[action] = SkillState.RUNNING
-
-    def poll(self, action: str) -> SkillState:
-        return self.states.get(action, SkillState.FAILED)
-
-    def cancel(self, action: str) -> None:
-        self.calls.append(("cancel", action))
-        self.states[action] = SkillState.FAILED
-
-    def finish(self, action: str, ok: bool = True) -> None:
-        self.states[action] = SkillState.SUCCEEDED if ok else SkillState.FAILED
 
 
 def grasp_tree(action: str = "Grasp") -> Control:
