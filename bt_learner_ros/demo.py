@@ -32,6 +32,7 @@ from std_srvs.srv import Trigger
 
 from bt_learner_msgs.msg import ExecutorStatus, FeatureFrame
 from bt_learner_msgs.srv import Learn, Replay
+from bt_learner_ros.bt.pictures import render_picture
 from bt_learner_ros.bt.tree import from_xml, render_ascii
 from bt_learner_ros.evaluation.metrics import missing_from, score_from
 from bt_learner_ros.learning.config import PRESELECTORS, SELECTORS, LearnConfig
@@ -114,28 +115,6 @@ class Operator(Node):
 
     def _on_goal(self, msg: Bool) -> None:
         self.goal_reached = bool(msg.data)
-
-
-def render_picture(xml: str, out: Path) -> str:
-    """A PNG of the tree when Graphviz's ``dot`` exists, else the ``.dot`` file; returns the path."""
-    import py_trees
-
-    from bt_learner_ros.bt.behaviours import SkillState, build
-
-    class NoSkills:
-        def start(self, action: str) -> None: ...
-        def poll(self, action: str) -> SkillState: return SkillState.RUNNING
-        def cancel(self, action: str) -> None: ...
-
-    root = build(from_xml(xml), lambda _f: math.nan, NoSkills())
-    with_png = shutil.which("dot") is not None
-    names = py_trees.display.render_dot_tree(root, name="tree", target_directory=str(out),
-                                             with_blackboard_variables=False) if with_png else None
-    if names and "png" in names:
-        return names["png"]
-    dot = out / "tree.dot"
-    dot.write_text(py_trees.display.dot_tree(root).to_string())
-    return str(dot)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -223,7 +202,7 @@ def run(args: argparse.Namespace) -> int:
                 break
             time.sleep(0.01)
         print(f"   actions run: {' -> '.join(operator.actions_started)}")
-        picture = render_picture(learned.xml, learned_dir)
+        picture = render_picture(from_xml(learned.xml), learned_dir)
         print("== artifacts")
         print(f"   tree XML:        {learned_dir / 'tree.xml'}")
         print(f"   conditions:      {learned_dir / 'conditions.json'}")

@@ -2,5 +2,6 @@
 
 ``tree`` (the model, XML, validation, a text picture), ``behaviours`` (the model as a py_trees tree
 that can be ticked), ``executor`` (ticking it reactively against live features: the executor node's
-core). Depends only on :mod:`bt_learner_ros.errors` (and py_trees).
+core), ``pictures`` (a PNG or ``.dot`` of a tree; opt-in). Depends only on :mod:`bt_learner_ros.errors`
+(and py_trees).
 """
