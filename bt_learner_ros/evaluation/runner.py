@@ -258,7 +258,7 @@ def _run_one(method: Method, participant: str) -> ParticipantResult:
         out.demo_success = out.demo_success_perturbed = False
         return out
     from bt_learner_ros.simulation.scenes import make_scenes, run_scene
-    from bt_learner_ros.simulation.world import run_tree
+    from bt_learner_ros.simulation.world import run_simulated
 
     tick_hz = settings["tick_hz"]
     scenes = make_scenes(definition, _participant_seed(settings["seed"], participant), settings["n_scenes"])
@@ -275,9 +275,9 @@ def _run_one(method: Method, participant: str) -> ParticipantResult:
                 out.engine_agree += int(other.success == run.success)
     out.success = float(np.mean(outcomes[False]))
     out.success_perturbed = float(np.mean(outcomes[True]))
-    plain = run_tree(result.tree, _world(participant), tick_hz=tick_hz, success_rule="goal")
+    plain = run_simulated(result.tree, _world(participant), tick_hz=tick_hz, success_rule="goal")
     at = plain.time * PERTURB_FRACTION if plain.success else DEFAULT_PERTURB_AT.get(definition.name, 3.0)
-    perturbed = run_tree(result.tree, _world(participant), tick_hz=tick_hz, perturb_at=at, success_rule="goal")
+    perturbed = run_simulated(result.tree, _world(participant), tick_hz=tick_hz, perturb_at=at, success_rule="goal")
     out.demo_success, out.demo_success_perturbed = plain.success, perturbed.success
     return out
 

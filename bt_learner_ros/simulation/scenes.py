@@ -14,7 +14,7 @@ The protocol behind the headline execution figures of ``bt-learn evaluate`` (DES
   (:data:`OCCLUSION_RATE` per marker and second) during which a marker's last position is held, as the
   perception node does;
 - **success** = the tree's root returns SUCCESS and the world's goal holds at that moment, within the
-  time limit (``success_rule="tree"`` of :func:`~.world.run_tree`);
+  time limit (``success_rule="tree"`` of :func:`~.world.run_simulated`);
 - **perturbations**, one per perturbed run, cycling through :data:`PERTURBATIONS`: the carried object
   knocked out of the hand, the target moved while the object is carried to it, a distractor moved
   mid-task, and the placed object moved away after it was placed;
@@ -33,7 +33,7 @@ import numpy as np
 
 from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.simulation.tasks import TaskDefinition
-from bt_learner_ros.simulation.world import ExecutionResult, World, run_tree
+from bt_learner_ros.simulation.world import ExecutionResult, World, run_simulated
 from bt_learner_ros.bt.tree import ACTION_TAG, CONDITION_TAG, Condition, Node, to_xml
 
 N_SCENES = 10
@@ -46,7 +46,7 @@ DISTRACTOR_SCENE_SHIFT = (0.03, 0.08)
 """How far each distractor stands from where it stood in the demonstrations, metres (uniform)."""
 PERTURBATIONS: tuple[tuple[str, str], ...] = (("drop", "carry"), ("target", "carry"), ("move", "placed"),
                                               ("distractor", "carry"))
-"""(kind, trigger) of :meth:`~.world.World.perturb` / :func:`~.world.run_tree`, cycled over the scenes."""
+"""(kind, trigger) of :meth:`~.world.World.perturb` / :func:`~.world.run_simulated`, cycled over the scenes."""
 ENGINES: tuple[str, ...] = ("py_trees", "btcpp")
 
 
@@ -121,8 +121,8 @@ def run_scene(tree: Node, task: TaskDefinition, scene: Scene, perturbed: bool = 
     if perturbed:
         kwargs.update(perturb_kind=scene.perturbation, perturb_on=scene.trigger)
     if engine == "py_trees":
-        return run_tree(tree, world, **kwargs)
-    return run_tree(tree, world, ticker=btcpp_ticker(to_xml(tree), world), **kwargs)
+        return run_simulated(tree, world, **kwargs)
+    return run_simulated(tree, world, ticker=btcpp_ticker(to_xml(tree), world), **kwargs)
 
 
 def btcpp_ticker(xml_text: str, world: World) -> tuple[Callable[[], str], Callable[[], None]]:

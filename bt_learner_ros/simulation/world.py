@@ -2,7 +2,7 @@
 
 :class:`World` is both a :class:`~bt_learner_ros.bt.behaviours.SkillRunner` (``start``/``poll``/``cancel``)
 and a feature source (``feature(name)``), so :func:`bt_learner_ros.bt.behaviours.build` turns any tree into
-something that runs against it, and :func:`run_tree` does exactly that. The simulated-world ROS node
+something that runs against it, and :func:`run_simulated` does exactly that. The simulated-world ROS node
 wraps the same class.
 
 Kinematics are those of the human demonstrations (:mod:`.tasks`): the hand moves along minimum-jerk
@@ -49,7 +49,7 @@ from bt_learner_ros.simulation.tasks import (
 
 PERTURBATIONS: tuple[str, ...] = ("default", "drop", "move", "target", "distractor")
 TRIGGERS: tuple[str, ...] = ("carry", "placed")
-"""When :func:`run_tree` perturbs without a time: ``carry`` -- the first tick an object is held and lifted
+"""When :func:`run_simulated` perturbs without a time: ``carry`` -- the first tick an object is held and lifted
 more than :data:`LIFTED` above where it would rest; ``placed`` -- the first tick a goal relation holds."""
 SUCCESS_RULES: tuple[str, ...] = ("tree", "goal")
 """``tree``: a run succeeds when the root first returns SUCCESS and the goal holds then (DESIGN.md's
@@ -69,7 +69,7 @@ SkillPlan = Generator[None, None, SkillState]
 
 @dataclass
 class ExecutionResult:
-    """The outcome of :func:`run_tree`.
+    """The outcome of :func:`run_simulated`.
 
     Attributes:
         success: the goal held (after the perturbation, when one was requested) within the time limit.
@@ -500,12 +500,17 @@ def skill_geometry(task: TaskDefinition, demos: Sequence[Demonstration], n_p: in
     return geometry
 
 
-def run_tree(tree: Node, world: World, time_limit: float | None = None, tick_hz: float = 10.0,
-             perturb_at: float | None = None, perturb_kind: str = "default", perturb_on: str | None = None,
-             success_rule: str = "tree",
-             ticker: tuple[Callable[[], str], Callable[[], None]] | None = None) -> ExecutionResult:
-    """Tick ``tree`` against ``world`` in simulated time until the run is decided (the evaluation's runner;
-    the executor node runs trees in real time with :class:`bt_learner_ros.execution.TreeExecutor`).
+def run_simulated(tree: Node, world: World, time_limit: float | None = None, tick_hz: float = 10.0,
+                  perturb_at: float | None = None, perturb_kind: str = "default", perturb_on: str | None = None,
+                  success_rule: str = "tree",
+                  ticker: tuple[Callable[[], str], Callable[[], None]] | None = None) -> ExecutionResult:
+    """The simulated-time runner of the evaluation: tick ``tree`` against ``world`` until the run is decided.
+
+    This is not a second executor: the executor node's :class:`~bt_learner_ros.bt.executor.TreeExecutor`
+    ticks on the wall clock against live features (staleness, tree swaps, status). Here the world's
+    clock advances exactly ``1 / tick_hz`` simulated seconds per tick, so a run is deterministic and
+    much faster than real time -- what :mod:`bt_learner_ros.evaluation.runner` needs for its
+    execution-success rows.
 
     Each tick: perturb when due, tick the tree once, judge, then advance the world by ``1 / tick_hz`` s.
     A perturbation is due at simulated ``perturb_at`` seconds, or on ``perturb_on`` (:data:`TRIGGERS`:
