@@ -118,7 +118,10 @@ class MethodResult:
         """Execution success over all participants (an unbuilt tree counts as a failure); NaN if not run."""
         if not any(p.executed for p in self.participants):
             return math.nan
-        return float(np.mean([float(getattr(p, attribute) or 0.0) for p in self.participants]))
+        values = [getattr(p, attribute) for p in self.participants]
+        if all(v is None for v in values):
+            return math.nan
+        return float(np.mean([float(v or 0.0) for v in values]))
 
     def _mean(self, attribute: str) -> float:
         values = [getattr(p, attribute) for p in self.participants if not math.isnan(getattr(p, attribute))]

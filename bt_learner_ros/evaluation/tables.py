@@ -54,9 +54,12 @@ def _table_rows(methods: Sequence[MethodResult]) -> tuple[list[str], list[str], 
     has_exec = any(not math.isnan(m.exec_success) for m in methods)
     rows = []
     for name, attribute, fmt in ROWS:
+        values = [getattr(m, attribute) for m in methods]
         if ("success" in attribute) and not has_exec:
             continue
-        rows.append([name] + [_cell(getattr(m, attribute), fmt) for m in methods])
+        if name not in ("N_cs", "N_sbb", "N_nbt") and all(v is None or math.isnan(v) for v in values):
+            continue  # a row of ours with nothing to show (no distractor list, no demonstrated scene, ...)
+        rows.append([name] + [_cell(v, fmt) for v in values])
     return groups, thresholds, rows
 
 

@@ -186,13 +186,6 @@ class LearnConfig:
         configured (the paper's are ``none``, ``dt``, ``corr`` and a given M)."""
         return replace(self, **PAPER_STEPS)
 
-    def effective_threshold(self) -> float | None:
-        """The threshold given (``None``: automatic, or the baseline); the one used is
-        :attr:`~.pipeline.LearnResult.threshold`."""
-        if self.selector == "baseline" or self.threshold is None:
-            return None
-        return float(self.threshold)
-
     def validate(self) -> None:
         """Raise :class:`LearningError` on an unknown selector / pre-selection or a bad number."""
         if self.selector not in SELECTORS:

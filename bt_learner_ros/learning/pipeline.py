@@ -44,7 +44,7 @@ from bt_learner_ros.learning.preprocessing import (
     where,
 )
 from bt_learner_ros.learning.preselection import CorrelationPreselector, DecisionTreePreselector
-from bt_learner_ros.learning.relevance import TaskRelevancePreselector, feature_objects
+from bt_learner_ros.learning.relevance import TaskRelevancePreselector
 from bt_learner_ros.learning.ranges import ActionConditions, condition_ranges
 from bt_learner_ros.learning.selection import make_selector
 
@@ -157,6 +157,12 @@ _PRESELECTION_CACHE: "OrderedDict[tuple, list[str]]" = OrderedDict()
 _PRESELECTION_CACHE_SIZE = 64
 
 
+def _task_relevance(aligned: AlignedDemonstrations, config: LearnConfig) -> TaskRelevancePreselector:
+    """The ``task`` pre-selection fitted on the recorded demonstrations."""
+    return TaskRelevancePreselector(config.contact_radius).fit(
+        [(d.demo.values, d.demo.actions) for d in aligned.demos], aligned.feature_names)
+
+
 def _preselect(aligned: AlignedDemonstrations, config: LearnConfig) -> list[str]:
     """F-hat, from the demonstrations as recorded (``aligned`` holds no jittered copies: pre-selection
     separates actions or groups features, and noisy copies of the same samples only make a decision tree
@@ -166,9 +172,7 @@ def _preselect(aligned: AlignedDemonstrations, config: LearnConfig) -> list[str]
     if config.preselect == "none" or config.selector == "baseline":
         return list(names)
     if config.preselect == "task":
-        fitted = TaskRelevancePreselector(config.contact_radius).fit(
-            [(d.demo.values, d.demo.actions) for d in aligned.demos], names)
-        return list(fitted.selected_)
+        return list(_task_relevance(aligned, config).selected_)
     if config.preselect == "dt":
         X, y = _labelled_samples(aligned)
         data: tuple = (X, y.astype(str))
@@ -262,8 +266,8 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
         scene_conditions=sorted({(owner, c.feature) for owner, c in chained.scene_conditions}),
         threshold=getattr(selector, "threshold_", None),
         threshold_automatic=bool(getattr(selector, "automatic_", False)),
-        task_objects=sorted({o for f in candidates for o in (feature_objects(f) or ())})
-        if config.preselect == "task" else [],
+        task_objects=list(_task_relevance(recorded, config).task_objects_)
+        if config.preselect == "task" and config.selector != "baseline" else [],
         in_tree=set(chained.in_tree),
     )
 

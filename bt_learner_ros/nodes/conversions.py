@@ -67,7 +67,7 @@ def learned_tree_msg(result: LearnResult, demonstrations: Sequence[str], stamp: 
     msg.reason = result.reason
     msg.xml = to_xml(result.tree) if result.built and result.tree is not None else ""
     msg.selector = result.config.selector
-    threshold = result.config.effective_threshold()
+    threshold = result.threshold
     msg.threshold = float("nan") if threshold is None else float(threshold)
     msg.preselect = result.config.preselect
     msg.n_nodes = int(result.n_nodes)

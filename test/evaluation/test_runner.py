@@ -17,16 +17,19 @@ from bt_learner_ros.evaluation.tables import format_table, write_evaluation
 def test_evaluation_scores_each_participant_and_runs_the_trees(stacking: Path) -> None:
     dataset = read_dataset(stacking)
     methods = [Method("vad", THRESHOLDS["vad"][1]), Method("vad", 1e-7), Method("baseline")]
-    evaluation = evaluate(dataset, methods, workers=1, progress=False)
+    evaluation = evaluate(dataset, methods, workers=1, n_scenes=2, progress=False)
     assert evaluation.participants == ["p01", "p02"]
     permissive, tiny, baseline = evaluation.methods
     for result in evaluation.methods:
         assert len(result.participants) == 2
         assert 0.0 <= result.n_cs <= 1.0
         for p in result.participants:
-            assert p.executed and (p.success is not None)
+            assert p.executed and 0.0 <= p.success <= 1.0 and 0.0 <= p.success_perturbed <= 1.0
+            assert p.demo_success is not None
             if not p.built:
-                assert p.success is False and p.n_nodes == 0
+                assert p.success == 0.0 and p.demo_success is False and p.n_nodes == 0
+            else:  # the first scene ran in both engines, undisturbed and perturbed
+                assert p.engine_runs == 2 and p.engine_agree == 2
     assert permissive.n_cs > tiny.n_cs  # a permissive threshold finds more necessary conditions
     assert baseline.n_sbb == 1.0 and baseline.n_nbt > 0
     assert baseline.n_cs == pytest.approx(0.77, abs=0.1)  # the 11 baseline features cover 34 of 44
@@ -57,8 +60,8 @@ def test_bad_inputs_are_typed_errors(stacking: Path, tmp_path: Path) -> None:
     dataset = read_dataset(stacking)
     with pytest.raises(DatasetError, match="no participants"):
         evaluate(dataset, [Method("vad", 1e-3)], participants=["p99"], progress=False)
-    with pytest.raises(ConfigError, match="unknown scene"):
-        evaluate(dataset, [Method("vad", 1e-3)], scene="moon", progress=False)
+    with pytest.raises(ConfigError, match="number of scenes must be >= 1"):
+        evaluate(dataset, [Method("vad", 1e-3)], n_scenes=0, progress=False)
     assert dataset.task is not None
     dataset.task.necessary_conditions = []
     with pytest.raises(DatasetError, match="necessary_conditions"):

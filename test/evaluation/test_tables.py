@@ -42,7 +42,9 @@ def test_summary_numbers_average_over_participants_as_the_paper_does() -> None:
     assert baseline.n_cs == 0.5  # a participant where learning raised (NaN) is left out
     assert vad_dt.summary() == {"label": "VAD+DT", "key": "vad+dt@0.001", "selector": "vad", "threshold": 1e-3,
                                 "preselect": "dt", "role": "permissive", "N_cs": 0.5, "N_sbb": 1.0, "N_nbt": 25.5,
-                                "exec": 1.0, "exec_perturbed": 0.5, "learn_seconds": 0.01}
+                                "N_cs_tree": None, "distractors": None,
+                                "exec": 1.0, "exec_perturbed": 0.5, "exec_demo": None, "exec_perturbed_demo": None,
+                                "engine_agreement": None, "learn_seconds": 0.01}
 
 
 def test_text_table_has_the_papers_rows_and_columns() -> None:

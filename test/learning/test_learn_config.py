@@ -19,7 +19,7 @@ from bt_learner_ros.learning.selection import make_selector
 
 
 def test_the_registry_names_labels_and_default_thresholds_of_every_selector() -> None:
-    assert SELECTORS == ("vad", "ssd", "vca", "baseline") and PRESELECTORS == ("none", "dt", "corr")
+    assert SELECTORS == ("vad", "ssd", "vca", "baseline") and PRESELECTORS == ("none", "dt", "corr", "task")
     assert [SELECTOR_REGISTRY[s].label for s in SELECTORS] == ["VAD", "SSD", "VCA", "ILBERT"]
     assert DEFAULT_THRESHOLDS == {"vad": 1e-3, "ssd": 1e-4, "vca": -1e-3}
     assert thresholds_help() == "vad 0.001, ssd 0.0001, vca -0.001"
@@ -30,12 +30,20 @@ def test_the_registry_names_labels_and_default_thresholds_of_every_selector() ->
         make_selector("xyz")
 
 
+def test_as_in_paper_switches_off_only_our_additions() -> None:
+    ours = LearnConfig(selector="ssd", threshold=1e-4, preselect="dt", margin=0.004)
+    paper = ours.as_in_paper()
+    steps = (paper.relative_margin, paper.tolerance_interval, paper.actor, paper.invariant_share)
+    assert steps == (0.0, False, "", None)
+    assert (paper.selector, paper.threshold, paper.preselect, paper.margin) == ("ssd", 1e-4, "dt", 0.004)
+    assert (ours.relative_margin, ours.tolerance_interval, ours.actor) == (0.25, True, "hand")
+
+
 def test_from_options_keeps_the_default_of_every_option_not_set() -> None:
     assert LearnConfig.from_options() == LearnConfig()
     config = LearnConfig.from_options(selector="ssd", threshold=None, n_p=None, window=7, seed=3)
     assert (config.selector, config.threshold, config.n_p, config.window, config.seed) == ("ssd", None, 5, 7, 3)
-    assert config.effective_threshold() == 1e-4
-    assert LearnConfig.from_options(selector="baseline", threshold=0.5).effective_threshold() is None
+    assert LearnConfig().threshold is None and LearnConfig().preselect == "task"  # automatic threshold, ours
     with pytest.raises(LearningError, match="unknown learning option"):
         LearnConfig.from_options(treshold=1e-3)
 

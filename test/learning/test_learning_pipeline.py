@@ -27,7 +27,8 @@ def demos() -> list[Demonstration]:
 
 @pytest.mark.parametrize("selector", ["vad", "ssd", "vca"])
 def test_selectors_find_the_task_features_and_the_tree_reaches_the_goal(demos, selector):
-    result = learn(demos, LearnConfig(selector=selector))
+    """The paper's method (its steps only, no pre-selection, fixed thresholds)."""
+    result = learn(demos, LearnConfig(selector=selector, preselect="none").as_in_paper())
     assert result.built, result.reason
     assert result.actions == ["Reach", "Lift", "Carry", "Place", "Release"]
     # the wandering lamp is never a condition; the three task features are
@@ -124,6 +125,20 @@ def test_bad_input_is_a_one_line_error(demos):
         learn(demos, LearnConfig(selector="nope"))
 
 
+def test_the_default_learns_the_task_and_leaves_the_lamp_out(demos):
+    """Ours (``LearnConfig()``): task pre-selection, automatic threshold, tolerant ranges."""
+    result = learn(demos, LearnConfig())
+    assert result.built, result.reason
+    assert result.threshold_automatic and 1e-6 < result.threshold < 1e-2
+    assert not [f for f in result.features_selected if "lamp" in f]
+    assert result.plan == ["Reach", "Lift", "Carry", "Place", "Release"]
+    world = PickPlaceWorld()
+    root = behaviours.build(result.tree, world.feature, world)
+    assert tick_until(root, world) < 2000
+    # the goal keeps the hand's release (Release only moves the hand): the cube is let go
+    assert not world.holding and world.starts == {a: 1 for a in result.actions}
+
+
 def test_jittering_adds_demonstrations(demos):
     result = learn(demos[:3], LearnConfig(selector="vad", jitter_copies=2, jitter_sigma=0.002))
     assert result.n_demonstrations == 9 and result.built, result.reason
@@ -140,7 +155,10 @@ def test_write_outputs_follow_the_contract(demos, tmp_path):
     report = json.loads((tmp_path / "report.json").read_text())
     for key in ("built", "n_nodes", "selector", "threshold", "preselect", "features_selected", "actions", "seconds"):
         assert key in report
-    assert report["built"] is True and report["selector"] == "ssd" and report["threshold"] == 1e-4
+    assert report["built"] is True and report["selector"] == "ssd" and report["preselect"] == "task"
+    assert report["threshold"] == result.threshold and report["threshold_automatic"] is result.threshold_automatic
+    assert report["task_objects"] == ["hand", "cube"]  # the lamp is scenery; table/target are not tracked pairs
+    assert {"action": "Place", "kind": "pre", "feature": "dz_table_cube"} in report["conditions_in_tree"]
     # a later failed build removes the stale tree
     write_outputs(learn(demos, LearnConfig(threshold=1e-12)), tmp_path)
     assert not (tmp_path / "tree.xml").exists()
