@@ -37,6 +37,8 @@ from bt_learner_ros.learning.kmeans import kmeans_1d_wcss
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, precondition_phase
 
 
+AUTO_FLOOR = 1e-12
+"""m^2: criterion values below this (exact agreement, noise-free data) count as this in :func:`auto_threshold`."""
 AUTO_MIN_SEPARATION = 1.0
 """Decades between the two groups' mean log criterion below which :func:`auto_threshold` finds no split."""
 
@@ -55,14 +57,14 @@ def auto_threshold(scores: np.ndarray) -> float | None:
     groups' means to lie :data:`AUTO_MIN_SEPARATION` decades apart; otherwise there is no split.
 
     Args:
-        scores: criterion values of every (action, phase, feature), any shape, squared metres; values
-            <= 0 (always selected) and NaN are ignored.
+        scores: criterion values of every (action, phase, feature), any shape, squared metres; NaN is
+            ignored, values <= 0 (a feature that agrees exactly; always selected) count as 1e-12.
 
     Returns:
         The threshold (same unit as ``scores``), or None.
     """
     values = np.asarray(scores, dtype=float).ravel()
-    values = np.sort(values[np.isfinite(values) & (values > 0)])
+    values = np.sort(np.maximum(values[np.isfinite(values)], AUTO_FLOOR))
     if values.size < 2:
         return None
     x = np.log10(values)

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from constructed_demos import constructed
 
 from bt_learner_ros.learning.preprocessing import align_actions
-from bt_learner_ros.learning.ranges import condition_ranges
+from bt_learner_ros.data.dataset import Demonstration
+from bt_learner_ros.learning.ranges import condition_ranges, tolerance_factor
 
 
 def test_condition_ranges_are_min_max_over_the_phase_plus_margin():
@@ -21,3 +23,31 @@ def test_condition_ranges_are_min_max_over_the_phase_plus_margin():
     assert ranges["B"].post["ramp"] == pytest.approx((0.65, 0.83))
     assert ranges["B"].pre == {}
     assert list(ranges) == ["A", "B"]
+
+
+def test_tolerance_factor_is_howes_two_sided_normal_tolerance_interval():
+    # Howe's (1969) approximation, 90 % coverage at 90 % confidence: 5.85 (n=3), 3.13 (n=6), 2.15 (n=20;
+    # the exact table value is 2.13)
+    assert tolerance_factor(3) == pytest.approx(5.85, abs=0.01)
+    assert tolerance_factor(6) == pytest.approx(3.13, abs=0.01)
+    assert tolerance_factor(20) == pytest.approx(2.15, abs=0.01)
+    assert tolerance_factor(1) == 0.0
+
+
+def test_relative_margin_grows_with_the_distance_between_the_objects():
+    # two features of the same pair a-b: d (0.4 m apart) and dz; the tolerance is 25 % of d = 0.1 m
+    demos = []
+    for i, z in enumerate((0.39, 0.40, 0.41)):
+        values = np.tile([z, -z], (40, 1))
+        demos.append(Demonstration("p", f"d{i}", np.arange(40) * 0.1, np.array(["A"] * 20 + ["B"] * 20, dtype=object),
+                                   ["d_a_b", "dz_a_b"], values))
+    aligned = align_actions(demos)
+    paper = condition_ranges(aligned, {"A": ["d_a_b", "dz_a_b"]}, {}, n_p=5, margin=0.005)
+    assert paper["A"].pre["d_a_b"] == pytest.approx((0.385, 0.415))
+    ours = condition_ranges(aligned, {"A": ["d_a_b", "dz_a_b"]}, {}, n_p=5, margin=0.005, relative_margin=0.25)
+    assert ours["A"].pre["d_a_b"] == pytest.approx((0.29, 0.51))
+    assert ours["A"].pre["dz_a_b"] == pytest.approx((-0.51, -0.29))  # scaled by d_a_b, not by |dz|
+    # the tolerance interval of 3 demonstrations: mean 0.40 +- 5.85 * 0.01 (+ margin)
+    interval = condition_ranges(aligned, {"A": ["d_a_b"]}, {}, n_p=5, margin=0.005, tolerance_interval=True)
+    assert interval["A"].pre["d_a_b"] == pytest.approx((0.40 - tolerance_factor(3) * 0.01 - 0.005,
+                                                        0.40 + tolerance_factor(3) * 0.01 + 0.005))

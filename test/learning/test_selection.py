@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from constructed_demos import constructed
 
 from bt_learner_ros.errors import LearningError
-from bt_learner_ros.learning.preprocessing import align_actions
-from bt_learner_ros.learning.selection import BaselineSelector, SSDSelector, VADSelector, VCASelector
+from bt_learner_ros.learning.preprocessing import align_actions, jitter
+from bt_learner_ros.learning.selection import (
+    BaselineSelector,
+    SSDSelector,
+    VADSelector,
+    VCASelector,
+    auto_threshold,
+)
 
 
 def test_vad_selects_exactly_the_features_that_agree_in_the_phase():
@@ -55,3 +62,34 @@ def test_baseline_uses_the_list_for_every_action():
         BaselineSelector(["nope"]).fit(aligned)
     with pytest.raises(LearningError, match="needs a pre-defined feature list"):
         BaselineSelector(None).fit(aligned)
+
+
+def test_auto_threshold_cuts_between_two_groups_decades_apart_and_not_within_one():
+    low = [1e-6, 2e-6, 4e-6, 3e-6]
+    high = [1e-2, 3e-2, 5e-3]
+    cut = auto_threshold(np.array(low + high + [np.nan]))  # NaN is ignored
+    assert cut == pytest.approx(np.sqrt(4e-6 * 5e-3))  # geometric mean of the two values next to the cut
+    assert auto_threshold(np.array([0.0, 0.0] + high)) == pytest.approx(np.sqrt(1e-12 * 5e-3))  # exact agreement
+    assert auto_threshold(np.array([1e-4, 2e-4, 3e-4, 5e-4])) is None  # one group: no split
+    assert auto_threshold(np.array([1e-4])) is None
+
+
+def test_an_automatic_threshold_selects_the_features_that_agree():
+    aligned = align_actions(constructed())
+    selector = VADSelector(threshold=None).fit(aligned, ["noise", "pre_a", "post_a", "modes_b"])
+    assert selector.automatic_ and 0.0 < selector.threshold_ < 0.08  # between 0 (agree) and ~1/12 (noise)
+    assert selector.pre_ == {"A": ["pre_a"], "B": []} and selector.post_ == {"A": ["post_a"], "B": []}
+    assert selector.scores_[("A", "pre")]["pre_a"] == 0.0
+    fixed = VADSelector(threshold=1e-3).fit(aligned, ["noise", "pre_a"])
+    assert not fixed.automatic_ and fixed.threshold_ == 1e-3
+
+
+def test_ssd_counts_only_the_real_demonstrations_for_k_max():
+    demos = constructed(n_demos=4)
+    copies = jitter(demos, 3, 0.001, seed=1)  # 16 demonstrations, 12 of them noisy copies
+    aligned = align_actions(copies)
+    # 16 x 5 = 80 points give K_max 4: every demonstration's cloud of copies gets a cluster -> noise selected
+    assert "noise" in SSDSelector(threshold=1e-3).fit(aligned, ["noise"]).pre_["A"]
+    # from the 4 real demonstrations' 20 points, K_max = 2: noise is not selected
+    assert SSDSelector(threshold=1e-3, n_sources=4).fit(aligned, ["noise"]).pre_["A"] == []
+    assert SSDSelector(threshold=1e-3, n_sources=4)._k_max(80, 16) == 2

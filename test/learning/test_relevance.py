@@ -1,0 +1,65 @@
+"""learning/relevance.py: the task-relevance pre-selection on hand-made demonstrations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bt_learner_ros.errors import LearningError
+from bt_learner_ros.learning.relevance import TaskRelevancePreselector, feature_objects
+
+# hand, cup (picked up), tray (where the cup goes), lamp (scenery), on a line: x positions over time
+NAMES = ["d_hand_cup", "dx_hand_cup", "d_hand_tray", "d_cup_tray", "d_hand_lamp", "d_cup_lamp", "d_tray_lamp",
+         "dz_table_cup", "speed"]
+
+
+def _demo(offset: float) -> tuple[np.ndarray, np.ndarray]:
+    """Reach the cup (x 0.3 + offset), carry it over the tray (to x 0.75, the tray at 0.8); the lamp at x 1.5."""
+    hand = np.concatenate([np.linspace(0.0, 0.3 + offset, 20), np.linspace(0.3 + offset, 0.75, 20)])
+    cup = np.concatenate([np.full(20, 0.3 + offset), hand[20:]])
+    tray, lamp = np.full(40, 0.8), np.full(40, 1.5)
+    values = np.stack([abs(cup - hand) + 0.04, cup - hand, abs(tray - hand), abs(tray - cup), abs(lamp - hand),
+                       abs(lamp - cup), abs(lamp - tray), np.full(40, 0.03), np.full(40, 1.0)], axis=1)
+    labels = np.array(["Reach"] * 20 + ["Carry"] * 20, dtype=object)
+    return values, labels
+
+
+def test_objects_touched_in_every_demonstration_are_the_task_and_the_lamp_is_scenery() -> None:
+    fitted = TaskRelevancePreselector().fit([_demo(0.0), _demo(0.05), _demo(-0.04)], NAMES)
+    assert fitted.task_objects_ == ["hand", "cup", "tray"]
+    assert fitted.scenery_ == ["lamp"]
+    assert [(i.a, i.b, i.action) for i in fitted.interactions_] == [
+        ("hand", "cup", "Reach"), ("hand", "tray", "Carry"), ("cup", "tray", "Carry")]
+    # every feature involving the lamp goes; an untracked pair (table) and a non-contract name stay
+    assert fitted.selected_ == ["d_hand_cup", "dx_hand_cup", "d_hand_tray", "d_cup_tray", "dz_table_cup", "speed"]
+    # two static objects never move relative to each other: not a moving pair
+    assert ("tray", "lamp") not in fitted.moving_pairs_ and ("hand", "lamp") in fitted.moving_pairs_
+
+
+def test_a_contact_in_only_some_demonstrations_does_not_count() -> None:
+    near_lamp = _demo(0.0)
+    near_lamp[0][:20, 4] = 0.05  # in one demonstration the hand passes by the lamp during Reach
+    fitted = TaskRelevancePreselector().fit([near_lamp, _demo(0.05)], NAMES)
+    assert "lamp" in fitted.scenery_
+
+
+def test_without_any_contact_every_feature_is_kept() -> None:
+    far = TaskRelevancePreselector(contact_radius=0.01).fit([_demo(0.0), _demo(0.05)], NAMES)
+    assert far.task_objects_ == [] and far.selected_ == NAMES
+
+
+def test_distances_come_from_the_components_when_d_is_not_tracked() -> None:
+    values, labels = _demo(0.0)
+    names = ["dx_hand_cup", "dy_hand_cup", "dz_hand_cup"]
+    components = np.stack([values[:, 1], np.zeros(40), np.full(40, 0.04)], axis=1)
+    fitted = TaskRelevancePreselector().fit([(components, labels), (components + 0.001, labels)], names)
+    assert fitted.task_objects_ == ["hand", "cup"]
+
+
+def test_names_and_bad_input() -> None:
+    assert feature_objects("dz_hand_trash") == ("hand", "trash")
+    assert feature_objects("speed") is None and feature_objects("d_hand") is None
+    with pytest.raises(LearningError, match="expected values of shape"):
+        TaskRelevancePreselector().fit([(np.zeros((3, 2)), np.array(["A"] * 3))], NAMES)
+    with pytest.raises(LearningError, match="contact_radius > 0"):
+        TaskRelevancePreselector(contact_radius=0).fit([_demo(0.0)], NAMES)
