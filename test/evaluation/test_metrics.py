@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from bt_learner_ros.data.task import NecessaryCondition, TaskSpec
 from bt_learner_ros.errors import LearningError
+from bt_learner_ros.bt.tree import Action, Condition, Control
 from bt_learner_ros.evaluation.metrics import (
+    distractor_share,
+    in_tree_score,
     mean_tree_size,
     missing_conditions,
     missing_from,
@@ -60,3 +65,25 @@ def test_n_sbb_and_n_nbt_count_built_trees_only() -> None:
     assert successful_build_rate(results) == 0.5
     assert mean_tree_size(results) == 20.5  # (10 + 31) / 2: unbuilt trees do not count
     assert successful_build_rate([]) == 0.0 and mean_tree_size([_result(False, 0)]) == 0.0
+
+
+def test_in_tree_score_counts_only_the_necessary_conditions_the_tree_checks() -> None:
+    tree = Control("Fallback", [Condition("d_trash_bin", 0.0, 0.05),
+                                Control("ReactiveSequence", [Condition("d_hand_trash", 0.0, 0.05), Action("Drop")])])
+    result = _result(True, 5)
+    result.tree = tree
+    result.in_tree = {("Grasp", "pre", "d_hand_trash"), ("Drop", "post", "d_trash_bin"),
+                      ("goal", "goal", "d_trash_bin")}
+    assert in_tree_score(result, TASK) == 0.5  # Grasp pre and Drop post of the four
+    result.tree = None
+    assert in_tree_score(result, TASK) == 0.0
+
+
+def test_distractor_share_is_the_share_of_condition_leaves_on_a_distractor() -> None:
+    result = _result(True, 6)
+    result.tree = Control("ReactiveSequence", [Condition("d_hand_trash", 0, 1), Condition("dz_trash_lamp", 0, 1),
+                                               Condition("d_mug_lamp", 0, 1), Condition("speed", 0, 1), Action("A")])
+    assert distractor_share(result, ["lamp", "mug"]) == 0.5
+    assert distractor_share(result, []) == 0.0
+    result.tree = None
+    assert math.isnan(distractor_share(result, ["lamp"]))

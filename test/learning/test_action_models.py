@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from constructed_demos import constructed
 
+from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.learning.action_models import action_models, goal_conditions, in_range_since
 from bt_learner_ros.learning.preprocessing import align_actions
 from bt_learner_ros.learning.ranges import condition_ranges
@@ -44,3 +47,52 @@ def test_the_goal_is_the_last_actions_post_conditions() -> None:
     assert (goal[0].condition.min, goal[0].condition.max) == conditions["B"].post["ramp"]
     assert 0.0 < goal[0].order < 1.0  # in range only near the end: late in the demonstration
     assert goal_conditions(aligned, condition_ranges(aligned, {}, {}, n_p=5)) == []
+
+
+def _hand_demos() -> list[Demonstration]:
+    """Carry (hand and cube move together from x 0.1 to 0.5, over the box at 0.5), then Release (the hand
+    rises 0.3 m, the cube stays on the box). Features: the hand-cube distance, the cube-box offset and the
+    hand's height over the box (it wobbles by 5 cm during the carry, staying within its range)."""
+    demos = []
+    for i, wobble in enumerate((0.04, 0.05, 0.06)):
+        s = np.linspace(0, 1, 20)
+        cube_x = np.concatenate([0.1 + 0.4 * s, np.full(20, 0.5)])
+        hand_cube = np.concatenate([np.full(20, 0.04), 0.04 + 0.3 * s]) + 0.001 * i
+        hand_z = np.concatenate([0.1 + wobble * np.sin(np.pi * s), 0.1 + 0.3 * s])
+        values = np.stack([hand_cube, 0.5 - cube_x, hand_z], axis=1)
+        labels = np.array(["Carry"] * 20 + ["Release"] * 20, dtype=object)
+        demos.append(Demonstration("p", f"d{i}", np.arange(40) * 0.1, labels, ["d_hand_cube", "dx_cube_box",
+                                                                                 "dz_box_hand"], values))
+    return demos
+
+
+def test_the_goal_leaves_the_hand_out_unless_the_last_action_only_moves_the_hand() -> None:
+    aligned = align_actions(_hand_demos())
+    # the cube lies on the box only after Release: a world condition the last action changes
+    conditions = condition_ranges(aligned, {}, {"Release": ["d_hand_cube", "dx_cube_box"]}, n_p=3, margin=0.01)
+    conditions["Release"].post["dx_cube_box"] = (-0.01, 0.01)
+    assert [g.condition.feature for g in goal_conditions(aligned, conditions)] == ["d_hand_cube", "dx_cube_box"]
+    # dx_cube_box already holds when Release starts (the carry put the cube there): Release only lets go, so its
+    # effect stays in the goal as "the hand at least this far from the cube"
+    goal = {g.condition.feature: g.condition for g in goal_conditions(aligned, conditions, actor="hand")}
+    assert set(goal) == {"d_hand_cube", "dx_cube_box"}
+    assert goal["d_hand_cube"].max == math.inf
+    assert goal["d_hand_cube"].min == conditions["Release"].post["d_hand_cube"][0]
+    # had the cube's relation changed during Release (it was pushed into place), the hand would be left out
+    edited = []
+    for demo in _hand_demos():
+        demo.values[20:25, 1] = 0.2
+        edited.append(demo)
+    moved = align_actions(edited)
+    assert [g.condition.feature for g in goal_conditions(moved, conditions, actor="hand")] == ["dx_cube_box"]
+
+
+def test_a_precondition_the_motion_moves_is_checked_once_with_an_invariant_share() -> None:
+    aligned = align_actions(_hand_demos())
+    conditions = condition_ranges(aligned, {"Carry": ["d_hand_cube", "dz_box_hand"]}, {}, n_p=3, margin=0.01)
+    conditions["Carry"].pre["dz_box_hand"] = (0.05, 0.2)  # the wobble (up to 6 cm) stays in range
+    paper = {p.condition.feature: p.stable for p in action_models(aligned, conditions, n_p=3)[0].pre}
+    assert paper == {"d_hand_cube": True, "dz_box_hand": True}
+    ours = {p.condition.feature: p.stable
+            for p in action_models(aligned, conditions, n_p=3, invariant_share=0.25)[0].pre}
+    assert ours == {"d_hand_cube": True, "dz_box_hand": False}  # the held cube is an invariant, the height is not

@@ -1,0 +1,115 @@
+"""simulation/scenes.py and the execution protocol of run_simulated: new scenes, perturbation kinds, the
+tree-SUCCESS rule, sensing, and the same outcome in py_trees and BehaviorTree.CPP."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import trash_tree
+
+from bt_learner_ros.bt.tree import Condition
+from bt_learner_ros.errors import ConfigError
+from bt_learner_ros.learning.config import LearnConfig
+from bt_learner_ros.learning.pipeline import learn
+from bt_learner_ros.simulation.demonstrations import simulate_demonstration
+from bt_learner_ros.simulation.scenes import DISTRACTOR_SCENE_SHIFT, PERTURBATIONS, make_scenes, new_scene, run_scene
+from bt_learner_ros.simulation.tasks import get_task
+from bt_learner_ros.simulation.world import World, run_simulated
+
+
+def test_new_scenes_displace_every_distractor_and_are_reproducible() -> None:
+    task = get_task("trash")
+    assert task.distractors == ["mug", "box", "book", "lamp"]
+    positions = new_scene(task, np.random.default_rng(3))
+    nominal = task.nominal_positions()
+    for name in task.distractors:
+        i = task.index(name)
+        shift = np.linalg.norm(positions[i, :2] - nominal[i, :2])
+        assert DISTRACTOR_SCENE_SHIFT[0] - 0.01 <= shift <= DISTRACTOR_SCENE_SHIFT[1] + 0.01 or name == "lamp", name
+        assert positions[i, 2] == nominal[i, 2]  # still on the table
+    scenes = make_scenes(task, seed=7, n_scenes=5)
+    again = make_scenes(task, seed=7, n_scenes=5)
+    assert [s.seed for s in scenes] == [s.seed for s in again]
+    np.testing.assert_array_equal(scenes[4].positions, again[4].positions)
+    assert [s.perturbation for s in scenes] == [k for k, _ in PERTURBATIONS] + [PERTURBATIONS[0][0]]
+    assert not np.allclose(scenes[0].positions, make_scenes(task, seed=8, n_scenes=1)[0].positions)
+    with pytest.raises(ConfigError, match="number of scenes"):
+        make_scenes(task, 0, 0)
+
+
+@pytest.mark.parametrize("index", [0, 1, 2, 3])
+def test_a_correct_tree_does_the_task_in_new_scenes_in_both_engines(index: int) -> None:
+    task = get_task("trash")
+    scene = make_scenes(task, seed=11, n_scenes=4)[index]
+    for perturbed in (False, True):
+        ours = run_scene(trash_tree(), task, scene, perturbed)
+        btcpp = run_scene(trash_tree(), task, scene, perturbed, engine="btcpp")
+        assert ours.success and btcpp.success, (scene.perturbation, ours.reason, btcpp.reason)
+        if perturbed:
+            assert ours.perturbation.startswith(scene.perturbation) and "nothing done" not in ours.perturbation
+
+
+def test_success_needs_the_tree_to_return_success_with_the_goal_holding() -> None:
+    task = get_task("trash")
+    world = World(task, seed=0)
+    always = Condition("d_hand_trash", 0.0, 10.0)  # holds at once: the tree "succeeds" without doing anything
+    result = run_simulated(always, world)
+    assert not result.success and result.reason == "the tree returned SUCCESS but the goal does not hold"
+    assert result.ticks == 1
+    # the laxer rule only asks for the goal at some tick, whatever the tree returns
+    laxer = run_simulated(always, World(task, seed=0), success_rule="goal", time_limit=3.0)
+    assert not laxer.success and laxer.reason.startswith("stuck")
+    with pytest.raises(ConfigError, match="unknown success rule"):
+        run_simulated(always, World(task, seed=0), success_rule="maybe")
+    with pytest.raises(ConfigError, match="unknown perturbation trigger"):
+        run_simulated(always, World(task, seed=0), perturb_on="noon")
+
+
+def test_target_and_distractor_perturbations_shift_what_they_name() -> None:
+    task = get_task("trash")
+    world = World(task, seed=4)
+    can, before = task.index("trashcan"), world.positions.copy()
+    assert world.perturb("target").startswith("target: trashcan shifted")
+    assert 0.039 <= np.linalg.norm(world.positions[can, :2] - before[can, :2]) <= 0.081
+    moved = world.perturb("distractor")
+    name = moved.split()[1].rstrip(",")
+    assert name in task.distractors
+    assert np.linalg.norm(world.positions[task.index(name)] - before[task.index(name)]) >= 0.049
+    # with the trash in the can the goal holds: nothing is a target any more
+    world.positions[task.index("trash")] = world.positions[can] + [0.0, 0.0, 0.03]
+    assert world.perturb("target") == "target: no target, nothing done"
+    # stacking, cube3 carried to cube2, which rests on cube1: the stack moves as one
+    stacking = get_task("stacking")
+    world = World(stacking, seed=0)
+    c1, c2, c3 = (stacking.index(c) for c in ("cube1", "cube2", "cube3"))
+    world.positions[c2] = world.positions[c1] + [0.0, 0.0, 0.05]
+    world.held = c3
+    offset = world.positions[c2] - world.positions[c1]
+    assert world.perturb("target").startswith("target: cube1, cube2 shifted")
+    np.testing.assert_allclose(world.positions[c2] - world.positions[c1], offset)
+
+
+def test_occluded_markers_keep_their_last_position_and_noise_is_added() -> None:
+    task = get_task("trash")
+    exact = World(task, seed=1)
+    noisy = World(task, seed=1, noise=0.002)
+    assert 0 < abs(noisy.feature("d_hand_trash") - exact.feature("d_hand_trash")) < 0.02
+    occluded = World(task, seed=1, occlusion_rate=1000.0)  # every marker occluded at once after the first step
+    occluded.feature("d_hand_trash")
+    occluded.step(0.05)
+    seen = occluded.feature("dx_hand_trash")
+    occluded.positions[0, 0] += 0.1  # the hand moves while its marker is hidden
+    occluded._features = None
+    assert occluded.feature("dx_hand_trash") == pytest.approx(seen)
+
+
+def test_a_default_learned_trash_tree_does_the_task_in_new_scenes() -> None:
+    """Regression (fixed seeds): the default learner on one simulated participant's three demonstrations
+    succeeds in at least 9 of 10 new scenes, undisturbed."""
+    task = get_task("trash")
+    demos = [simulate_demonstration(task, 2, d, seed=0) for d in range(3)]  # participant p03
+    result = learn(demos, LearnConfig(jitter_copies=task.jitter_copies, jitter_sigma=task.jitter_sigma))
+    assert result.built, result.reason
+    assert not {"mug", "box", "book", "lamp"} & set(result.task_objects)
+    successes = [run_scene(result.tree, task, scene).success for scene in make_scenes(task, seed=3, n_scenes=10)]
+    assert sum(successes) >= 9, successes
