@@ -3,7 +3,8 @@
     scripts/with_env.sh python scripts/make_results.py [--out docs/results.md] [--seed 0]
 
 Simulates the paper-sized datasets of both tasks, sweeps every selector's threshold, runs the whole
-grid (with execution in the simulated world) and writes the page. Takes about three minutes on 2 cores.
+grid (with execution in new scenes of the simulated world, and in the demonstrated scene) and writes
+the page. Takes a few minutes on 2 cores.
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ from bt_learner_ros.data.dataset import read_dataset
 from bt_learner_ros.data.files import atomic_write_text
 from bt_learner_ros.evaluation.methods import PAPER_THRESHOLDS, THRESHOLDS, grid_methods
 from bt_learner_ros.evaluation.runner import evaluate, threshold_sweep
-from bt_learner_ros.evaluation.tables import markdown_table, paper_tables
+from bt_learner_ros.evaluation.tables import EXEC_NOTE, markdown_table, paper_tables
+from bt_learner_ros.simulation.scenes import N_SCENES
 from bt_learner_ros.simulation.tasks import get_task
 
 # The paper's Tables 1-4: (N_cs, N_sbb, N_nbt) per column, columns as in grid_methods() order per table.
@@ -63,6 +65,7 @@ def main() -> int:
     args = parser.parse_args()
     started = time.perf_counter()
     sections: list[str] = []
+    headline: list[str] = []
     timing: list[str] = []
     with tempfile.TemporaryDirectory() as tmp:
         for task in ("trash", "stacking"):
@@ -88,9 +91,19 @@ def main() -> int:
             for selector in ("vad", "ssd", "vca"):
                 lines += [f"**{selector.upper()}**", "",
                           markdown_table([m for m in sweep.methods if m.method.selector == selector]), ""]
-            for (title, methods), part in zip(paper_tables(grid), ("none", "pre")):
-                lines += [f"### {title}", "", "Ours:", "", markdown_table(methods), "", "The paper's:", "",
-                          _paper_markdown(task, part), ""]
+            tables = paper_tables(grid)
+            default = [m for m in grid.methods if not m.method.paper]
+            headline += [f"**{task}** ({len(dataset.participants())} participants x {N_SCENES} new scenes, "
+                         "undisturbed and perturbed):", "", markdown_table(default), ""]
+            paper_parts = [(title, methods) for title, methods in tables if all(m.method.paper for m in methods)]
+            for (title, methods), part in zip(paper_parts, ("none", "pre")):
+                lines += [f"### {title}", "", "Ours (the paper's steps):", "", markdown_table(methods), "",
+                          "The paper's:", "", _paper_markdown(task, part), ""]
+            agreement = [p for m in grid.methods for p in m.participants if p.engine_runs]
+            runs = sum(p.engine_runs for p in agreement)
+            agree = sum(p.engine_agree for p in agreement)
+            lines += [f"py_trees and BehaviorTree.CPP: the same outcome in {agree} of {runs} runs executed in both.",
+                      ""]
             sections.append("\n".join(lines))
     chosen = "\n".join(
         f"| {s.upper()} | {THRESHOLDS[s][0]:g} | {THRESHOLDS[s][1]:g} | {PAPER_THRESHOLDS[s][0]:g} | "
@@ -102,64 +115,63 @@ Regenerate with `scripts/with_env.sh python scripts/make_results.py` (seed {args
 (`bt-learn simulate`, see `bt_learner_ros/simulation/`), the method is `bt_learner_ros/learning/`, the
 numbers come from `bt-learn evaluate --grid` (`bt_learner_ros/evaluation/`).
 
-- **N_cs**: share of the necessary conditions (task.yaml) found, mean over participants.
-- **N_sbb**: share of participants whose tree was built.
-- **N_nbt**: tree nodes, mean over built trees.
-- **exec / exec+p** (ours, not in the paper): share of participants whose tree reached the goal in the
-  simulated world (`bt_learner_ros.simulation.world`), undisturbed / with the carried object knocked
-  out of the hand (or the placed one moved away) half-way; an unbuilt tree counts as a failure. The
-  world starts in the participant's first demonstrated scene and the robot's skills end where that
-  participant's demonstrations end each action (`skill_geometry`).
+## Headline: the default learner in new scenes
 
-## Thresholds
+What `bt-learn learn DEMOS --out DIR` does with no options (VAD on the `task` pre-selection with the
+automatic threshold, tolerant ranges, the goal without the hand's retreat, invariant re-checks; see the
+README's "How the tree is built"), learned from each participant's demonstrations and run in
+{N_SCENES} new scenes per participant, each once undisturbed and once perturbed.
+
+{chr(10).join(headline)}
+- **N_cs**: share of the necessary conditions (task.yaml) found, mean over participants; **N_cs tree**:
+  the same, counting only the conditions the built tree checks.
+- **N_sbb**: share of participants whose tree was built. **N_nbt**: tree nodes, mean over built trees.
+- **distractors**: share of the tree's condition leaves that involve an object the task does not use.
+- {EXEC_NOTE}.
+
+## Thresholds of the paper's columns
 
 The selectors compare variances of features in metres (m^2). The paper's thresholds fit its own
 feature scales: on ours, VAD 0.025 m^2 (a standard deviation of 16 cm) admits every feature. The
 sweeps below show how N_cs, N_sbb and N_nbt move with the threshold; we chose, per selector, a
-*restrictive* threshold where N_cs first reaches about 0.9 (fewer conditions, smaller trees) and a
-*permissive* one ten times larger, where N_cs is about 1 and trees are larger -- the two roles the
-paper's columns play.
+*restrictive* threshold (fewer conditions, smaller trees, most trees still built) and a *permissive*
+one (N_cs about 1, larger trees) -- the two roles the paper's columns play. The default learner needs
+neither: it chooses its threshold from the data (`bt_learner_ros.learning.selection.auto_threshold`).
 
 | selector | our restrictive | our permissive | paper restrictive | paper permissive |
 |---|---:|---:|---:|---:|
 {chosen}
 
-(VCA selects a feature when M < VWD - VAD: a more negative M is the permissive one.)
+(VCA selects a feature when M < VWD - VAD: a more negative M is the permissive one.) The paper's
+columns run with the paper's steps only (`LearnConfig.as_in_paper()`: min/max ranges plus 5 mm, the goal
+= every post-condition of the last action, a pre-condition in range throughout its action re-checked);
+they share the fixes of steps that degenerated (SSD's K_max from the real demonstrations, not the
+jittered copies; pre-selection and ranges from the recorded demonstrations; backchaining's recovery
+subtrees never merge a condition checked once with one re-checked every tick).
 
 {chr(10).join(sections)}
 ## What moves, and why
 
-- Static distractors (a mug, a box, a book, a lamp) give 15 (trash) or 9 (stacking) distances that
-  never change: their variance is marker noise only, so every variance-based selector takes them as
-  conditions of every action at every threshold. They hold from the start and no action achieves
-  them, so backchaining keeps them in `conditions.json` but leaves them out of the tree (*scene
-  conditions*, `report.json`); without that (`LearnConfig(check_scene_conditions=True)`) they make up
-  most of N_nbt and stop the robot as soon as anything is moved.
-- The trees include *recovery expansions* (a bare condition that an earlier action achieves gets that
-  action, at most doubling the tree): they let a tree redo an action when the world undoes its effect
-  (exec+p), and they count in N_nbt.
-- Builds fail (rarely on trash; on stacking N_sbb stays below the paper's at the restrictive
-  thresholds) on conditions no demonstrated action achieves: a hand-to-
-  distractor or object-to-distractor component that happens to be consistent at one phase
-  (``d_hand_book`` as a pre-condition, ``dz_cube1_cube3`` before cube3 is carried), and on cycles;
-  see ``reason`` per participant in ``evaluation.json``. Two last resorts of the backchaining
-  (``bt_learner_ros.learning.backchain``) turn many of these into trees: a condition that already held when
-  the action whose post-condition it is started (the hand high over the table after the last
-  placement) is given that action; a condition that no post-condition holds (a hand-to-distractor
-  offset selected as a pre-condition of the drop, not as a post-condition of the carry just before)
-  is given the action that moved it into range in the demonstrations; both are tried too when every
-  regular achiever is already being expanded on the branch (a cycle). Without them, trash with VAD
-  1e-4 builds for 3 of 19 participants instead of 19, stacking with VAD 1e-3 for 5 of 10 instead of 9.
-- Lower thresholds miss the necessary conditions whose values depend on participant style (pre-grasp
-  height, carry height, where the object is released): N_cs falls; higher ones admit hand-to-distractor
-  features that vary with the start poses, and trees grow (the paper's N_cs vs N_nbt trade-off).
-- Pre-selection (DT, correlation) shrinks the trees, at a price in N_cs -- correlation most, as in the
-  paper.
-- Execution fails mostly on conditions that do not generalise (a start-pose-dependent range, the
-  hand's retreat pose in the goal, a hand-to-distractor range that the robot's skill misses by a
-  millimetre): smaller trees with the necessary conditions execute best. Wider range margins are no
-  cure: 1 and 2 cm instead of 5 mm lower trash's exec (VAD 1e-3: 0.74, 0.58, 0.37) while stacking's
-  barely moves (0.60, 0.60, 0.70).
+- **Distractors.** Variance-based selectors take every feature that is consistent across
+  demonstrations, and a moving object's relation to a static object the task never uses is as
+  consistent as its relation to the container it is carried to. The paper's columns therefore check the
+  trash's offset to a lamp or a mug (the *distractors* row: half of their conditions) and fail when the
+  lamp stands elsewhere: their *exec* in new scenes is near 0, while in the demonstrated scene (*exec
+  demo*) most succeed. The default's `task` pre-selection keeps only the objects the demonstrations
+  touch (`bt_learner_ros.learning.relevance`): no condition on a distractor is left.
+- **Ranges.** Three demonstrations by one person are tighter than the difference between that person
+  and a robot's skill; the default widens each range to the tolerance interval of the demonstrations
+  and to a quarter of the distance between the feature's two objects (`bt_learner_ros.learning.ranges`).
+- **Goal.** The last action's post-conditions include where the person's hand went afterwards; the
+  default's goal leaves the hand's offsets out (and keeps "the hand has let go" only when the last
+  action does nothing else).
+- **Re-checks.** A pre-condition that the person's motion happened to keep in range (the hand's height
+  over a cube during a carry) halts a robot whose arc is higher; the default re-checks only invariants
+  of the action (the held object stays in the hand).
+- **Where the default still fails** (see `failures` per participant in `evaluation.json`): a relation
+  between the hand and the target that is consistent in one participant's three demonstrations only
+  because the object happened to start in similar places (its range then excludes a new start), and,
+  on stacking, a few livelocks between recovery subtrees.
 
 Timing: {"; ".join(timing)}.
 """
