@@ -3,8 +3,9 @@
     scripts/with_env.sh python benchmarks/bench_evaluate.py [--execute] [--workers N]
 
 Simulates the paper-sized datasets (trash 19 x 3, stacking 10 x 6) into a temporary folder, then runs
-the grid on each and prints wall-clock times. Target: the grid on both tasks under 2 minutes on this
-2-core machine (without execution; ``--execute`` adds the runs in the simulated world).
+the grid on each and prints wall-clock times. Target: the grid on both tasks, with execution
+(``--execute``: the default learner in 10 new scenes per participant, the paper's columns in 3, each
+undisturbed and perturbed, plus the demonstrated scene), under 2 minutes on this 2-core machine.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from bt_learner_ros.commands.evaluate import GRID_PAPER_SCENES
 from bt_learner_ros.data.dataset import read_dataset
 from bt_learner_ros.evaluation.methods import grid_methods
 from bt_learner_ros.evaluation.runner import evaluate
@@ -36,7 +38,7 @@ def main() -> int:
             dataset = read_dataset(Path(tmp) / task)
             started = time.perf_counter()
             evaluation = evaluate(dataset, grid_methods(), execute=args.execute, workers=args.workers,
-                                  progress=False)
+                                  paper_scenes=GRID_PAPER_SCENES, progress=False)
             seconds = time.perf_counter() - started
             total += seconds
             runs = len(evaluation.methods) * len(evaluation.participants)

@@ -14,6 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from bt_learner_ros.commands.evaluate import GRID_PAPER_SCENES
 from bt_learner_ros.data.dataset import read_dataset
 from bt_learner_ros.data.files import atomic_write_text
 from bt_learner_ros.evaluation.methods import PAPER_THRESHOLDS, THRESHOLDS, grid_methods
@@ -78,7 +79,7 @@ def main() -> int:
             t0 = time.perf_counter()
             sweep = threshold_sweep(dataset, seed=args.seed, progress=False)
             t1 = time.perf_counter()
-            grid = evaluate(dataset, grid_methods(), seed=args.seed, progress=False)
+            grid = evaluate(dataset, grid_methods(), seed=args.seed, paper_scenes=GRID_PAPER_SCENES, progress=False)
             t2 = time.perf_counter()
             timing.append(f"{task}: sweep {t1 - t0:.0f} s, grid with execution {t2 - t1:.0f} s")
             jitter = (dataset.task.extra.get("jitter") or {}) if dataset.task else {}
@@ -120,7 +121,8 @@ numbers come from `bt-learn evaluate --grid` (`bt_learner_ros/evaluation/`).
 What `bt-learn learn DEMOS --out DIR` does with no options (VAD on the `task` pre-selection with the
 automatic threshold, tolerant ranges, the goal without the hand's retreat, invariant re-checks; see the
 README's "How the tree is built"), learned from each participant's demonstrations and run in
-{N_SCENES} new scenes per participant, each once undisturbed and once perturbed.
+{N_SCENES} new scenes per participant, each once undisturbed and once perturbed (the paper's columns
+below: {GRID_PAPER_SCENES} new scenes per participant, for time).
 
 {chr(10).join(headline)}
 - **N_cs**: share of the necessary conditions (task.yaml) found, mean over participants; **N_cs tree**:

@@ -18,6 +18,8 @@ from pathlib import Path
 from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.evaluation.methods import THRESHOLDS
 
+GRID_PAPER_SCENES = 3
+"""New scenes per participant for the paper's columns of ``--grid`` (the default learner's: 10)."""
 HELP = "learn per participant and print the paper's tables (N_cs, N_sbb, N_nbt, execution success)"
 
 
@@ -38,6 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-execute", action="store_true", help="do not run the trees in the simulated world")
     parser.add_argument("--scenes", type=int, default=None,
                         help="new scenes per participant, each run undisturbed and perturbed (default 10)")
+    parser.add_argument("--paper-scenes", type=int, default=None,
+                        help="new scenes per participant for the paper's columns (default: --scenes; with --grid 3)")
     parser.add_argument("--btcpp-scenes", type=int, default=1,
                         help="of those, how many also run in BehaviorTree.CPP to compare engines (default 1)")
     parser.add_argument("--participants", nargs="+", default=None, help="only these participants")
@@ -77,8 +81,11 @@ def run(args: argparse.Namespace) -> int:
             methods = [default_method()] + paper_methods(args.preselect, thresholds) + [Method("baseline")]
         if selectors:
             methods = [m for m in methods if m.selector in selectors]
+        paper_scenes = args.paper_scenes
+        if paper_scenes is None and args.grid:
+            paper_scenes = GRID_PAPER_SCENES
         evaluation = evaluate(dataset, methods, execute=not args.no_execute, n_scenes=args.scenes,
-                              btcpp_scenes=args.btcpp_scenes, **common)
+                              paper_scenes=paper_scenes, btcpp_scenes=args.btcpp_scenes, **common)
         text = format_evaluation(evaluation)
     out = args.out if args.out is not None else args.dataset / "evaluation"
     json_path, md_path = write_evaluation(evaluation, out)

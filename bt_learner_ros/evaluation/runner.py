@@ -264,7 +264,8 @@ def _run_one(method: Method, participant: str) -> ParticipantResult:
     from bt_learner_ros.simulation.world import run_simulated
 
     tick_hz = settings["tick_hz"]
-    scenes = make_scenes(definition, _participant_seed(settings["seed"], participant), settings["n_scenes"])
+    n_scenes = settings["paper_scenes"] if method.paper else settings["n_scenes"]
+    scenes = make_scenes(definition, _participant_seed(settings["seed"], participant), n_scenes)
     outcomes: dict[bool, list[bool]] = {False: [], True: []}
     for scene in scenes:
         for perturbed in (False, True):
@@ -329,7 +330,7 @@ def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: b
              participants: Sequence[str] | None = None, jitter_copies: int | None = None,
              jitter_sigma: float | None = None, n_p: int | None = None, window: int | None = None,
              seed: int = 0, workers: int | None = None, tick_hz: float = 10.0, n_scenes: int | None = None,
-             btcpp_scenes: int = BTCPP_SCENES, progress: bool = True) -> Evaluation:
+             paper_scenes: int | None = None, btcpp_scenes: int = BTCPP_SCENES, progress: bool = True) -> Evaluation:
     """Run ``methods`` on every participant of ``dataset`` (see the module docstring).
 
     Args:
@@ -345,14 +346,17 @@ def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: b
         workers: processes (default: ``min(2, cpus)``; 1 = in this process).
         tick_hz: tree tick rate in the world, Hz.
         n_scenes: new scenes per participant (default :data:`~bt_learner_ros.simulation.scenes.N_SCENES`).
+        paper_scenes: new scenes per participant for the paper's columns (default ``n_scenes``; the grid of
+            ``bt-learn evaluate --grid`` runs them in fewer, for time).
         btcpp_scenes: of those, how many also run in BehaviorTree.CPP (0 = none).
         progress: a tqdm progress bar on stderr.
     """
     from bt_learner_ros.simulation.scenes import N_SCENES
 
     n_scenes = N_SCENES if n_scenes is None else int(n_scenes)
-    if n_scenes < 1:
-        raise ConfigError(f"the number of scenes must be >= 1, got {n_scenes}")
+    paper_scenes = n_scenes if paper_scenes is None else int(paper_scenes)
+    if n_scenes < 1 or paper_scenes < 1:
+        raise ConfigError(f"the number of scenes must be >= 1, got {min(n_scenes, paper_scenes)}")
     if btcpp_scenes < 0:
         raise ConfigError(f"the number of BehaviorTree.CPP scenes must be >= 0, got {btcpp_scenes}")
     if dataset.task is None:
@@ -382,7 +386,8 @@ def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: b
         "seed": config.seed,
         "tick_hz": float(tick_hz),
         "n_scenes": n_scenes,
-        "btcpp_scenes": min(int(btcpp_scenes), n_scenes),
+        "paper_scenes": paper_scenes,
+        "btcpp_scenes": min(int(btcpp_scenes), n_scenes, paper_scenes),
     }
     definition = _definition_of(spec) if execute else None
     settings["executed_in_world"] = definition is not None

@@ -62,12 +62,14 @@ def _result(built: bool) -> LearnResult:
     return LearnResult(built=built, reason="" if built else "empty goal", tree=tree,
                        conditions={"Grasp": ActionConditions("Grasp", {"d_a_b": (0.0, 0.1)}, {"dz_a_b": (0.2, 0.3)})},
                        goal=[Condition("dz_a_b", 0.2, 0.3)], actions=["Grasp"], features_selected=["d_a_b", "dz_a_b"],
-                       n_nodes=3 if built else 0, seconds=0.5, config=LearnConfig(selector="ssd", preselect="dt"))
+                       n_nodes=3 if built else 0, seconds=0.5, config=LearnConfig(selector="ssd", preselect="dt"),
+                       threshold=1e-4, threshold_automatic=True)
 
 
 def test_learned_tree_message_has_the_xml_and_the_report_numbers() -> None:
     msg = learned_tree_msg(_result(True), ["p01/demo1", "p01/demo2"], Time(sec=7))
     assert msg.built and msg.reason == "" and from_xml(msg.xml) == _result(True).tree
+    # the threshold used (chosen from the data here), not the configured one (None = automatic)
     assert (msg.selector, msg.threshold, msg.preselect, msg.n_nodes) == ("ssd", 1e-4, "dt", 3)
     assert list(msg.demonstrations) == ["p01/demo1", "p01/demo2"] and msg.learning_seconds == 0.5
     assert list(msg.features_selected) == ["d_a_b", "dz_a_b"] and list(msg.actions) == ["Grasp"]
