@@ -186,13 +186,26 @@ def format_value(value: float) -> str:
     return "" if math.isnan(value) else repr(float(value))
 
 
+def csv_header(feature_names: Sequence[str]) -> list[str]:
+    """The header row of the contract's CSV: ``t``, ``action``, then the features."""
+    return [TIME_COLUMN, ACTION_COLUMN, *feature_names]
+
+
+def csv_row(t: float, action: str, values: Iterable[float]) -> list[str]:
+    """One sample as a row of the contract's CSV (``t`` in seconds, feature values in metres, NaN empty).
+
+    The one formatter of the format: :func:`demonstration_csv` and the recorder write their rows with it.
+    """
+    return [repr(float(t)), action, *(format_value(v) for v in values)]
+
+
 def demonstration_csv(demo: Demonstration) -> str:
     """The CSV text of a demonstration, in the contract's layout."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow([TIME_COLUMN, ACTION_COLUMN, *demo.feature_names])
+    writer.writerow(csv_header(demo.feature_names))
     for t, action, row in zip(demo.t, demo.actions, demo.values):
-        writer.writerow([repr(float(t)), action, *(format_value(v) for v in row)])
+        writer.writerow(csv_row(t, action, row))
     return buffer.getvalue()
 
 

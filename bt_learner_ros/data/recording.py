@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Mapping, Sequence
 
-from bt_learner_ros.data.dataset import ACTION_COLUMN, TIME_COLUMN, format_value
+from bt_learner_ros.data.dataset import csv_header, csv_row
 from bt_learner_ros.data.files import atomic_write_text, fsync_path, fsync_tree
 from bt_learner_ros.errors import RecordingError
 
@@ -347,7 +347,7 @@ class DemonstrationRecorder:
             self._names = list(names)
             self._index = {n: i for i, n in enumerate(self._names)}
             self._t0 = stamp
-            self._csv_writer.writerow([TIME_COLUMN, ACTION_COLUMN, *self._names])
+            self._csv_writer.writerow(csv_header(self._names))
         elif len(names) != len(self._names) or list(names) != self._names:
             same = False
             progress.remapped += 1
@@ -362,7 +362,7 @@ class DemonstrationRecorder:
             progress.skipped += 1
             return same
         self._last_t = t
-        self._csv_writer.writerow([repr(t), self.label, *[format_value(float(v)) for v in values]])
+        self._csv_writer.writerow(csv_row(t, self.label, values))
         progress.n_samples += 1
         if self.label:
             progress.n_labelled += 1

@@ -12,6 +12,8 @@ from bt_learner_ros.data.dataset import (
     Demonstration,
     action_sequence,
     common_feature_names,
+    csv_header,
+    csv_row,
     demonstration_csv,
     demonstration_files,
     format_value,
@@ -60,6 +62,9 @@ def test_format_value_is_the_exact_repr_or_empty_for_nan() -> None:
     assert format_value(np.float64(-1e-05)) == "-1e-05"
     assert format_value(math.nan) == ""
     assert demonstration_csv(_demo()).splitlines()[1] == "0.0,Reach,0.5,"
+    assert csv_header(["d_a_b"]) == ["t", "action", "d_a_b"]
+    assert csv_row(np.float64(0.25), "Grasp", [1.0, math.nan, np.float64(-2e-3)]) == ["0.25", "Grasp", "1.0", "",
+                                                                                      "-0.002"]
 
 
 @pytest.mark.parametrize(("text", "expected"), [
