@@ -13,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from bt_learner_ros.errors import ConfigError
+from bt_learner_ros.errors import ConfigError, OutputError
 from bt_learner_ros.evaluation.methods import THRESHOLDS
 
 HELP = "learn per participant and print the paper's tables (N_cs, N_sbb, N_nbt, execution success)"
@@ -53,6 +53,9 @@ def run(args: argparse.Namespace) -> int:
     from bt_learner_ros.evaluation.runner import evaluate, threshold_sweep
     from bt_learner_ros.evaluation.tables import format_evaluation, format_table, write_evaluation
 
+    out = args.out if args.out is not None else args.dataset / "evaluation"
+    if out.exists() and not out.is_dir():  # before minutes of evaluation, not after
+        raise OutputError(f"{out}: exists and is not a folder; expected an output folder")
     dataset = read_dataset(args.dataset)
     thresholds = parse_thresholds(args.thresholds)
     common = dict(participants=args.participants, jitter_copies=args.jitter_copies, jitter_sigma=args.jitter_sigma,
@@ -75,7 +78,6 @@ def run(args: argparse.Namespace) -> int:
             methods = [m for m in methods if m.selector in selectors]
         evaluation = evaluate(dataset, methods, execute=not args.no_execute, scene=args.scene, **common)
         text = format_evaluation(evaluation)
-    out = args.out if args.out is not None else args.dataset / "evaluation"
     json_path, md_path = write_evaluation(evaluation, out)
     print(text)
     print(f"\nwrote {json_path} and {md_path}", file=sys.stderr)

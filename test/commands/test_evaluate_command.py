@@ -49,3 +49,11 @@ def test_thresholds_option_parses_restrictive_and_permissive_pairs() -> None:
         parse_thresholds("xyz=1,2")
     with pytest.raises(ConfigError, match="expected vad=RESTRICTIVE,PERMISSIVE, got 'vad=1'"):
         parse_thresholds("vad=1")
+
+
+def test_out_naming_a_file_fails_before_evaluating(stacking: Path, tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "file").write_text("")
+    assert main(["evaluate", str(stacking), "--out", str(tmp_path / "file"), "--no-progress"]) == 2
+    assert capsys.readouterr().err == (f"bt-learn evaluate: error: {tmp_path / 'file'}: exists and is not a folder; "
+                                       "expected an output folder\n")
