@@ -164,3 +164,5 @@ class LearnConfig:
             raise LearningError(f"window must be >= 1 sample, got {self.window}")
         if self.threshold is not None and not np.isfinite(self.threshold):
             raise LearningError(f"threshold must be a finite number, got {self.threshold}")
+        if not (np.isfinite(self.margin) and self.margin >= 0):
+            raise LearningError(f"range margin must be a finite number >= 0 metres, got {self.margin}")

@@ -57,6 +57,8 @@ def test_from_options_takes_the_baseline_list_from_task_yaml_unless_given() -> N
     ({"n_p": 0}, "n_p must be >= 1 sample, got 0"),
     ({"window": 0}, "window must be >= 1 sample, got 0"),
     ({"threshold": float("nan")}, "threshold must be a finite number, got nan"),
+    ({"margin": float("nan")}, "range margin must be a finite number >= 0 metres, got nan"),
+    ({"margin": -0.01}, "range margin must be a finite number >= 0 metres, got -0.01"),
 ])
 def test_validate_names_the_bad_option(options, message) -> None:
     with pytest.raises(LearningError, match=message):
