@@ -66,7 +66,7 @@ def parameter(default: Any, description: str, *, low: float | None = None, high:
     return dataclasses.field(default=default, metadata={_META: spec})
 
 
-def descriptor(spec: _Spec, kind: type) -> ParameterDescriptor:
+def _descriptor(spec: _Spec, kind: type) -> ParameterDescriptor:
     """The ``ParameterDescriptor`` of a field: description, read-only, and the range of its type."""
     result = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
     if spec.low is not None and spec.high is not None:
@@ -90,7 +90,7 @@ def declare(node: Node, config_type: type[T]) -> T:
             continue
         default = field.default_factory() if field.default_factory is not dataclasses.MISSING else field.default
         kind = spec.ros_type or type(default)
-        desc = descriptor(spec, kind)
+        desc = _descriptor(spec, kind)
         if default is None or (isinstance(default, list) and not default):
             value = node.declare_parameter(field.name, _ROS_TYPES[kind], desc).value
         else:
