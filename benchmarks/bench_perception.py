@@ -1,5 +1,6 @@
 """Perception benchmark: distance accuracy per corner refinement method, and frames per second on one core.
 
+**Rendered scenes.**
 Scenes: three 6 cm ArUco markers (DICT_4X4_50) at random poses 0.7-1.1 m from a 640x480 camera
 (f = 615 px, about 55 degrees horizontal field of view), tilted up to 30 degrees, apart from each other,
 rendered with anti-aliasing, Gaussian blur (sigma 0.7 px) and Gaussian noise (sigma 3 grey levels);
@@ -10,9 +11,19 @@ distances ``d_<a>_<b>`` (millimetres), the share of markers detected, and the fr
 whole per-image path (bgr8 image -> grey -> detection -> refinement -> IPPE pose -> features) pinned to
 one CPU core with OpenCV on one thread.
 
-    scripts/with_env.sh python benchmarks/bench_perception.py [--frames 150] [--seed 0]
+**Real photos** (``../shared/realdata/charuco_photos`` beside the repository, or ``--photos DIR``):
+four 640x480 webcam photos of OpenCV's printed ChArUco board (17 DICT_6X6_250 markers of 17.15 mm, a
+known layout), with the camera's published calibration. Every pairwise marker distance (136 per
+photo) against the board's: median and 95th percentile of the error, markers found, frames/s on one
+core (median time per frame of the whole path, BGR photo in, features out), and the errors after the
+best single scale factor (the board's absolute size is known to about 1 %). Skipped, with a message,
+when the folder is absent.
 
-Targets (issue #5): median distance error <= 2 mm at 640x480; >= 60 frames/s on one core at 640x480.
+    scripts/with_env.sh python benchmarks/bench_perception.py [--frames 150] [--seed 0] [--photos DIR]
+        [--skip-rendered] [--skip-photos]
+
+Targets: rendered (issue #5) median distance error <= 2 mm at 640x480, >= 60 frames/s on one core;
+real photos (issue #11) median <= 1.5 mm, p95 <= 5 mm, every marker found, >= 60 frames/s on one core.
 """
 
 from __future__ import annotations
@@ -26,6 +37,7 @@ import argparse  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
@@ -36,11 +48,15 @@ from bt_learner_ros.perception.config import (  # noqa: E402
     CameraModel,
     markers_from_dict,
 )
+from bt_learner_ros.perception.board_photos import load_board_photos, measure_distances  # noqa: E402
 from bt_learner_ros.perception.pipeline import PerceptionPipeline  # noqa: E402
 from bt_learner_ros.perception.render import MarkerPose, MarkerRenderer, random_pose  # noqa: E402
 
 TARGET_MEDIAN_MM = 2.0
 TARGET_FPS = 60.0
+PHOTOS_TARGET_MEDIAN_MM = 1.5
+PHOTOS_TARGET_P95_MM = 5.0
+PHOTOS_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "realdata" / "charuco_photos"
 MARKER_LENGTH = 0.06
 FOCAL_640 = 615.0
 
@@ -99,26 +115,19 @@ def measure(method: str, size: str, camera: CameraModel, scenes: list[list[Marke
     return Result(method, size, median, p90, seen / (3 * len(scenes)), len(scenes) / elapsed)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=int, default=150, help="scenes per method (default 150)")
-    parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args(argv)
-    if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
-    cv2.setNumThreads(1)
-
+def bench_rendered(frames: int, seed: int) -> bool:
+    """The rendered scenes: every method at 640x480 and 1280x720; True when the targets are met."""
     small = CameraModel.pinhole(640, 480, FOCAL_640)
     large = CameraModel.pinhole(1280, 720, FOCAL_640 * 2.0)
-    scenes = make_scenes(args.frames, args.seed, large)
-    images = {"640x480": render_all(scenes, small, args.seed), "1280x720": render_all(scenes, large, args.seed)}
+    scenes = make_scenes(frames, seed, large)
+    images = {"640x480": render_all(scenes, small, seed), "1280x720": render_all(scenes, large, seed)}
     cameras = {"640x480": small, "1280x720": large}
     variants: list[tuple[str, dict]] = [(m, {}) for m in CORNER_REFINEMENTS]
     variants.insert(2, ("subpix", {"cornerRefinementWinSize": 4, "relativeCornerRefinmentWinSize": 1.0,
                                    "cornerRefinementMinAccuracy": 0.01, "cornerRefinementMaxIterations": 50}))
 
-    print(f"OpenCV {cv2.__version__}; {args.frames} scenes x 3 markers of {MARKER_LENGTH * 100:.0f} cm at 0.7-1.1 m, "
-          f"tilt <= 30 deg, blur 0.7 px, noise 3 grey levels; one core, cv2.setNumThreads(1)")
+    print(f"Rendered: {frames} scenes x 3 markers of {MARKER_LENGTH * 100:.0f} cm at 0.7-1.1 m, "
+          f"tilt <= 30 deg, blur 0.7 px, noise 3 grey levels")
     header = f"{'refinement':<28}{'image':>10}{'median mm':>11}{'p90 mm':>9}{'detected':>10}{'frames/s':>10}"
     print(header)
     print("-" * len(header))
@@ -141,7 +150,69 @@ def main(argv: list[str] | None = None) -> int:
           f"({DEFAULT_CORNER_REFINEMENT}) -> {'PASS' if accuracy_ok else 'FAIL'}")
     print(f"target >= {TARGET_FPS:.0f} frames/s on one core at 640x480: {default.fps:.0f} -> "
           f"{'PASS' if speed_ok else 'FAIL'}; at 1280x720: {default_720.fps:.0f} frames/s")
-    return 0 if accuracy_ok and speed_ok else 1
+    return accuracy_ok and speed_ok
+
+
+def bench_photos(directory: Path) -> bool:
+    """The real board photos: every method; True when the targets are met (or the photos are absent)."""
+    if not (directory / "board.json").is_file():
+        print(f"Real photos: skipped, {directory} is absent (it is shared/realdata/charuco_photos beside the "
+              "repository; pass --photos DIR)")
+        return True
+    photos = load_board_photos(directory)
+    size = next(iter(photos.photos.values())).shape
+    print(f"Real photos: {len(photos.photos)} photos {size[1]}x{size[0]} of a {photos.squares[0]}x{photos.squares[1]} "
+          f"ChArUco board, {len(photos.ids)} {photos.dictionary} markers of {photos.marker_length * 1000:.2f} mm, "
+          f"{len(photos.true_distances())} pairs per photo, the published calibration")
+    variants = [(m, {}) for m in CORNER_REFINEMENTS if m != "lines"]
+    variants += [("lines", {"edge_bias_correction": False}), ("lines", {})]
+    header = (f"{'refinement':<34}{'median mm':>10}{'p95 mm':>8}{'markers':>10}{'frames/s':>10}"
+              f"{'scale':>8}{'median*':>9}{'p95*':>7}")
+    print(header)
+    print("-" * len(header))
+    default = None
+    for method, extra in variants:
+        label = method + (" (no edge-bias correction)" if extra else "")
+        label += " [default]" if method == DEFAULT_CORNER_REFINEMENT and not extra else ""
+        result = measure_distances(photos, photos.markers(method, **extra), timing_seconds=1.5)
+        errors, scaled = result.errors * 1000.0, result.scaled_errors * 1000.0
+        found = f"{result.found.sum()}/{result.n_markers * len(result.found)}"
+        print(f"{label:<34}{np.median(errors):>10.2f}{np.percentile(errors, 95):>8.2f}{found:>10}"
+              f"{1.0 / result.seconds_per_frame:>10.0f}{result.scale:>8.4f}{np.median(scaled):>9.2f}"
+              f"{np.percentile(scaled, 95):>7.2f}", flush=True)
+        if label.endswith("[default]"):
+            default = result
+    print("(* after the best single scale factor)")
+    assert default is not None
+    median, p95 = np.median(default.errors) * 1000.0, np.percentile(default.errors, 95) * 1000.0
+    all_found = bool(np.all(default.found == default.n_markers))
+    fps = 1.0 / default.seconds_per_frame
+    ok = median <= PHOTOS_TARGET_MEDIAN_MM and p95 <= PHOTOS_TARGET_P95_MM and all_found and fps >= TARGET_FPS
+    print(f"target on real photos: median <= {PHOTOS_TARGET_MEDIAN_MM} mm, p95 <= {PHOTOS_TARGET_P95_MM} mm, every "
+          f"marker found, >= {TARGET_FPS:.0f} frames/s: {median:.2f} mm, {p95:.2f} mm, "
+          f"{'all found' if all_found else 'markers missing'}, {fps:.0f} frames/s -> {'PASS' if ok else 'FAIL'}")
+    return ok
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=150, help="rendered scenes per method (default 150)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--photos", type=Path, default=PHOTOS_DIR, help="folder of board photos (board.json)")
+    parser.add_argument("--skip-rendered", action="store_true", help="only the real photos")
+    parser.add_argument("--skip-photos", action="store_true", help="only the rendered scenes")
+    args = parser.parse_args(argv)
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    cv2.setNumThreads(1)
+    print(f"OpenCV {cv2.__version__}; one core, cv2.setNumThreads(1)")
+    ok = True
+    if not args.skip_rendered:
+        ok = bench_rendered(args.frames, args.seed) and ok
+        print()
+    if not args.skip_photos:
+        ok = bench_photos(args.photos) and ok
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":

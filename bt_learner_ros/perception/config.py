@@ -24,6 +24,7 @@ estimated from the raw image with the camera matrix and the distortion coefficie
     reference_hold_time: 5.0         # seconds an occluded reference keeps its last pose
     features: [d_hand_trash, ...]    # optional subset of the feature names
     corner_refinement: lines         # lines | none | subpix | contour | apriltag
+    edge_bias_correction: true       # lines only: correct the camera's edge bias (measured on the markers)
     detector_parameters: {}          # optional cv2.aruco.DetectorParameters fields
 
 Every problem raises :class:`~bt_learner_ros.errors.ConfigError` naming the file and the key.
@@ -46,7 +47,8 @@ from bt_learner_ros.features import FeatureLayout
 #: ``corner_refinement`` values and the OpenCV ``cornerRefinementMethod`` the ArUco detector runs with.
 #: ``lines`` is ours: the detector's unrefined corners, then each side's edge located to sub-pixel
 #: precision along its length and fitted with a line; corners are where adjacent lines meet
-#: (see :func:`bt_learner_ros.perception.detector.refine_corners_lines`).
+#: (see :func:`bt_learner_ros.perception.detector.refine_corners_lines`); then the lines are moved by the
+#: camera's edge bias measured on the markers' black borders (``edge_bias_correction``).
 CORNER_REFINEMENTS: dict[str, int] = {
     "none": cv2.aruco.CORNER_REFINE_NONE,
     "subpix": cv2.aruco.CORNER_REFINE_SUBPIX,
@@ -65,7 +67,7 @@ DISTORTION_MODELS: dict[str, tuple[int, ...]] = {
 }
 MARKER_KEYS = (
     "dictionary", "marker_length", "markers", "marker_lengths", "reference", "hold_time",
-    "reference_hold_time", "features", "corner_refinement", "detector_parameters",
+    "reference_hold_time", "features", "corner_refinement", "edge_bias_correction", "detector_parameters",
 )
 
 
@@ -219,6 +221,8 @@ class MarkerConfig:
         reference_hold_time: seconds an unseen reference marker keeps its last pose.
         features: optional subset of feature names to publish, or None for all.
         corner_refinement: ``lines``, ``none``, ``subpix``, ``contour`` or ``apriltag``.
+        edge_bias_correction: with ``lines``, move the located edges by the camera's edge bias measured on
+            the markers' borders (:func:`bt_learner_ros.perception.detector.measure_edge_bias`).
         detector_parameters: extra ``cv2.aruco.DetectorParameters`` fields, by name.
     """
 
@@ -232,6 +236,7 @@ class MarkerConfig:
     features: tuple[str, ...] | None = None
     corner_refinement: str = DEFAULT_CORNER_REFINEMENT
     detector_parameters: dict[str, Any] = field(default_factory=dict)
+    edge_bias_correction: bool = True
 
     @property
     def objects(self) -> tuple[str, ...]:
@@ -365,9 +370,12 @@ def markers_from_dict(data: Mapping, source: str = "markers") -> MarkerConfig:
     if refinement not in CORNER_REFINEMENTS:
         raise ConfigError(f"{source}: key 'corner_refinement': expected one of {', '.join(CORNER_REFINEMENTS)}, "
                           f"got {refinement!r}")
+    correction = data.get("edge_bias_correction", True)
+    if not isinstance(correction, bool):
+        raise ConfigError(f"{source}: key 'edge_bias_correction': expected true or false, got {correction!r}")
     config = MarkerConfig(dictionary, marker_length, markers, marker_lengths, reference, hold_time,
                           reference_hold_time, features, refinement,
-                          _detector_parameters(data.get("detector_parameters"), source))
+                          _detector_parameters(data.get("detector_parameters"), source), correction)
     try:
         config.layout()
     except ConfigError as err:

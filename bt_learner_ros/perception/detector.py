@@ -1,8 +1,8 @@
 """ArUco markers in a grey image to marker poses; poses to object positions in the reference frame.
 
 - :class:`MarkerDetector` runs ``cv2.aruco.ArucoDetector`` (with the configured corner refinement, or
-  :func:`refine_corners_lines`) and estimates each configured marker's pose with
-  ``cv2.solvePnP(..., SOLVEPNP_IPPE_SQUARE)``.
+  :func:`refine_corners_lines` corrected by the camera's edge bias, :func:`measure_edge_bias`) and
+  estimates each configured marker's pose with ``cv2.solvePnP(..., SOLVEPNP_IPPE_SQUARE)``.
 - :func:`to_reference` expresses camera-frame points in a reference marker's frame.
 - :class:`OcclusionHold` keeps the last known value of a row for a short time when it goes unseen.
 
@@ -31,6 +31,116 @@ def marker_object_points(length: float) -> np.ndarray:
     return np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
 
 
+def marker_side_bits(bits: np.ndarray) -> np.ndarray:
+    """The inner bits next to each side of a marker, shape (4, n) (True = white), in the order the side runs.
+
+    Side k runs from corner k to corner k+1 in ArUco's order (top, right, bottom, left as printed).
+
+    Args:
+        bits: the marker's code without its border, shape (n, n), 1 = white (as
+            ``cv2.aruco.Dictionary.getBitsFromByteList`` gives it).
+    """
+    bits = np.asarray(bits).astype(bool)
+    return np.stack([bits[0, :], bits[:, -1], bits[-1, ::-1], bits[::-1, 0]])
+
+
+def marker_code_bits(dictionary: cv2.aruco.Dictionary, marker_id: int) -> np.ndarray:
+    """The code of marker ``marker_id`` of ``dictionary`` as printed, shape (n, n), 1 = white."""
+    return cv2.aruco.Dictionary.getBitsFromByteList(dictionary.bytesList[marker_id:marker_id + 1],
+                                                    int(dictionary.markerSize))
+
+
+def _profile_offsets(corners: np.ndarray, bits: int) -> np.ndarray:
+    """Positions of the profile samples across an edge, shape (M, 9), pixels: half a bit either way
+    (1.5 to 4 pixels)."""
+    side = np.linalg.norm(corners - np.roll(corners, -1, axis=1), axis=2).mean(axis=1)  # (M,)
+    reach = np.clip(0.5 * side / bits, 1.5, 4.0)
+    return np.linspace(-1.0, 1.0, 9)[None, :] * reach[:, None]
+
+
+def _edge_profiles(gray: np.ndarray | None, corners: np.ndarray, along: np.ndarray, offsets: np.ndarray | None,
+                   inset: np.ndarray | float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Edge positions across each side of each marker, from gradient centroids of intensity profiles.
+
+    Args:
+        gray: the image, HxW (None: only the sample points and normals are returned).
+        corners: shape (M, 4, 2), pixels; side k runs from corner k to corner k+1.
+        along: the sample positions along each side, fractions of its length, shape (S,).
+        offsets: profile positions across the side, pixels along the inward normal, shape (M, O), increasing.
+        inset: where the profiles are centred, pixels inward from each side, shape (M, 4, S) or a number.
+
+    Returns:
+        ``base`` (M, 4, S, 2) the sample points on the sides (pixels), ``normal`` (M, 4, 2) the inward unit
+        normals, ``shift`` (M, 4, S) each edge's position along the normal from ``base`` (pixels; NaN when
+        the profile is flat; zeros without ``gray``).
+    """
+    n_markers = corners.shape[0]
+    start, end = corners, np.roll(corners, -1, axis=1)
+    direction = (end - start) / np.linalg.norm(end - start, axis=2, keepdims=True)
+    # image y points down and ArUco's corners run clockwise in the image, so (-dy, dx) points inward
+    normal = np.stack([-direction[..., 1], direction[..., 0]], axis=-1)
+    base = start[:, :, None, :] + along[None, None, :, None] * (end - start)[:, :, None, :]
+    if gray is None or offsets is None:
+        return base, normal, np.zeros(base.shape[:3])
+    inset = np.broadcast_to(np.asarray(inset, dtype=np.float64), (n_markers, 4, along.size))
+    centre = base + inset[..., None] * normal[:, :, None, :]
+    points = centre[:, :, :, None, :] + offsets[:, None, None, :, None] * normal[:, :, None, None, :]
+    map_x = np.ascontiguousarray(points[..., 0].reshape(1, -1), dtype=np.float32)
+    map_y = np.ascontiguousarray(points[..., 1].reshape(1, -1), dtype=np.float32)
+    profile = cv2.remap(gray, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    profile = profile.reshape(n_markers, 4, along.size, offsets.shape[1]).astype(np.float64)
+    gradient = np.abs(np.diff(profile, axis=3))
+    midpoints = 0.5 * (offsets[:, 1:] + offsets[:, :-1])  # (M, O-1)
+    shift = (gradient * midpoints[:, None, None, :]).sum(axis=3) / gradient.sum(axis=3)
+    return base, normal, shift + inset
+
+
+def _stroke_widths(corners: np.ndarray, along: np.ndarray, bits: int, normal: np.ndarray) -> np.ndarray:
+    """How far one bit inward from each sample point on each side is, along the side's inward normal.
+
+    Args:
+        corners: shape (M, 4, 2), pixels.
+        along: sample positions along each side, fractions of its length, shape (S,).
+        bits: the marker's side in bits.
+        normal: the sides' inward unit normals, shape (M, 4, 2).
+
+    Returns:
+        shape (M, 4, S), pixels: through the homography of the marker's square (perspective included).
+    """
+    square = np.array([[0.0, 0.0], [bits, 0.0], [bits, bits], [0.0, bits]])
+    start, end = square, np.roll(square, -1, axis=0)
+    inward = np.array([[0.0, 1.0], [-1.0, 0.0], [0.0, -1.0], [1.0, 0.0]])  # one bit towards the centre
+    outer = start[:, None, :] + along[None, :, None] * (end - start)[:, None, :]  # (4, S, 2)
+    inner = outer + inward[:, None, :]
+    points = np.concatenate([outer, inner]).reshape(-1, 1, 2)
+    out = np.empty((corners.shape[0], 4, along.size))
+    for m, quad in enumerate(corners):
+        homography = cv2.getPerspectiveTransform(square.astype(np.float32), quad.astype(np.float32))
+        mapped = cv2.perspectiveTransform(points, homography).reshape(2, 4, along.size, 2)
+        out[m] = np.einsum("ksi,ki->ks", mapped[1] - mapped[0], normal[m])
+    return out
+
+
+def _fit_corners(points: np.ndarray) -> np.ndarray:
+    """Corners where the total-least-squares lines through each side's points meet.
+
+    Args:
+        points: edge points, shape (M, 4, S, 2), pixels (side k runs from corner k to corner k+1).
+
+    Returns:
+        shape (M, 4, 2), pixels: corner k is the intersection of the lines of sides k-1 and k.
+    """
+    centre = points.mean(axis=2)  # (M, 4, 2)
+    spread = points - centre[:, :, None, :]
+    _, vectors = np.linalg.eigh(np.einsum("mksi,mksj->mkij", spread, spread))
+    line = vectors[..., :, 1]  # principal direction of each side's points
+    p1, d1 = np.roll(centre, 1, axis=1), np.roll(line, 1, axis=1)  # p1 + t d1 = centre + u line
+    w = centre - p1
+    cross = d1[..., 0] * line[..., 1] - d1[..., 1] * line[..., 0]
+    t = (w[..., 0] * line[..., 1] - w[..., 1] * line[..., 0]) / cross
+    return p1 + t[..., None] * d1
+
+
 def refine_corners_lines(gray: np.ndarray, corners: np.ndarray, bits: int, samples: int = 16,
                          iterations: int = 2) -> np.ndarray:
     """Sub-pixel marker corners from straight-line fits of the marker's four outer edges.
@@ -43,6 +153,9 @@ def refine_corners_lines(gray: np.ndarray, corners: np.ndarray, bits: int, sampl
     detector's idea), at a fraction of the AprilTag detector's cost. Lines stay lines under the pinhole
     projection; lens distortion over one small marker is neglected.
 
+    The edges found are where the image's intensity changes fastest; through a non-linear camera
+    response that is not where the print's edges are (see :func:`measure_edge_bias`).
+
     Args:
         gray: the image, uint8 or float32, HxW.
         corners: initial corners in ArUco order, shape (M, 4, 2), pixels (within about a pixel).
@@ -51,48 +164,129 @@ def refine_corners_lines(gray: np.ndarray, corners: np.ndarray, bits: int, sampl
         iterations: fits, each starting from the previous corners.
 
     Returns:
-        shape (M, 4, 2), pixels; a marker whose fit fails or moves a corner more than half a bit (and
-        at least 1.5 pixels) keeps its initial corners.
+        shape (M, 4, 2), pixels; a marker whose fit fails or moves a corner more than a bit (and at
+        least 3 pixels) keeps its initial corners.
     """
     initial = np.asarray(corners, dtype=np.float64).reshape(-1, 4, 2)
-    c = initial
-    n_markers = c.shape[0]
-    if n_markers == 0:
+    if initial.shape[0] == 0:
         return initial.copy()
-    side = np.linalg.norm(c - np.roll(c, -1, axis=1), axis=2).mean(axis=1)  # (M,)
-    reach = np.clip(0.5 * side / bits, 1.5, 4.0)  # (M,) profile half-length, pixels
-    steps = np.linspace(-1.0, 1.0, 9)  # profile positions, fractions of reach
     along = np.linspace(0.12, 0.88, samples)
-    offsets = steps[None, :] * reach[:, None]  # (M, O)
-    midpoints = 0.5 * (offsets[:, 1:] + offsets[:, :-1])  # (M, O-1)
+    offsets = _profile_offsets(initial, bits)
+    c = initial
     with np.errstate(invalid="ignore", divide="ignore"):
         for _ in range(iterations):
-            start, end = c, np.roll(c, -1, axis=1)  # side k runs from corner k to corner k+1
-            direction = (end - start) / np.linalg.norm(end - start, axis=2, keepdims=True)
-            normal = np.stack([-direction[..., 1], direction[..., 0]], axis=-1)  # (M, 4, 2)
-            base = start[:, :, None, :] + along[None, None, :, None] * (end - start)[:, :, None, :]  # (M, 4, S, 2)
-            points = base[:, :, :, None, :] + offsets[:, None, None, :, None] * normal[:, :, None, None, :]
-            map_x = np.ascontiguousarray(points[..., 0].reshape(1, -1), dtype=np.float32)
-            map_y = np.ascontiguousarray(points[..., 1].reshape(1, -1), dtype=np.float32)
-            profile = cv2.remap(gray, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-            profile = profile.reshape(n_markers, 4, samples, len(steps)).astype(np.float64)
-            gradient = np.abs(np.diff(profile, axis=3))
-            shift = (gradient * midpoints[:, None, None, :]).sum(axis=3) / gradient.sum(axis=3)  # (M, 4, S)
-            edge = base + shift[..., None] * normal[:, :, None, :]
-            centre = edge.mean(axis=2)  # (M, 4, 2)
-            spread = edge - centre[:, :, None, :]
-            _, vectors = np.linalg.eigh(np.einsum("mksi,mksj->mkij", spread, spread))
-            line = vectors[..., :, 1]  # principal direction of each side's points
-            # corner k is where side k-1 meets side k: p1 + t d1 = p2 + u d2
-            p1, d1 = np.roll(centre, 1, axis=1), np.roll(line, 1, axis=1)
-            w = centre - p1
-            cross = d1[..., 0] * line[..., 1] - d1[..., 1] * line[..., 0]
-            t = (w[..., 0] * line[..., 1] - w[..., 1] * line[..., 0]) / cross
-            c = p1 + t[..., None] * d1
+            base, normal, shift = _edge_profiles(gray, c, along, offsets)
+            c = _fit_corners(base + shift[..., None] * normal[:, :, None, :])
     moved = np.linalg.norm(c - initial, axis=2).max(axis=1)
-    bad = ~np.isfinite(moved) | (moved > reach)
+    bad = ~np.isfinite(moved) | (moved > 2.0 * offsets[:, -1])
     c[bad] = initial[bad]
     return c
+
+
+def measure_edge_bias(gray: np.ndarray, corners: np.ndarray, codes: np.ndarray,
+                      samples_per_bit: int = 0, iterations: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """How far each marker's located edges lie inside the printed black square, from its border's stroke.
+
+    A blurred edge seen through a non-linear camera response (the gamma of every webcam), a print's
+    ink spread or a compressed image's threshold is located off the print's edge, towards the dark side
+    for a gamma response: the black square looks smaller than it is, which moves every marker away from
+    the camera by the same few per cent. The marker's black border is a stroke one bit wide whose two
+    edges move by the same amount in opposite directions (towards the stroke's inside, for a gamma
+    response). Where the bit inside the border is white (known from the decoded id), the border's inner
+    edge is located like the outer one, one bit (through the marker's homography, so perspective is
+    accounted for) inside the fitted outer line; half the stroke's shortfall is the edge bias.
+
+    Args:
+        gray: the image, uint8 or float32, HxW.
+        corners: refined corners (:func:`refine_corners_lines`), shape (M, 4, 2), pixels.
+        codes: the markers' codes as printed, shape (M, n, n), 1 = white (:func:`marker_code_bits`);
+            the marker is ``n + 2`` bits wide.
+        samples_per_bit: points per inner bit along each side; 0 = about 16 points per side.
+        iterations: inner-edge locations, each with its profiles centred on the previous one.
+
+    Returns:
+        ``bias`` shape (M,), pixels (positive: the located square is smaller than the print; NaN when
+        no bit along the border is white) and ``weight`` shape (M,), the number of edge points behind it.
+    """
+    c = np.asarray(corners, dtype=np.float64).reshape(-1, 4, 2)
+    codes = np.asarray(codes).reshape(c.shape[0], *np.shape(codes)[-2:])
+    n_markers, inner = c.shape[0], codes.shape[-1]
+    bits = inner + 2
+    if n_markers == 0:
+        return np.zeros(0), np.zeros(0)
+    per_bit = samples_per_bit or max(2, -(-16 // inner))
+    within = np.linspace(-0.25, 0.25, per_bit)  # fractions of a bit, clear of the bit's neighbours
+    along = ((1.5 + np.arange(inner)[:, None] + within[None, :]) / bits).reshape(-1)  # (S,), bit-major
+    offsets = _profile_offsets(c, bits)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        _, normal, _ = _edge_profiles(gray, c, along, np.zeros((n_markers, 1)))
+        expected = _stroke_widths(c, along, bits, normal)  # (M, 4, S), pixels
+        inner_edge = expected
+        for _ in range(iterations):  # each profile centred on the previous estimate
+            centre = np.where(np.isfinite(inner_edge), inner_edge, expected)
+            _, _, inner_edge = _edge_profiles(gray, c, along, offsets, inset=centre)
+        white = np.stack([np.repeat(marker_side_bits(code), per_bit, axis=1) for code in codes])  # (M, 4, S)
+        shortfall = expected - inner_edge  # the outer line is the fit: the stroke's width is inner_edge
+        usable = white & np.isfinite(shortfall)
+        weight = usable.sum(axis=(1, 2)).astype(float)
+        bias = np.where(usable, shortfall, 0.0).sum(axis=(1, 2)) / (2.0 * weight)
+    return np.where(weight > 0, bias, np.nan), weight
+
+
+def move_edges_out(corners: np.ndarray, distance: np.ndarray | float) -> np.ndarray:
+    """The corners of the quadrilaterals whose four sides are moved outward by ``distance`` pixels.
+
+    Args:
+        corners: shape (M, 4, 2), pixels, ArUco order.
+        distance: shape (M,) or a number, pixels (negative moves the sides inward).
+
+    Returns:
+        shape (M, 4, 2), pixels.
+    """
+    c = np.asarray(corners, dtype=np.float64).reshape(-1, 4, 2)
+    along = np.array([0.0, 1.0])
+    base, normal, _ = _edge_profiles(None, c, along, None)
+    shift = -np.broadcast_to(np.asarray(distance, dtype=np.float64).reshape(-1), (c.shape[0],))
+    return _fit_corners(base + shift[:, None, None, None] * normal[:, :, None, :])
+
+
+#: Smallest edge bias corrected, pixels. In rendered images, whose true bias is zero, the pooled
+#: measurement reads within +-0.01 pixels (the measurement's own systematic error: interpolation,
+#: the fit); correcting by that would add error. Real webcam images read 0.1-0.3 pixels.
+EDGE_BIAS_RESOLUTION = 0.02
+
+
+class EdgeBiasEstimate:
+    """The camera's edge bias (:func:`measure_edge_bias`) pooled over the markers of recent images.
+
+    The bias is a property of the camera (its response curve, its focus), not of one marker, and one
+    marker's measurement is noisy (about 0.02 pixels in rendered images, where the true bias is zero):
+    the estimate is the mean over every marker measured, each weighted by its edge points, with older
+    images' weights decaying by ``decay`` per image (0.97: a memory of about 30 images, a second at
+    30 frames/s).
+    """
+
+    def __init__(self, decay: float = 0.97) -> None:
+        self.decay = float(decay)
+        self._sum = 0.0
+        self._weight = 0.0
+
+    def reset(self) -> None:
+        """Forget every measurement."""
+        self._sum = self._weight = 0.0
+
+    def update(self, bias: np.ndarray, weight: np.ndarray) -> float:
+        """Add one image's measurements (shape (M,) pixels and weights) and return the estimate, pixels."""
+        bias, weight = np.asarray(bias, dtype=float), np.asarray(weight, dtype=float)
+        ok = np.isfinite(bias) & (weight > 0)
+        self._sum = self.decay * self._sum + float((bias[ok] * weight[ok]).sum())
+        self._weight = self.decay * self._weight + float(weight[ok].sum())
+        return self.value
+
+    @property
+    def value(self) -> float:
+        """The current estimate, pixels (0 before any measurement)."""
+        return self._sum / self._weight if self._weight > 0 else 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,6 +326,11 @@ class MarkerDetector:
     Markers whose id is neither an object's nor the reference's are ignored. When an id is detected
     twice in one image (a reflection, a second print) the detection with the smaller reprojection
     error is kept.
+
+    With the ``lines`` refinement and ``edge_bias_correction`` the camera's edge bias is measured on
+    every marker's border (:func:`measure_edge_bias`), pooled over the markers of recent images
+    (:class:`EdgeBiasEstimate`) and the marker's sides are moved out by it: feed images in time order
+    and :meth:`reset` when the camera changes.
     """
 
     def __init__(self, config: MarkerConfig) -> None:
@@ -140,7 +339,15 @@ class MarkerDetector:
         self._wanted = set(config.ids) | ({config.reference} if config.reference is not None else set())
         self._object_points = {i: marker_object_points(config.length_of(i)) for i in self._wanted}
         self._refine_lines = config.corner_refinement == "lines"
-        self._bits = int(self._aruco.getDictionary().markerSize) + 2
+        dictionary = self._aruco.getDictionary()
+        self._bits = int(dictionary.markerSize) + 2
+        self._codes = {i: marker_code_bits(dictionary, i) for i in self._wanted}
+        self._correct_bias = self._refine_lines and config.edge_bias_correction
+        self.edge_bias = EdgeBiasEstimate()
+
+    def reset(self) -> None:
+        """Forget the edge bias measured so far."""
+        self.edge_bias.reset()
 
     def detect_corners(self, gray: np.ndarray) -> tuple[list[np.ndarray], list[int]]:
         """Corners (each shape (4, 2), pixels) and ids of the configured markers found in ``gray`` (uint8, HxW)."""
@@ -152,7 +359,13 @@ class MarkerDetector:
             return [], []
         refined = [c.astype(np.float64) for c, _ in found]
         if self._refine_lines:
-            refined = list(refine_corners_lines(gray, np.stack(refined), self._bits))
+            lines = refine_corners_lines(gray, np.stack(refined), self._bits)
+            if self._correct_bias:
+                bias, weight = measure_edge_bias(gray, lines, np.stack([self._codes[i] for _, i in found]))
+                estimate = self.edge_bias.update(bias, weight)
+                if abs(estimate) >= EDGE_BIAS_RESOLUTION:
+                    lines = move_edges_out(lines, estimate)
+            refined = list(lines)
         return refined, [i for _, i in found]
 
     def estimate_pose(self, marker_id: int, corners: np.ndarray, camera: CameraModel) -> MarkerObservation | None:

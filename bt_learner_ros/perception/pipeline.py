@@ -100,8 +100,9 @@ class PerceptionPipeline:
         self.camera = camera
 
     def reset(self) -> None:
-        """Forget the held positions (a new recording starts)."""
+        """Forget the held positions and the measured edge bias (a new recording starts)."""
         self._hold.reset()
+        self.detector.reset()
         self._reference_hold.reset()
 
     def _reference_pose(self, t: float, observations: dict[int, MarkerObservation]

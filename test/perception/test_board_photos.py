@@ -1,0 +1,64 @@
+"""Perception on real photos: four webcam photos of OpenCV's printed ChArUco board (``shared/realdata``).
+
+The folder is ``<repository>/../shared/realdata/charuco_photos``; the tests skip, saying so, when it is
+absent. Ground truth: the board's layout (17 DICT_6X6_250 markers, square 34.3 mm +-1 %, marker 17.15 mm).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bt_learner_ros.errors import ConfigError
+from bt_learner_ros.perception.board_photos import load_board_photos, measure_distances
+
+PHOTOS = Path(__file__).resolve().parents[2].parent / "shared" / "realdata" / "charuco_photos"
+
+needs_photos = pytest.mark.skipif(not (PHOTOS / "board.json").is_file(),
+                                  reason=f"real board photos absent: {PHOTOS} (shared/realdata beside the repository)")
+
+
+@pytest.fixture(scope="module")
+def photos():
+    return load_board_photos(PHOTOS)
+
+
+@needs_photos
+def test_photos_and_ground_truth_load(photos) -> None:
+    assert len(photos.photos) == 4 and photos.ids == list(range(17))
+    assert photos.camera is not None and (photos.camera.width, photos.camera.height) == (640, 480)
+    assert photos.camera.matrix[0, 0] == pytest.approx(452.51, abs=0.01)
+    truth = photos.true_distances()
+    assert truth.size == 136
+    # markers 0 and 1 are two squares apart in one row; 0 and 16 are (2, 6) squares apart
+    assert truth[0] == pytest.approx(2 * 0.0343)
+    assert truth[15] == pytest.approx(0.0343 * np.hypot(2, 6))
+    assert truth.min() == pytest.approx(0.0343 * np.sqrt(2)) and truth.max() == pytest.approx(0.0343 * np.hypot(2, 6))
+
+
+@needs_photos
+def test_default_refinement_meets_the_real_photo_targets(photos) -> None:
+    """Median <= 1.5 mm, p95 <= 5 mm over the 544 pair distances, every marker found."""
+    result = measure_distances(photos, photos.markers())
+    errors = result.errors * 1000.0
+    assert result.found.tolist() == [17, 17, 17, 17] and result.pairs_missing == 0
+    assert np.median(errors) <= 1.5 and np.percentile(errors, 95) <= 5.0
+    # the remaining global scale is within the board's own +-1 % uncertainty
+    assert abs(result.scale - 1.0) < 0.01
+
+
+@needs_photos
+def test_default_refinement_beats_opencvs_best_on_real_photos(photos) -> None:
+    ours = measure_distances(photos, photos.markers()).errors
+    apriltag = measure_distances(photos, photos.markers("apriltag")).errors
+    plain_lines = measure_distances(photos, photos.markers(edge_bias_correction=False))
+    assert np.median(ours) < np.median(apriltag) and np.percentile(ours, 95) < np.percentile(apriltag, 95)
+    # without the edge-bias correction the markers look 2 % too far away: a scale error
+    assert plain_lines.scale > 1.015
+
+
+def test_missing_board_file_is_a_config_error(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="board.json: cannot read"):
+        load_board_photos(tmp_path)
