@@ -15,9 +15,12 @@ one CPU core with OpenCV on one thread.
 four 640x480 webcam photos of OpenCV's printed ChArUco board (17 DICT_6X6_250 markers of 17.15 mm, a
 known layout), with the camera's published calibration. Every pairwise marker distance (136 per
 photo) against the board's: median and 95th percentile of the error, markers found, frames/s on one
-core (median time per frame of the whole path, BGR photo in, features out), and the errors after the
-best single scale factor (the board's absolute size is known to about 1 %). Skipped, with a message,
-when the folder is absent.
+core (median CPU time per frame of the whole path, BGR photo in, features out: the process's own
+time, so other processes on the core do not count), and the errors after the
+best single scale factor (the board's absolute size is known to about 1 %). Then ``bt-learn calibrate``'s
+code on the same photos against the published calibration (focal lengths within 2 %, principal
+point within 5 px, reprojection error within 0.1 px of 0.18 px) for three distortion models, and the
+distance errors through each calibration. Skipped, with a message, when the folder is absent.
 
     scripts/with_env.sh python benchmarks/bench_perception.py [--frames 150] [--seed 0] [--photos DIR]
         [--skip-rendered] [--skip-photos]
@@ -48,7 +51,13 @@ from bt_learner_ros.perception.config import (  # noqa: E402
     CameraModel,
     markers_from_dict,
 )
-from bt_learner_ros.perception.board_photos import load_board_photos, measure_distances  # noqa: E402
+from bt_learner_ros.perception.board_photos import BoardPhotos, load_board_photos, measure_distances  # noqa: E402
+from bt_learner_ros.perception.calibration import (  # noqa: E402
+    CharucoSpec,
+    calibrate_views,
+    detect_views,
+    read_images,
+)
 from bt_learner_ros.perception.pipeline import PerceptionPipeline  # noqa: E402
 from bt_learner_ros.perception.render import MarkerPose, MarkerRenderer, random_pose  # noqa: E402
 
@@ -194,6 +203,44 @@ def bench_photos(directory: Path) -> bool:
     return ok
 
 
+def bench_calibration(photos: BoardPhotos) -> bool:
+    """ChArUco calibration on the photos against the published one; True when the full model meets the targets."""
+    published = photos.camera
+    assert published is not None
+    spec = CharucoSpec(photos.squares, photos.square_length, photos.marker_length, photos.dictionary)
+    paths = sorted(p for p in photos.directory.iterdir() if p.name in photos.photos)
+    views, size = detect_views(read_images(paths), spec)
+    print(f"Calibration (bt-learn calibrate) on the {len(views)} photos: corners per photo "
+          f"{', '.join(str(v.n_corners) for v in views)}")
+    header = (f"{'model':<30}{'fx':>8}{'fy':>8}{'cx':>8}{'cy':>8}{'+-fx':>7}{'RMS px':>8}"
+              f"{'median mm':>11}{'p95 mm':>8}")
+    print(header)
+    print("-" * len(header))
+    k = published.matrix
+    base = measure_distances(photos, photos.markers(), published).errors * 1000.0
+    print(f"{'published (plumb_bob, 5)':<30}{k[0, 0]:>8.1f}{k[1, 1]:>8.1f}{k[0, 2]:>8.1f}{k[1, 2]:>8.1f}{'':>7}"
+          f"{0.1823:>8.3f}{np.median(base):>11.2f}{np.percentile(base, 95):>8.2f}")
+    ok = True
+    for label, fix_k3, zero_tangent in (("plumb_bob, 5 [default]", False, False), ("k3 = 0 (--fix-k3)", True, False),
+                                        ("k3 = p1 = p2 = 0", True, True)):
+        calibration = calibrate_views(views, size, spec, fix_k3, zero_tangent)
+        m = calibration.camera.matrix
+        errors = measure_distances(photos, photos.markers(), calibration.camera).errors * 1000.0
+        print(f"{label:<30}{m[0, 0]:>8.1f}{m[1, 1]:>8.1f}{m[0, 2]:>8.1f}{m[1, 2]:>8.1f}"
+              f"{calibration.std_intrinsics[0]:>7.1f}{calibration.rms:>8.3f}{np.median(errors):>11.2f}"
+              f"{np.percentile(errors, 95):>8.2f}", flush=True)
+        if not fix_k3:
+            focal = np.abs(np.diag(m)[:2] / np.diag(k)[:2] - 1.0).max()
+            centre = np.abs(m[:2, 2] - k[:2, 2]).max()
+            as_accurate = (np.median(errors) <= np.median(base) + 0.1
+                           and np.percentile(errors, 95) <= np.percentile(base, 95) + 0.2)
+            ok = focal <= 0.02 and centre <= 5.0 and abs(calibration.rms - 0.1823) <= 0.1 and as_accurate
+            print(f"target: focal lengths within 2 % ({100 * focal:.1f} %), principal point within 5 px "
+                  f"({centre:.1f} px), RMS within 0.1 px of 0.18 ({calibration.rms:.3f}), distances as accurate "
+                  f"as with the published calibration -> {'PASS' if ok else 'FAIL'}")
+    return ok
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=150, help="rendered scenes per method (default 150)")
@@ -212,6 +259,9 @@ def main(argv: list[str] | None = None) -> int:
         print()
     if not args.skip_photos:
         ok = bench_photos(args.photos) and ok
+        if (args.photos / "board.json").is_file():
+            print()
+            ok = bench_calibration(load_board_photos(args.photos)) and ok
     return 0 if ok else 1
 
 

@@ -136,7 +136,8 @@ class DistanceErrors:
             is NaN when either marker was not found.
         found: markers found per photo, shape (n_photos,).
         n_markers: markers on the board.
-        seconds_per_frame: median time of the whole per-image path (BGR image in, features out), seconds.
+        seconds_per_frame: median CPU time (this process's) of the whole per-image path (BGR image in,
+            features out), seconds: what one core spends, whatever else runs on it.
     """
 
     measured: np.ndarray
@@ -182,8 +183,8 @@ def measure_distances(photos: BoardPhotos, markers: MarkerConfig, camera: Camera
         markers: a configuration whose objects are the board's markers in id order
             (:meth:`BoardPhotos.markers`).
         camera: the intrinsics to use (default: the photos' published calibration).
-        timing_seconds: afterwards, process the photos again for about this long (seconds) and report the
-            median time per frame (0: time the first pass only).
+        timing_seconds: afterwards, process the photos again for about this long (seconds of CPU time)
+            and report the median CPU time per frame (0: time the first pass only).
 
     Raises:
         ConfigError: no camera given and none published.
@@ -200,18 +201,18 @@ def measure_distances(photos: BoardPhotos, markers: MarkerConfig, camera: Camera
         if image.shape[:2] != (camera.height, camera.width):
             raise ImageError(f"photo {k} is {image.shape[1]}x{image.shape[0]} pixels but the camera is "
                              f"{camera.width}x{camera.height}")
-        start = time.perf_counter()
+        start = time.process_time()
         result = pipeline.process(image, "bgr8", float(k))
-        times.append(time.perf_counter() - start)
+        times.append(time.process_time() - start)
         measured.append(result.values[distance])
         found.append(int(result.seen.sum()))
-    deadline = time.perf_counter() + timing_seconds
+    deadline = time.process_time() + timing_seconds
     images = list(photos.photos.values())
     k = len(images)
-    while time.perf_counter() < deadline:
-        start = time.perf_counter()
+    while time.process_time() < deadline:
+        start = time.process_time()
         pipeline.process(images[k % len(images)], "bgr8", float(k))
-        times.append(time.perf_counter() - start)
+        times.append(time.process_time() - start)
         k += 1
     return DistanceErrors(np.concatenate(measured), np.tile(truth, len(images)), np.array(found), len(photos.ids),
                           float(np.median(times)))

@@ -19,3 +19,7 @@ class ImageError(PerceptionError):
 
 class VideoError(PerceptionError):
     """A video file cannot be opened or decoded."""
+
+
+class CalibrationError(PerceptionError):
+    """A camera cannot be calibrated from the images given: no board found, too few views."""
