@@ -83,15 +83,17 @@ def _edge_profiles(gray: np.ndarray | None, corners: np.ndarray, along: np.ndarr
     if gray is None or offsets is None:
         return base, normal, np.zeros(base.shape[:3])
     inset = np.broadcast_to(np.asarray(inset, dtype=np.float64), (n_markers, 4, along.size))
-    centre = base + inset[..., None] * normal[:, :, None, :]
-    points = centre[:, :, :, None, :] + offsets[:, None, None, :, None] * normal[:, :, None, None, :]
-    map_x = np.ascontiguousarray(points[..., 0].reshape(1, -1), dtype=np.float32)
-    map_y = np.ascontiguousarray(points[..., 1].reshape(1, -1), dtype=np.float32)
-    profile = cv2.remap(gray, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    profile = profile.reshape(n_markers, 4, along.size, offsets.shape[1]).astype(np.float64)
-    gradient = np.abs(np.diff(profile, axis=3))
-    midpoints = 0.5 * (offsets[:, 1:] + offsets[:, :-1])  # (M, O-1)
-    shift = (gradient * midpoints[:, None, None, :]).sum(axis=3) / gradient.sum(axis=3)
+    centre = (base + inset[..., None] * normal[:, :, None, :]).astype(np.float32)  # (M, 4, S, 2)
+    across = offsets.astype(np.float32)[:, None, None, :]  # (M, 1, 1, O)
+    step = normal.astype(np.float32)
+    map_x = centre[..., 0, None] + across * step[:, :, None, None, 0]  # (M, 4, S, O)
+    map_y = centre[..., 1, None] + across * step[:, :, None, None, 1]
+    profile = cv2.remap(gray, map_x.reshape(1, -1), map_y.reshape(1, -1), cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_REPLICATE)
+    profile = profile.reshape(map_x.shape).astype(np.float32)
+    gradient = np.abs(profile[..., 1:] - profile[..., :-1])  # (M, 4, S, O-1)
+    midpoints = (0.5 * (offsets[:, 1:] + offsets[:, :-1])).astype(np.float32)  # (M, O-1)
+    shift = np.einsum("mksj,mj->mks", gradient, midpoints) / gradient.sum(axis=3)
     return base, normal, shift + inset
 
 
@@ -141,8 +143,8 @@ def _fit_corners(points: np.ndarray) -> np.ndarray:
     return p1 + t[..., None] * d1
 
 
-def refine_corners_lines(gray: np.ndarray, corners: np.ndarray, bits: int, samples: int = 16,
-                         iterations: int = 2) -> np.ndarray:
+def refine_corners_lines(gray: np.ndarray, corners: np.ndarray, bits: int, samples: int = 24,
+                         iterations: int = 4) -> np.ndarray:
     """Sub-pixel marker corners from straight-line fits of the marker's four outer edges.
 
     For each side, ``samples`` points between 12 % and 88 % of its length are moved along the side's
