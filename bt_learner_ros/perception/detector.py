@@ -88,7 +88,9 @@ def _edge_profiles(gray: np.ndarray | None, corners: np.ndarray, along: np.ndarr
     step = normal.astype(np.float32)
     map_x = centre[..., 0, None] + across * step[:, :, None, None, 0]  # (M, 4, S, O)
     map_y = centre[..., 1, None] + across * step[:, :, None, None, 1]
-    profile = cv2.remap(gray, map_x.reshape(1, -1), map_y.reshape(1, -1), cv2.INTER_LINEAR,
+    # one row per side: cv2.remap takes maps of fewer than 32767 columns
+    rows = n_markers * 4
+    profile = cv2.remap(gray, map_x.reshape(rows, -1), map_y.reshape(rows, -1), cv2.INTER_LINEAR,
                         borderMode=cv2.BORDER_REPLICATE)
     profile = profile.reshape(map_x.shape).astype(np.float32)
     gradient = np.abs(profile[..., 1:] - profile[..., :-1])  # (M, 4, S, O-1)

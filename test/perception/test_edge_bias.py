@@ -121,3 +121,14 @@ def test_refinement_keeps_initial_corners_of_a_flat_image() -> None:
 def test_edge_bias_correction_must_be_a_boolean() -> None:
     with pytest.raises(ConfigError, match="'edge_bias_correction': expected true or false, got 'yes'"):
         make_markers(edge_bias_correction="yes")
+
+
+def test_refinement_of_many_markers_at_once(renderer: MarkerRenderer) -> None:
+    """cv2.remap takes maps of fewer than 32767 columns: 60 markers at once refine like one."""
+    image = cv2.cvtColor(renderer.render([facing_pose(0, [0.0, 0.0, 0.8], 0.06, tilt_x=0.3)], 0.7), cv2.COLOR_BGR2GRAY)
+    corners, _ids = MarkerDetector(make_markers(edge_bias_correction=False)).detect_corners(image)
+    initial = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)).detectMarkers(image)[0]
+    one = refine_corners_lines(image, initial[0].reshape(1, 4, 2), 6)
+    many = refine_corners_lines(image, np.repeat(initial[0].reshape(1, 4, 2), 60, axis=0), 6)
+    np.testing.assert_allclose(many, np.repeat(one, 60, axis=0))
+    np.testing.assert_allclose(one[0], corners[0])
