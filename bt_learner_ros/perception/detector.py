@@ -168,8 +168,8 @@ def refine_corners_lines(gray: np.ndarray, corners: np.ndarray, bits: int, sampl
         iterations: fits, each starting from the previous corners.
 
     Returns:
-        shape (M, 4, 2), pixels; a marker whose fit fails or moves a corner more than a bit (and at
-        least 3 pixels) keeps its initial corners.
+        shape (M, 4, 2), pixels; a marker whose fit fails or moves a corner more than a bit (clipped to
+        3-8 pixels) keeps its initial corners.
     """
     initial = np.asarray(corners, dtype=np.float64).reshape(-1, 4, 2)
     if initial.shape[0] == 0:
