@@ -1,9 +1,11 @@
 """``bt-learn learn``: learn action conditions and a Behavior Tree from demonstrations.
 
-``bt-learn learn DEMOS_DIR --selector {vad,ssd,vca,baseline} --threshold X [--preselect {none,dt,corr}]
---out OUT_DIR`` writes ``OUT_DIR/tree.xml`` (when built), ``OUT_DIR/conditions.json`` and
+``bt-learn learn DEMOS_DIR [--selector {vad,ssd,vca,baseline}] [--threshold X]
+[--preselect {task,none,dt,corr}] --out OUT_DIR`` writes ``OUT_DIR/tree.xml`` (when built), ``OUT_DIR/conditions.json`` and
 ``OUT_DIR/report.json``. Exit 0 when the tree was built, 1 with a one-line reason on stderr when it
-could not be (the report is still written), 2 on bad input.
+could not be (the report is still written), 2 on bad input. With no option it runs the default
+(:class:`~bt_learner_ros.learning.config.LearnConfig`): VAD on the ``task`` pre-selection with a
+threshold chosen from the data -- what a user on a new task runs.
 """
 
 from __future__ import annotations
@@ -32,10 +34,15 @@ EXIT_NOT_BUILT = 1
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("demos_dir", type=Path, metavar="DEMOS_DIR",
                         help="folder of demonstration CSVs (one participant's, typically)")
-    parser.add_argument("--selector", choices=SELECTORS, default="vad", help="condition selection (default vad)")
+    default = LearnConfig()
+    parser.add_argument("--selector", choices=SELECTORS, default=None,
+                        help=f"condition selection (default {default.selector})")
     parser.add_argument("--threshold", type=float, default=None,
-                        help=f"the selector's threshold M, m^2 (default: {thresholds_help()})")
-    parser.add_argument("--preselect", choices=PRESELECTORS, default="none", help="feature pre-selection")
+                        help="the selector's threshold M, m^2 (default: chosen from the data; where the data "
+                             f"do not split, {thresholds_help()})")
+    parser.add_argument("--preselect", choices=PRESELECTORS, default=None,
+                        help=f"feature pre-selection (default {default.preselect}: the objects the demonstrations "
+                             "interact with; none, dt and corr are the paper's)")
     parser.add_argument("--out", type=Path, required=True, metavar="OUT_DIR", help="where to write the outputs")
     parser.add_argument("--n-p", type=int, default=None, help=f"phase length N_p, samples ({DEFAULT_N_P})")
     parser.add_argument("--window", type=int, default=None, help=f"VCA rolling window, samples ({DEFAULT_WINDOW})")

@@ -33,9 +33,10 @@ class LearnerParameters:
                                         "(<participant>/<demo>.csv)")
     output_dir: str = parameter("learned", "folder for tree.xml, conditions.json and report.json")
     selector: str = parameter("vad", f"condition selection: {', '.join(learning.SELECTORS)}")
-    threshold: float | None = parameter(None, f"selector threshold M, m^2; not set = the selector's default "
-                                        f"({learning.thresholds_help()})", ros_type=float)
-    preselect: str = parameter("none", f"feature pre-selection: {', '.join(learning.PRESELECTORS)}")
+    threshold: float | None = parameter(None, "selector threshold M, m^2; not set = chosen from the data "
+                                        f"(where they do not split: {learning.thresholds_help()})", ros_type=float)
+    preselect: str = parameter("task", f"feature pre-selection: {', '.join(learning.PRESELECTORS)} (task: the "
+                               "objects the demonstrations interact with)")
     n_p: int = parameter(learning.DEFAULT_N_P, "pre/post-condition phase length N_p, samples", low=1, high=10000)
     window: int = parameter(learning.DEFAULT_WINDOW, "VCA rolling window, samples", low=1, high=10000)
     baseline_features: list[str] = parameter([], "pre-defined features of the baseline selector "
@@ -53,8 +54,8 @@ class LearnerNode(Node):
         demonstrations_dir (string): the recorder's output folder (``<participant>/<demo>.csv``).
         output_dir (string): where ``tree.xml``, ``conditions.json`` and ``report.json`` are written.
         selector (string): condition selection, ``vad``, ``ssd``, ``vca`` or ``baseline``.
-        threshold (double): the selector's threshold, m^2; not set = the selector's default.
-        preselect (string): feature pre-selection, ``none``, ``dt`` or ``corr``.
+        threshold (double): the selector's threshold, m^2; not set = chosen from the data.
+        preselect (string): feature pre-selection, ``task`` (default), ``none``, ``dt`` or ``corr``.
         n_p (int): phase length N_p in samples (5). window (int): VCA window in samples (10).
         baseline_features (string[]): the pre-defined feature list of the ``baseline`` selector (not set =
             ``task.yaml``'s ``baseline_features``).
