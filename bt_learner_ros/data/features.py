@@ -64,7 +64,14 @@ class FeatureLayout:
         return [n for n in every if n in keep]
 
     def _column_plan(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """For each output column: index of a, index of b, component (0 = d, 1..3 = x, y, z)."""
+        """For each output column: index of a, index of b, component (0 = d, 1..3 = x, y, z); computed once."""
+        plan = self.__dict__.get("_plan")
+        if plan is None:
+            plan = self._make_column_plan()
+            object.__setattr__(self, "_plan", plan)  # the layout is frozen: a cache, not state
+        return plan
+
+    def _make_column_plan(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         index = {name: i for i, name in enumerate(self.objects)}
         a_idx, b_idx, comp = [], [], []
         for name in self.names:
