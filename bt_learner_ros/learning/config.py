@@ -78,6 +78,10 @@ DEFAULT_ACTOR = "hand"
 DEFAULT_INVARIANT_SHARE = 0.25
 """A pre-condition is re-checked while its action runs only if the feature moves by at most this share of
 the range during the action (see :func:`~.action_models.action_models`)."""
+DEFAULT_RECOVERY_BUDGET = 0.5
+"""Recovery expansions add at most this share of the plan's nodes: half as many again recovers as well as
+doubling the tree did, in new scenes of both tasks (trash exec+p 0.87 either way, stacking 0.86), with
+trees a quarter smaller (stacking N_nbt 403 -> 311)."""
 DEFAULT_CONTACT_RADIUS = 0.10
 """Metres between two markers that count as contact, for the ``task`` pre-selection (:mod:`.relevance`)."""
 MIN_DEMONSTRATIONS = 2
@@ -85,7 +89,7 @@ MIN_DEMONSTRATIONS = 2
 
 
 PAPER_STEPS: dict[str, object] = {"relative_margin": 0.0, "tolerance_interval": False, "actor": "",
-                                  "invariant_share": None}
+                                  "invariant_share": None, "recovery_budget": 1.0}
 """The :class:`LearnConfig` values that turn our additions off, for the paper's methods."""
 
 
@@ -129,6 +133,8 @@ class LearnConfig:
         reactive_fallback: expand conditions into ReactiveFallback (achievers halted the moment their
             condition holds) instead of Fallback (achievers run to completion); see
             :mod:`bt_learner_ros.learning.backchain`.
+        recovery_budget: the recovery expansions add at most this many times the plan's nodes (default 0.5;
+            0 = none; the paper's columns keep the earlier 1), see :mod:`bt_learner_ros.learning.backchain`.
         check_scene_conditions: also check, in the tree, the learned conditions that no action achieves
             and that hold in the initial state (default: left out and reported, see
             :mod:`bt_learner_ros.learning.backchain`).
@@ -153,6 +159,7 @@ class LearnConfig:
     split_transient: bool = True
     reactive_fallback: bool = False
     check_scene_conditions: bool = False
+    recovery_budget: float = DEFAULT_RECOVERY_BUDGET
 
     @classmethod
     def from_options(cls, *, task: TaskSpec | None = None, **options: object) -> LearnConfig:

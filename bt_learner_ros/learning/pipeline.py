@@ -243,7 +243,8 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
     initial = dict(zip(aligned.feature_names, aligned.initial_values().tolist()))
     chained: BackchainResult = backchain(goal, models, initial, split_transient=config.split_transient,
                                          reactive_fallback=config.reactive_fallback,
-                                         check_scene_conditions=config.check_scene_conditions)
+                                         check_scene_conditions=config.check_scene_conditions,
+                                         recovery_budget=config.recovery_budget)
     used = {f for c in conditions.values() for f in (*c.pre, *c.post)}
     seconds = time.perf_counter() - started
     return LearnResult(

@@ -34,7 +34,7 @@ def test_as_in_paper_switches_off_only_our_additions() -> None:
     ours = LearnConfig(selector="ssd", threshold=1e-4, preselect="dt", margin=0.004)
     paper = ours.as_in_paper()
     steps = (paper.relative_margin, paper.tolerance_interval, paper.actor, paper.invariant_share)
-    assert steps == (0.0, False, "", None)
+    assert steps == (0.0, False, "", None) and paper.recovery_budget == 1.0
     assert (paper.selector, paper.threshold, paper.preselect, paper.margin) == ("ssd", 1e-4, "dt", 0.004)
     assert (ours.relative_margin, ours.tolerance_interval, ours.actor) == (0.25, True, "hand")
 
