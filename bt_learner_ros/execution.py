@@ -17,21 +17,28 @@ are testable without ROS:
   ``stop_on_success=True`` stops ticking at the first SUCCESS until a new tree is set.
 - **Snapshots.** The per-node statuses in depth-first order (parents first, ids as in
   ``ExecutorStatus.nodes``) and a text picture of the tree.
+- **Stuck.** When no action has run and the root has not succeeded for ``stuck_timeout_s``, or one
+  action was started ``stuck_restarts`` times without the root succeeding in between, the tick
+  report names the condition that blocks (:func:`blocking_condition`), with its range and live value:
+  ``blocked: Drop-Trash pre dz_trash_trashcan in [-0.37, -0.33], is -0.29``. That is what a person
+  corrects (:mod:`bt_learner_ros.corrections`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
+import typing
 from dataclasses import dataclass
-from typing import Callable, Mapping
+from typing import Callable, Mapping, Sequence
 
 import py_trees
 
 from bt_learner_ros.errors import InvalidTreeError
 from bt_learner_ros.pytrees import SkillRunner, SkillState, build, halt
-from bt_learner_ros.tree import ACTION_TAG, CONDITION_TAG, Action, Condition, Node, from_xml, render_ascii
+from bt_learner_ros.tree import ACTION_TAG, CONDITION_TAG, Action, Condition, Control, Node, from_xml, render_ascii
 
 # Same values as bt_learner_msgs/NodeStatus STATUS_* and ExecutorStatus STATE_*.
 STATUS_INVALID, STATUS_RUNNING, STATUS_SUCCESS, STATUS_FAILURE = 0, 1, 2, 3
@@ -65,6 +72,10 @@ class TickReport:
         tick_count: ticks since the tree was set.
         stale: the features were stale (unknown) at this tick.
         changed: some node's status differs from the previous tick's.
+        blocked: ``blocked: <action> pre <feature> in [min, max], is <value>`` while the tree is stuck
+            (see the module doc), ``""`` otherwise.
+        stuck_reason: why the tree counts as stuck (``no action running for 5.0 s``, ``Grasp-Trash
+            started 5 times without SUCCESS``), ``""`` when it is not.
     """
 
     state: int
@@ -72,6 +83,126 @@ class TickReport:
     tick_count: int
     stale: bool
     changed: bool
+    blocked: str = ""
+    stuck_reason: str = ""
+
+
+_SEQUENCES = ("Sequence", "ReactiveSequence")
+
+
+@dataclass(frozen=True)
+class BlockingCondition:
+    """The condition that keeps a stuck tree from going on.
+
+    Attributes:
+        owner: the action whose pre-condition it is, or ``goal``.
+        condition: the condition (range in metres).
+        value: its live value, metres (NaN = unknown).
+        node: its index in depth-first order (as ``ExecutorStatus.nodes``).
+    """
+
+    owner: str
+    condition: Condition
+    value: float
+    node: int
+
+    def text(self) -> str:
+        """``blocked: Drop-Trash pre dz_trash_trashcan in [-0.37, -0.33], is -0.29``."""
+        c = self.condition
+        what = "goal" if self.owner == "goal" else f"{self.owner} pre"
+        value = "unknown" if math.isnan(self.value) else f"{self.value:.3g}"
+        return f"blocked: {what} {c.feature} in [{c.min:.3g}, {c.max:.3g}], is {value}"
+
+
+def _depth_first(tree: Node) -> tuple[list[Node], list[int]]:
+    """The nodes depth first (parents first, children in order, as TreeExecutor numbers them) and the
+    index of each one's parent (the root is its own parent)."""
+    nodes: list[Node] = []
+    parents: list[int] = []
+    stack: list[tuple[Node, int]] = [(tree, 0)]
+    while stack:
+        node, parent = stack.pop()
+        nodes.append(node)
+        parents.append(parent)
+        if isinstance(node, Control):
+            stack.extend((child, len(nodes) - 1) for child in reversed(node.children))
+    return nodes, parents
+
+
+def condition_owner(nodes: Sequence[Node], parents: Sequence[int], index: int) -> str:
+    """The action a condition is a pre-condition of, or ``goal``.
+
+    A pre-condition sits in a PPA: a (Reactive)Sequence whose chain of last children, through nested
+    sequences, ends in the action's ``RunAction`` (:mod:`bt_learner_ros.backchain`); the nearest
+    such ancestor owns the condition. A condition with none is a goal condition.
+    """
+    current = index
+    while current != 0:
+        current = parents[current]
+        node = nodes[current]
+        if isinstance(node, Control) and node.kind in _SEQUENCES:
+            last: Node = node
+            while isinstance(last, Control) and last.kind in _SEQUENCES:
+                last = last.children[-1]
+            if isinstance(last, Action):
+                return last.action
+    return "goal"
+
+
+def blocking_condition(tree: Node, statuses: Sequence[int], values: Mapping[str, float],
+                       restarted: str = "") -> BlockingCondition | None:
+    """The condition that blocks a stuck tree, from the statuses of its last tick.
+
+    Args:
+        tree: the tree.
+        statuses: per node, depth first, a ``STATUS_*`` value after the last tick.
+        values: the live feature values, metres.
+        restarted: the action started over and over, when that is why the tree is stuck: the blocking
+            condition is then the failing condition this action is meant to achieve (the condition of
+            the innermost Fallback around the action's ``RunAction`` that fails).
+
+    Returns:
+        Otherwise the deepest failing condition (the root cause: every condition above it failed
+        because its achievers failed on it); ``None`` when no condition fails.
+    """
+    nodes, parents = _depth_first(tree)
+    failing = [i for i, n in enumerate(nodes) if isinstance(n, Condition) and i < len(statuses)
+               and statuses[i] == STATUS_FAILURE]
+    if not failing:
+        return None
+    chosen: int | None = None
+    if restarted:
+        runs = [i for i, n in enumerate(nodes) if isinstance(n, Action) and n.action == restarted]
+        runs.sort(key=lambda i: statuses[i] != STATUS_RUNNING if i < len(statuses) else True)
+        failing_set = set(failing)
+        for run in runs:
+            current = run
+            while current != 0 and chosen is None:
+                current = parents[current]
+                node = nodes[current]
+                if not (isinstance(node, Control) and node.kind in ("Fallback", "ReactiveFallback")):
+                    continue
+                first = current + 1  # its first child, depth first: a condition or a group of conditions
+                head = nodes[first]
+                if isinstance(head, Condition):
+                    group = [first]
+                elif isinstance(head, Control) and all(isinstance(c, Condition) for c in head.children):
+                    group = list(range(first + 1, first + 1 + len(head.children)))
+                else:
+                    group = []
+                hit = [i for i in group if i in failing_set]
+                if hit:
+                    chosen = hit[0]
+            if chosen is not None:
+                break
+    if chosen is None:
+        depth = [0] * len(nodes)
+        for i in range(1, len(nodes)):
+            depth[i] = depth[parents[i]] + 1
+        chosen = max(failing, key=lambda i: (depth[i], -i))
+    condition = typing.cast(Condition, nodes[chosen])
+    return BlockingCondition(condition_owner(nodes, parents, chosen), condition,
+                             float(values.get(condition.feature, math.nan)), chosen)
 
 
 def parse_tree(xml: str, built: bool = True, reason: str = "") -> Node:
@@ -186,10 +317,25 @@ class TreeExecutor:
         feature_timeout_s: features older than this are unknown (see the module docstring).
         stop_on_success: stop ticking at the first root SUCCESS (default: keep ticking, reactive).
         clock: monotonic seconds, for staleness.
+        stuck_timeout_s: seconds without a running action and without root SUCCESS after which the
+            tree is stuck (see the module doc); ``inf`` = never.
+        stuck_restarts: starts of one action without root SUCCESS in between after which the tree is
+            stuck (an action the world keeps undoing, or two actions that keep halting each other); 0 =
+            never.
     """
 
     def __init__(self, skills: SkillRunner, feature_timeout_s: float = 0.5, stop_on_success: bool = False,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, stuck_timeout_s: float = 5.0,
+                 stuck_restarts: int = 5) -> None:
+        if not stuck_timeout_s > 0:
+            raise ValueError(f"stuck timeout must be > 0 seconds, got {stuck_timeout_s}")
+        if stuck_restarts < 0:
+            raise ValueError(f"stuck restarts must be >= 0, got {stuck_restarts}")
+        self.stuck_timeout_s = stuck_timeout_s
+        self.stuck_restarts = stuck_restarts
+        self._idle_since: float | None = None
+        self._starts: dict[str, int] = {}  # action -> starts since the last root SUCCESS
+        self._blocking: BlockingCondition | None = None
         self.skills = GatedSkills(skills)
         self.features = FeatureCache(feature_timeout_s)
         self.stop_on_success = stop_on_success
@@ -226,6 +372,7 @@ class TreeExecutor:
         self._action_indices = [i for i, info in enumerate(infos) if info.type == ACTION_TAG]
         self._last_statuses = [STATUS_INVALID] * len(infos)
         self.tick_count, self._done = 0, False
+        self._idle_since, self._starts, self._blocking = None, {}, None
 
     def halt(self) -> None:
         """Stop every running node of the current tree; running skills are cancelled."""
@@ -255,15 +402,50 @@ class TreeExecutor:
             if self.stop_on_success and self.root.status == py_trees.common.Status.SUCCESS:
                 self._done = True
         statuses = self.statuses()
-        changed = statuses != self._last_statuses
+        previous = self._last_statuses
+        changed = statuses != previous
         self._last_statuses = statuses
         current = ""
         for index in self._action_indices:
             if statuses[index] == STATUS_RUNNING:
-                current = self._behaviours[index].model.action  # type: ignore[attr-defined]
-                break
+                action = self._behaviours[index].model.action  # type: ignore[attr-defined]
+                current = current or action
+                if previous[index] != STATUS_RUNNING:  # started at this tick
+                    self._starts[action] = self._starts.get(action, 0) + 1
         state = {STATUS_RUNNING: STATE_RUNNING, STATUS_SUCCESS: STATE_SUCCESS}.get(statuses[0], STATE_FAILURE)
-        return TickReport(state, current, self.tick_count, stale, changed)
+        blocked, reason = self._stuck(now, state, current, stale, statuses)
+        return TickReport(state, current, self.tick_count, stale, changed, blocked, reason)
+
+    def _stuck(self, now: float, state: int, current: str, stale: bool, statuses: list[int]) -> tuple[str, str]:
+        """(``blocked: ...``, why stuck) when the tree is stuck (see the module doc), else ("", "")."""
+        if state == STATE_SUCCESS:
+            self._idle_since, self._starts, self._blocking = None, {}, None
+            return "", ""
+        if current:
+            self._idle_since = None
+        elif self._idle_since is None:
+            self._idle_since = now
+        restarted = ""
+        if self.stuck_restarts and self._starts:
+            action, count = max(self._starts.items(), key=lambda item: item[1])
+            restarted = action if count >= self.stuck_restarts else ""
+        if restarted:
+            reason = f"{restarted} started {self._starts[restarted]} times without SUCCESS"
+        elif self._idle_since is not None and now - self._idle_since >= self.stuck_timeout_s:
+            reason = f"no action running for {now - self._idle_since:.1f} s"
+        else:
+            self._blocking = None
+            return "", ""
+        if stale or self.tree is None:
+            return "", reason
+        found = blocking_condition(self.tree, statuses, self._values, restarted)
+        if found is None and self._blocking is not None:
+            # a tick that did not reach the condition (a memory node resumed a running child while
+            # stuck): it still blocks; its live value
+            found = dataclasses.replace(self._blocking, value=float(self._values.get(
+                self._blocking.condition.feature, math.nan)))
+        self._blocking = found
+        return (found.text() if found is not None else ""), reason
 
     def statuses(self) -> list[int]:
         """Each node's ``STATUS_*`` after the last tick, depth first."""
@@ -289,6 +471,7 @@ class TreeExecutor:
 
 
 __all__ = [
+    "BlockingCondition", "blocking_condition", "condition_owner",
     "FeatureCache", "GatedSkills", "TickReport", "TreeExecutor", "TreeNodeInfo", "parse_tree",
     "STATUS_INVALID", "STATUS_RUNNING", "STATUS_SUCCESS", "STATUS_FAILURE",
     "STATE_NO_TREE", "STATE_RUNNING", "STATE_SUCCESS", "STATE_FAILURE",

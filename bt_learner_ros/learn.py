@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import time
 from collections import OrderedDict
 from dataclasses import asdict, dataclass, field
@@ -51,7 +52,8 @@ from bt_learner_ros.preprocessing import (
 from bt_learner_ros.preselection import CorrelationPreselector, DecisionTreePreselector
 from bt_learner_ros.tree import Condition, Node, count_nodes, to_xml
 
-__all__ = ["LearnConfig", "ActionConditions", "LearnResult", "learn", "write_outputs", "SELECTORS", "PRESELECTORS"]
+__all__ = ["LearnConfig", "ActionConditions", "LearnResult", "learn", "build_from_conditions", "write_outputs",
+           "SELECTORS", "PRESELECTORS"]
 
 SELECTORS = ("vad", "ssd", "vca", "baseline")
 PRESELECTORS = ("none", "dt", "corr")
@@ -145,6 +147,8 @@ class LearnResult:
             :mod:`bt_learner_ros.backchain`).
         scene_conditions: (action or "goal", feature) of the learned conditions left out of the tree:
             no action achieves them and they hold in the initial state (see :mod:`bt_learner_ros.backchain`).
+        sources: the files the demonstrations were read from (before augmentation; in-memory ones
+            are left out), so that plots and rebuilds find the data again.
     """
 
     built: bool
@@ -164,6 +168,7 @@ class LearnResult:
     plan: list[str] = field(default_factory=list)
     transient: dict[str, list[str]] = field(default_factory=dict)
     scene_conditions: list[tuple[str, str]] = field(default_factory=list)
+    sources: list[str] = field(default_factory=list)
 
     def conditions_json(self) -> dict:
         """``conditions.json``: ``{action: {"pre": {feature: [min, max]}, "post": {...}}}``."""
@@ -200,6 +205,7 @@ class LearnResult:
             "transient_preconditions": {a: list(f) for a, f in self.transient.items()},
             "scene_conditions": [{"of": owner, "feature": f} for owner, f in self.scene_conditions],
             "config": asdict(self.config),
+            "demonstrations": list(self.sources),
         }
 
 
@@ -347,6 +353,27 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
     selector = make_selector(config.selector, config.threshold, config.n_p, config.window, config.baseline_features)
     selector.fit(aligned, candidates)
     conditions = condition_ranges(aligned, selector.pre_, selector.post_, config.n_p, config.margin)
+    return build_from_conditions(aligned, conditions, config, candidates=candidates,
+                                 sources=[d.source for d in demos], started=started)
+
+
+def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
+                          config: LearnConfig, *, candidates: Sequence[str] | None = None,
+                          sources: Sequence[str] = (), started: float | None = None) -> LearnResult:
+    """The steps after condition selection: action models, goal, backchaining (figure 1, steps 5-6).
+
+    Shared by :func:`learn` and by rebuilding a tree from edited conditions
+    (:mod:`bt_learner_ros.corrections`).
+
+    Args:
+        aligned: the (augmented) demonstrations on the per-action stretched axis.
+        conditions: action -> its conditions (ranges in metres), every action of ``aligned``.
+        config: the configuration (``n_p``, layout flags).
+        candidates: F-hat, for the report; default all features.
+        sources: the files of the demonstrations (before augmentation), for the report.
+        started: ``time.perf_counter()`` when learning started (default: now), for ``seconds``.
+    """
+    started = time.perf_counter() if started is None else started
     models = _action_models(aligned, conditions, config.n_p)
     goal = _goal(aligned, conditions)
     initial = dict(zip(aligned.feature_names, aligned.initial_values().tolist()))
@@ -359,26 +386,29 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
         built=chained.built,
         reason=chained.reason,
         tree=chained.tree,
-        conditions=conditions,
+        conditions={a: conditions[a] for a in aligned.actions},
         goal=[g.condition for g in goal],
         actions=list(aligned.actions),
         features_selected=[f for f in aligned.feature_names if f in used],
         n_nodes=count_nodes(chained.tree) if chained.tree is not None else 0,
         seconds=seconds,
         config=config,
-        features_preselected=list(candidates),
+        features_preselected=list(aligned.feature_names if candidates is None else candidates),
         n_features=len(aligned.feature_names),
-        n_demonstrations=len(augmented),
-        participants=sorted({d.participant for d in demos}),
+        n_demonstrations=aligned.n_demonstrations,
+        participants=sorted({d.demo.participant for d in aligned.demos}),
         plan=list(chained.plan),
         transient={m.action: [p.condition.feature for p in m.pre if not p.stable] for m in models},
         scene_conditions=sorted({(owner, c.feature) for owner, c in chained.scene_conditions}),
+        sources=[s for s in sources if s],
     )
 
 
-def write_outputs(result: LearnResult, out_dir: Path | str) -> None:
+def write_outputs(result: LearnResult, out_dir: Path | str, extra: dict | None = None) -> None:
     """Write ``tree.xml`` (only when built; a stale one is removed), ``conditions.json`` and
-    ``report.json`` into ``out_dir``, each atomically."""
+    ``report.json`` into ``out_dir``, each atomically. The report's ``demonstrations`` lists the
+    demonstrations' files relative to ``out_dir`` (absolute when that is not possible); ``extra`` is
+    merged into the report."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     if result.tree is not None:
@@ -386,4 +416,15 @@ def write_outputs(result: LearnResult, out_dir: Path | str) -> None:
     else:
         (out / "tree.xml").unlink(missing_ok=True)
     atomic_write_text(out / "conditions.json", json.dumps(result.conditions_json(), indent=2) + "\n")
-    atomic_write_text(out / "report.json", json.dumps(result.report(), indent=2) + "\n")
+    report = result.report()
+    report["demonstrations"] = [relative_to(source, out) for source in result.sources]
+    report.update(extra or {})
+    atomic_write_text(out / "report.json", json.dumps(report, indent=2) + "\n")
+
+
+def relative_to(path: str | Path, folder: Path) -> str:
+    """``path`` relative to ``folder`` when both are on one file system tree, else absolute (POSIX form)."""
+    try:
+        return Path(os.path.relpath(Path(path).resolve(), folder.resolve())).as_posix()
+    except ValueError:  # another drive (Windows)
+        return Path(path).resolve().as_posix()

@@ -19,6 +19,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/StartDemonstration.srv"
   "srv/StopDemonstration.srv"
   "srv/Replay.srv"
+  "srv/Correct.srv"
   "action/ExecuteSkill.action"
   DEPENDENCIES builtin_interfaces std_msgs
 )

@@ -9,7 +9,7 @@ from typing import Callable
 
 import rclpy
 from action_msgs.msg import GoalStatus
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.action import ActionClient
 from rclpy.action.client import ClientGoalHandle
 from rclpy.node import Node
@@ -42,6 +42,8 @@ class ExecutorConfig:
     stop_on_success: bool
     tick_on_events: bool
     snapshot_period_s: float
+    stuck_timeout_s: float = 5.0
+    stuck_restarts: int = 5
 
 
 @dataclass
@@ -152,6 +154,10 @@ class ExecutorNode(Node):
             reaction latency is then DDS + one tick instead of up to one timer period).
         snapshot_period_s (double, 1.0): ``nodes``/``snapshot`` are filled on a status change and at least
             this often (0 = on every tick).
+        stuck_timeout_s (double, 5.0): no action running and the root not succeeding for this long means
+            stuck: ``blocked`` in the status names the condition that blocks (logged once).
+        stuck_restarts (int, 5): one action started this many times without root SUCCESS also means
+            stuck (0 = off).
 
     Subscriptions:
         tree (bt_learner_msgs/LearnedTree, transient-local): remap to /learner/tree.
@@ -176,7 +182,10 @@ class ExecutorNode(Node):
         self._event = self.create_guard_condition(self._tick) if self.config.tick_on_events else None
         self.skills = ActionSkillRunner(self._client, self._post_conditions_of, self._trigger,
                                         lambda text: self.get_logger().warning(text, throttle_duration_sec=5.0))
-        self.tree_executor = TreeExecutor(self.skills, self.config.feature_timeout_s, self.config.stop_on_success)
+        self.tree_executor = TreeExecutor(self.skills, self.config.feature_timeout_s, self.config.stop_on_success,
+                                          stuck_timeout_s=self.config.stuck_timeout_s,
+                                          stuck_restarts=self.config.stuck_restarts)
+        self._blocked_logged = ""
         self._tree_stamp = ExecutorStatus().tree_stamp
         self._rejected = ""
         self._xml = ""
@@ -212,6 +221,11 @@ class ExecutorNode(Node):
                                         "result")),
             snapshot_period_s=float(declare("snapshot_period_s", 1.0, "Per-node snapshot at least this often, s; "
                                             "0 = every tick", 0.0, 3600.0)),
+            stuck_timeout_s=float(declare("stuck_timeout_s", 5.0, "No action running and no SUCCESS for this long "
+                                          "= stuck: the status names the blocking condition, s", 0.01, 86400.0)),
+            stuck_restarts=int(self.declare_parameter("stuck_restarts", 5, ParameterDescriptor(
+                description="One action started this many times without SUCCESS = stuck; 0 = off",
+                integer_range=[IntegerRange(from_value=0, to_value=1_000_000, step=1)])).value),
         )
 
     # -- callbacks: cache only ----------------------------------------------------------------------------
@@ -283,6 +297,8 @@ class ExecutorNode(Node):
         status.n_nodes = self.tree_executor.n_nodes
         status.tree_rejected = self._rejected
         status.tree_stamp = self._tree_stamp
+        status.blocked = report.blocked
+        self._log_blocked(report.blocked, report.stuck_reason)
         now = time.monotonic()
         snapshot = report.changed or now - self._last_snapshot >= self.config.snapshot_period_s
         status.has_snapshot = snapshot
@@ -296,6 +312,13 @@ class ExecutorNode(Node):
             status.nodes = []
             status.snapshot = ""
         self.status_pub.publish(status)
+
+    def _log_blocked(self, blocked: str, reason: str) -> None:
+        """Log a blocking condition once (again only after it changed or the tree got going)."""
+        key = blocked.rsplit(", is ", 1)[0]  # the condition, not its live value
+        if key and key != self._blocked_logged:
+            self.get_logger().warning(f"{blocked} ({reason})")
+        self._blocked_logged = key
 
     def stop_skills(self, timeout_s: float = 1.0) -> None:
         """Halt the tree and cancel every running skill; give the cancel requests time to go out."""

@@ -14,7 +14,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from bt_learner_msgs.msg import ConditionSet, LearnedTree, RecorderStatus
-from bt_learner_msgs.srv import Learn
+from bt_learner_msgs.srv import Correct, Learn
+from bt_learner_ros.corrections import correct
 from bt_learner_ros.errors import BtLearnerError
 from bt_learner_ros.learn import LearnConfig, LearnResult, write_outputs
 from bt_learner_ros.learning_service import LearnRequestError, learn_from_folder
@@ -39,6 +40,7 @@ class LearnerParameters:
     jitter_copies: int = 0
     learn_on_new_demonstration: bool = False
     min_demonstrations: int = 2
+    write_plots: bool = False
 
 
 class LearnerNode(Node):
@@ -55,6 +57,8 @@ class LearnerNode(Node):
         jitter_copies (int): jittering augmentation, extra noisy copies of each demonstration (0 = none).
         learn_on_new_demonstration (bool): learn again whenever the recorder reports a new demonstration.
         min_demonstrations (int): do not learn automatically from fewer demonstrations than this.
+        write_plots (bool): after every tree built (learned or corrected), also draw the pictures of
+            ``bt-learn plot`` into ``output_dir`` (conditions, criteria and tree PNGs; takes seconds).
 
     Publishes:
         ``~/tree`` (bt_learner_msgs/LearnedTree, transient-local): the last tree that was built.
@@ -67,6 +71,8 @@ class LearnerNode(Node):
 
     Services:
         ``~/learn`` (bt_learner_msgs/Learn): learn from the named demonstrations (empty = all).
+        ``~/correct`` (bt_learner_msgs/Correct): edit the conditions in ``output_dir`` (``bt-learn edit``
+            syntax), rebuild the tree without learning again, publish it; a bad edit changes nothing.
     """
 
     def __init__(self) -> None:
@@ -78,6 +84,7 @@ class LearnerNode(Node):
         self.result_pub = self.create_publisher(LearnedTree, "~/result", LATCHED)
         self.conditions_pub = self.create_publisher(ConditionSet, "~/conditions", LATCHED)
         self.create_service(Learn, "~/learn", self._on_learn)
+        self.create_service(Correct, "~/correct", self._on_correct)
         if self.params.learn_on_new_demonstration:
             self.create_subscription(RecorderStatus, "recorder_status", self._on_recorder_status, LATCHED)
         self.get_logger().info(
@@ -99,6 +106,7 @@ class LearnerNode(Node):
             "jitter_copies": "jittering augmentation: extra noisy copies per demonstration",
             "learn_on_new_demonstration": "learn again after every new demonstration",
             "min_demonstrations": "fewest demonstrations to learn from automatically",
+            "write_plots": "also write the condition, criterion and tree pictures (PNG) to output_dir",
         }
         values = {}
         for name, description in descriptions.items():
@@ -140,6 +148,8 @@ class LearnerNode(Node):
                 return msg, str(err)
             msg = learned_tree_msg(result, labels, stamp)
             self._write(result)
+            if result.built:
+                self._plots()
             self.result_pub.publish(msg)
             if result.built:
                 self.tree_pub.publish(msg)
@@ -157,6 +167,49 @@ class LearnerNode(Node):
             write_outputs(result, Path(self.params.output_dir))
         except OSError as err:
             self.get_logger().error(f"could not write results to {self.params.output_dir}: {err}")
+
+    def _plots(self) -> None:
+        if not self.params.write_plots:
+            return
+        from bt_learner_ros.plots import write_plots  # matplotlib only when asked for
+
+        try:
+            written = write_plots(Path(self.params.output_dir))
+        except (BtLearnerError, OSError) as err:
+            self.get_logger().error(f"could not draw the pictures in {self.params.output_dir}: {err}")
+            return
+        self.get_logger().info(f"wrote {len(written.files)} pictures to {self.params.output_dir}")
+
+    def correct(self, edits: list[str]) -> tuple[LearnedTree | None, str]:
+        """Apply ``edits`` to the learned conditions, rebuild and publish; returns (msg or None, what
+        changed or why nothing did)."""
+        stamp = self.get_clock().now().to_msg()
+        with self._lock:
+            try:
+                rebuilt = correct(Path(self.params.output_dir), edits)
+            except BtLearnerError as err:
+                self.get_logger().error(f"correction refused, nothing changed: {err}")
+                return None, str(err)
+            result = rebuilt.result
+            msg = learned_tree_msg(result, [d.label for d in rebuilt.demonstrations], stamp)
+            self.result_pub.publish(msg)
+            self.tree_pub.publish(msg)
+            self.conditions_pub.publish(condition_set_msg(result, stamp))
+            self._plots()
+        changes = [c for entry in rebuilt.report["edits"][-len(edits):] for c in entry.get("changes", [])]
+        summary = (f"rebuilt a tree of {result.n_nodes} nodes after {len(edits)} edit(s): "
+                   + ("; ".join(changes[:5]) or "nothing changed")
+                   + (f"; ... ({len(changes)} changes)" if len(changes) > 5 else ""))
+        self.get_logger().info(summary)
+        return msg, summary
+
+    def _on_correct(self, request: Correct.Request, response: Correct.Response) -> Correct.Response:
+        msg, text = self.correct(list(request.edits))
+        response.ok = msg is not None
+        response.message = text
+        if msg is not None:
+            response.tree = msg
+        return response
 
     def _on_learn(self, request: Learn.Request, response: Learn.Response) -> Learn.Response:
         msg, error = self.learn(list(request.demonstrations))

@@ -38,3 +38,9 @@ string tree_rejected
 
 # Stamp (header stamp of the LearnedTree) of the tree being executed.
 builtin_interfaces/Time tree_stamp
+
+# While the tree is stuck (no action running and the root not succeeding for stuck_timeout_s, or
+# one action started stuck_restarts times without SUCCESS): the condition that blocks, with its range and
+# live value, e.g. "blocked: Drop-Trash pre dz_trash_trashcan in [-0.37, -0.33], is -0.29"; empty
+# otherwise.
+string blocked

@@ -1,0 +1,489 @@
+"""Pictures of what was learned: conditions over the demonstrations, the selection criteria, the tree.
+
+Matplotlib (Agg backend, files only) is imported here and nowhere else in the core; import this module
+only to draw. Every plotting function writes a PNG and returns the data it drew, so that tests (and
+callers) check values, not pixels.
+
+- :func:`plot_conditions` -- one PNG per action: each selected pre- and post-condition's feature over
+  the aligned demonstrations (the per-action stretched axis of
+  :func:`bt_learner_ros.preprocessing.align_actions`), millimetres, the learned range as a band, the
+  pre- and post-condition phases shaded.
+- :func:`plot_criteria` -- one PNG per action: every candidate feature's criterion value (VAD, SSD or
+  VCA, mm^2) in the pre- and the post-condition phase against the threshold that was used; the
+  features that are conditions (in ``conditions.json``, so corrections show) are marked.
+- :func:`plot_tree` -- the tree without Graphviz: one row per node in depth-first order, indented by
+  depth, condition leaves coloured by their two objects (face: ``a``, edge: ``b`` of ``d_<a>_<b>``),
+  actions highlighted; executor statuses (``ExecutorStatus.nodes``, depth first) drawn on it: the
+  running nodes, the failing conditions.
+- :func:`write_plots` -- all of them for a folder written by ``bt-learn learn`` (``bt-learn plot``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
+
+from bt_learner_ros.conditions import (  # noqa: E402
+    DEFAULT_THRESHOLDS,
+    ActionConditions,
+    kmeans_1d_wcss_by_k,
+    max_clusters,
+    vad,
+    vwd,
+)
+from bt_learner_ros.corrections import (  # noqa: E402
+    CONDITIONS_FILE,
+    REPORT_FILE,
+    CorrectionError,
+    config_from_report,
+    feature_objects,
+    parse_conditions,
+    report_demonstrations,
+)
+from bt_learner_ros.dataset import Demonstration  # noqa: E402
+from bt_learner_ros.learn import LearnConfig  # noqa: E402
+from bt_learner_ros.preprocessing import (  # noqa: E402
+    AlignedDemonstrations,
+    align_actions,
+    jitter,
+    postcondition_phase,
+    precondition_phase,
+)
+from bt_learner_ros.tree import Action, Condition, Node, from_xml  # noqa: E402
+
+MM = 1000.0
+"""Millimetres per metre (features are stored in metres, plotted in millimetres)."""
+STATUS_RUNNING, STATUS_SUCCESS, STATUS_FAILURE = 1, 2, 3  # as bt_learner_msgs/NodeStatus
+_STATUS_TEXT = {STATUS_RUNNING: "RUNNING", STATUS_SUCCESS: "SUCCESS", STATUS_FAILURE: "FAILURE"}
+_STATUS_COLOUR = {STATUS_RUNNING: "#1a9641", STATUS_SUCCESS: "#4d4d4d", STATUS_FAILURE: "#d7191c"}
+_PHASE_COLOUR = {"pre": "#2c7bb6", "post": "#1a9641"}
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
+
+
+# ---------------------------------------------------------------------------------------------
+# Conditions over the demonstrations.
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class ConditionSeries:
+    """What one panel of :func:`plot_conditions` shows.
+
+    Attributes:
+        action, phase, feature: the condition (``phase`` is ``pre`` or ``post``).
+        series_mm: the feature in every instance of the action, shape (n_instances, L), mm, on the
+            per-action stretched axis.
+        instances: the demonstration label of each row.
+        range_mm: the learned range (min, max), mm.
+        phase_samples: the condition's phase, ``(start, stop)`` stretched samples.
+    """
+
+    action: str
+    phase: str
+    feature: str
+    series_mm: np.ndarray
+    instances: list[str]
+    range_mm: tuple[float, float]
+    phase_samples: tuple[int, int]
+
+
+def condition_series(aligned: AlignedDemonstrations, conditions: ActionConditions,
+                     n_p: int) -> list[ConditionSeries]:
+    """The data of :func:`plot_conditions` for one action: pre-conditions first, then post-conditions."""
+    block = aligned.aligned[conditions.action]
+    index = {n: i for i, n in enumerate(aligned.feature_names)}
+    labels = [aligned.demos[d].demo.label for d, _ in block.instances]
+    phases = {"pre": precondition_phase(block.length, n_p), "post": postcondition_phase(block.length, n_p)}
+    result = []
+    for phase, ranges in (("pre", conditions.pre), ("post", conditions.post)):
+        window = phases[phase]
+        for feature, (low, high) in ranges.items():
+            result.append(ConditionSeries(conditions.action, phase, feature, block.values[:, :, index[feature]] * MM,
+                                          labels, (low * MM, high * MM), (window.start, window.stop)))
+    return result
+
+
+def plot_conditions(aligned: AlignedDemonstrations, conditions: ActionConditions, n_p: int, path: Path | str,
+                    title: str = "") -> list[ConditionSeries]:
+    """A PNG of every condition of one action over the aligned demonstrations (see the module doc).
+
+    Args:
+        aligned: the demonstrations on the per-action stretched axis.
+        conditions: the action's conditions (ranges in metres).
+        n_p: phase length N_p, stretched samples (the shaded phases).
+        path: the PNG to write.
+        title: the figure's title (default: the action and how many conditions).
+
+    Returns:
+        The data of each panel, in the order drawn.
+    """
+    panels = condition_series(aligned, conditions, n_p)
+    block = aligned.aligned[conditions.action]
+    columns = 4 if len(panels) > 4 else max(1, len(panels))
+    rows = max(1, math.ceil(len(panels) / columns))
+    height = 1.9 * rows + 1.6
+    fig, axes = plt.subplots(rows, columns, figsize=(3.6 * columns, height), squeeze=False, sharex=True)
+    x = np.arange(block.length)
+    pre, post = precondition_phase(block.length, n_p), postcondition_phase(block.length, n_p)
+    colours = plt.get_cmap("tab10")
+    handles: list = []
+    for ax, panel in zip(axes.flat, panels):
+        ax.axvspan(pre.start - 0.5, pre.stop - 0.5, color=_PHASE_COLOUR["pre"], alpha=0.10, lw=0)
+        ax.axvspan(post.start - 0.5, post.stop - 0.5, color=_PHASE_COLOUR["post"], alpha=0.10, lw=0)
+        ax.axhspan(*panel.range_mm, color=_PHASE_COLOUR[panel.phase], alpha=0.30, lw=0)
+        for k, (row, label) in enumerate(zip(panel.series_mm, panel.instances)):
+            ax.plot(x, row, color=colours(k % 10), lw=1.0, label=label)
+        ax.set_title(f"{panel.phase} {panel.feature}  [{panel.range_mm[0]:.1f}, {panel.range_mm[1]:.1f}] mm",
+                     fontsize=8, color=_PHASE_COLOUR[panel.phase])
+        ax.locator_params(axis="y", nbins=4)
+        ax.tick_params(labelsize=7)
+        if not handles:
+            handles = ax.get_lines()
+    for ax in list(axes.flat)[len(panels):]:
+        ax.axis("off")
+    if not panels:
+        axes.flat[0].text(0.5, 0.5, "no conditions", ha="center", va="center", transform=axes.flat[0].transAxes)
+    legend = [Patch(color=_PHASE_COLOUR["pre"], alpha=0.3, label="learned range of a pre-condition"),
+              Patch(color=_PHASE_COLOUR["post"], alpha=0.3, label="learned range of a post-condition"),
+              Patch(color=_PHASE_COLOUR["pre"], alpha=0.1,
+                    label=f"pre-condition phase ({pre.stop - pre.start} samples)"),
+              Patch(color=_PHASE_COLOUR["post"], alpha=0.1,
+                    label=f"post-condition phase ({post.stop - post.start} samples)"), *handles]
+    fig.legend(handles=legend, loc="upper center", ncol=min(4, len(legend)), fontsize=8,
+               bbox_to_anchor=(0.5, 1.0 - 0.45 / height))
+    fig.suptitle(title or f"{conditions.action}: {len(conditions.pre)} pre- and {len(conditions.post)} "
+                 f"post-conditions over {len(block.instances)} demonstrations", fontsize=12, y=1.0 - 0.1 / height,
+                 va="top")
+    fig.supxlabel(f"sample of the action, stretched to its longest demonstration ({block.length} samples); "
+                  "feature values in mm", fontsize=9)
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.55 / height, top=1.0 - 1.25 / height, hspace=0.45,
+                        wspace=0.25)
+    fig.savefig(path, dpi=72)
+    plt.close(fig)
+    return panels
+
+
+# ---------------------------------------------------------------------------------------------
+# Selection criteria.
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class CriterionValues:
+    """Every candidate's criterion in one phase of one action, as the selector compares it.
+
+    Attributes:
+        action, phase: which (``pre`` or ``post``).
+        selector: ``vad`` | ``ssd`` | ``vca``.
+        threshold: the threshold M that was used, m^2.
+        features: the candidates.
+        values: shape (n_features,), m^2: VAD -- the largest VAD over the phase (selected iff below
+            M, eq. 3/4); SSD -- the smallest SSD(K), K = 1..K_max (selected iff below M, eq. 5); VCA --
+            the smallest VWD - VAD over the phase (selected iff above M, eq. 8).
+        passes: whether each value passes the threshold (the selector's verdict).
+        conditions: whether each feature is a condition in the conditions file (after corrections).
+    """
+
+    action: str
+    phase: str
+    selector: str
+    threshold: float
+    features: list[str]
+    values: np.ndarray
+    passes: np.ndarray
+    conditions: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+
+
+def criterion_values(aligned: AlignedDemonstrations, action: str, phase: str, features: Sequence[str],
+                     selector: str, threshold: float | None = None, n_p: int = 5,
+                     window: int = 10) -> CriterionValues:
+    """The criterion of ``selector`` for every feature of ``features`` (see :class:`CriterionValues`).
+
+    Raises:
+        CorrectionError: ``selector`` is not ``vad``, ``ssd`` or ``vca`` (the baseline has no criterion).
+    """
+    if selector not in DEFAULT_THRESHOLDS:
+        raise CorrectionError(f"selector {selector!r} has no criterion to plot (expected vad, ssd or vca)")
+    threshold = DEFAULT_THRESHOLDS[selector] if threshold is None else float(threshold)
+    block = aligned.aligned[action]
+    columns = [aligned.feature_names.index(f) for f in features]
+    values = block.values[:, :, columns]
+    span = precondition_phase(block.length, n_p) if phase == "pre" else postcondition_phase(block.length, n_p)
+    if selector == "vad":
+        crit = vad(values[:, span]).max(axis=0)
+        passes = crit < threshold
+    elif selector == "ssd":
+        points = values[:, span].reshape(-1, len(columns))
+        n = points.shape[0]
+        k_max = max_clusters(n)
+        ssd = kmeans_1d_wcss_by_k(points, k_max) / (np.arange(1, k_max + 1)[:, None] * n)
+        crit = ssd.min(axis=0)
+        passes = crit < threshold
+    else:
+        crit = (vwd(values.mean(axis=0), window)[span] - vad(values[:, span])).min(axis=0)
+        passes = crit > threshold
+    return CriterionValues(action, phase, selector, threshold, list(features), crit, passes)
+
+
+def plot_criteria(pre: CriterionValues, post: CriterionValues, path: Path | str) -> tuple[CriterionValues, ...]:
+    """A PNG of the criterion of every candidate in the pre- and post-condition phase of one action,
+    in mm^2, with the threshold as a line and the features that are conditions marked."""
+    n = len(pre.features)
+    fig, axes = plt.subplots(2, 1, figsize=(max(8.0, 0.16 * n + 2.0), 9.0), sharex=True)
+    x = np.arange(n)
+    for ax, data in zip(axes, (pre, post)):
+        values = data.values * MM * MM
+        threshold = data.threshold * MM * MM
+        chosen = data.conditions if data.conditions.size == n else data.passes
+        if data.selector == "vca":
+            ax.set_yscale("symlog", linthresh=max(abs(threshold) / 10.0, 1e-6))
+        else:
+            ax.set_yscale("log")
+            values = np.maximum(values, 1e-6)
+        ax.scatter(x[~chosen], values[~chosen], s=14, color="#969696", label="not a condition", zorder=2)
+        ax.scatter(x[chosen], values[chosen], s=30, color=_PHASE_COLOUR[data.phase], marker="D",
+                   label=f"{data.phase}-condition (in conditions.json)", zorder=3)
+        overruled = chosen != data.passes
+        if overruled.any():
+            ax.scatter(x[overruled], values[overruled], s=90, facecolors="none", edgecolors="#d7191c",
+                       label="edited: criterion says otherwise", zorder=4)
+        side = "above" if data.selector == "vca" else "below"
+        ax.axhline(threshold, color="#d7191c", ls="--", lw=1.2,
+                   label=f"threshold M = {data.threshold:g} m² = {threshold:g} mm² (selected {side})")
+        ax.set_ylabel({"vad": "max VAD over the phase (mm²)", "ssd": "min SSD(K) over K (mm²)",
+                       "vca": "min VWD - VAD over the phase (mm²)"}[data.selector], fontsize=9)
+        ax.set_title(f"{data.action}, {data.phase}-condition phase: {data.selector.upper()} of {n} candidate features "
+                     f"({int(chosen.sum())} conditions)", fontsize=10)
+        ax.grid(axis="y", alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+    axes[-1].set_xticks(x)
+    axes[-1].set_xticklabels(pre.features, rotation=90, fontsize=7)
+    axes[-1].set_xlabel("candidate feature", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=72)
+    plt.close(fig)
+    return pre, post
+
+
+# ---------------------------------------------------------------------------------------------
+# The tree.
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class DrawnNode:
+    """One node of :func:`plot_tree`: ``index`` depth first (as ``ExecutorStatus.nodes``), its row
+    (top = 0) and depth, its label, ``kind`` (control kind, ``FeatureInRange`` or ``RunAction``),
+    the objects of a condition's feature, the box colours, and its status (0 = none drawn)."""
+
+    index: int
+    parent: int
+    depth: int
+    label: str
+    kind: str
+    objects: tuple[str, ...] = ()
+    face: str = "white"
+    edge: str = "black"
+    status: int = 0
+
+
+_CONTROL_TEXT = {"ReactiveSequence": "ReactiveSequence  →", "Sequence": "Sequence  →*",
+                 "ReactiveFallback": "ReactiveFallback  ?", "Fallback": "Fallback  ?*"}
+
+
+def tree_layout(tree: Node, statuses: Sequence[int] | None = None, messages: Sequence[str] | None = None,
+                objects: Sequence[str] | None = None) -> tuple[list[DrawnNode], dict[str, tuple[str, str]]]:
+    """The rows of :func:`plot_tree` and the colour of each object.
+
+    Args:
+        tree: the tree.
+        statuses: per node, depth first, a ``NodeStatus.STATUS_*`` value (e.g. ``ExecutorStatus.nodes``).
+        messages: per node, its feedback (the live value), shown after failing conditions.
+        objects: the object names, to split feature names whose objects contain ``_``.
+
+    Returns:
+        The rows, depth first, and per object its colours ``(fill, edge)``: a condition on
+        ``d_<a>_<b>`` is filled with a's fill colour and edged with b's edge colour (a darker shade).
+    """
+    nodes: list[DrawnNode] = []
+    stack: list[tuple[Node, int, int]] = [(tree, 0, 0)]
+    while stack:
+        node, parent, depth = stack.pop()
+        index = len(nodes)
+        status = int(statuses[index]) if statuses is not None and index < len(statuses) else 0
+        if isinstance(node, Condition):
+            pair = feature_objects(node.feature, objects) or ()
+            label = f"{node.feature} in [{node.min:.3f}, {node.max:.3f}]"
+            if status == STATUS_FAILURE and messages is not None and index < len(messages) and messages[index]:
+                label += f"   ({messages[index]})"
+            drawn = DrawnNode(index, parent, depth, label, "FeatureInRange", tuple(pair))
+        elif isinstance(node, Action):
+            drawn = DrawnNode(index, parent, depth, node.action, "RunAction", face="#fdd835", edge="#8d6e00")
+        else:
+            drawn = DrawnNode(index, parent, depth, _CONTROL_TEXT[node.kind], node.kind, face="#eeeeee", edge="#9e9e9e")
+            stack.extend((child, index, depth + 1) for child in reversed(node.children))
+        drawn.status = status
+        nodes.append(drawn)
+    names = list(dict.fromkeys(o for n in nodes for o in n.objects))
+    palette = plt.get_cmap("tab20")
+    dark = {name: matplotlib.colors.to_hex(palette((2 * i) % 20)) for i, name in enumerate(names)}
+    light = {name: matplotlib.colors.to_hex(palette((2 * i) % 20 + 1)) for i, name in enumerate(names)}
+    for n in nodes:
+        if n.kind == "FeatureInRange":
+            n.face, n.edge = (light[n.objects[0]], dark[n.objects[1]]) if n.objects else ("white", "black")
+    colours = {name: (light[name], dark[name]) for name in names}
+    return nodes, colours
+
+
+def plot_tree(tree: Node, path: Path | str, statuses: Sequence[int] | None = None,
+              messages: Sequence[str] | None = None, title: str = "",
+              objects: Sequence[str] | None = None) -> list[DrawnNode]:
+    """A PNG of the tree (no Graphviz needed); see the module doc and :func:`tree_layout`.
+
+    Returns:
+        The drawn nodes (rows), depth first.
+    """
+    nodes, colours = tree_layout(tree, statuses, messages, objects)
+    depth = max(n.depth for n in nodes)
+    width = 3.0 + 0.35 * depth + 0.09 * max(len(n.label) for n in nodes)
+    fig = plt.figure(figsize=(width, 1.6 + 0.26 * len(nodes)))
+    ax = fig.add_axes((0.0, 0.0, 1.0, 1.0 - 1.4 / fig.get_figheight()))
+    ax.set_xlim(-0.5, depth + 0.5 + 0.11 * max(len(n.label) for n in nodes))
+    ax.set_ylim(len(nodes) - 0.4, -0.6)
+    ax.axis("off")
+    for n in nodes:
+        if n.index:
+            ax.plot([nodes[n.parent].depth + 0.15, nodes[n.parent].depth + 0.15, n.depth], [n.parent + 0.3, n.index,
+                                                                                           n.index],
+                    color="#bdbdbd", lw=0.8, zorder=1)
+        bold = n.kind == "RunAction" or n.status == STATUS_RUNNING
+        edge = _STATUS_COLOUR[n.status] if n.status in (STATUS_RUNNING, STATUS_FAILURE) else n.edge
+        lw = 2.8 if n.status in (STATUS_RUNNING, STATUS_FAILURE) else (2.2 if n.kind == "FeatureInRange" else 1.0)
+        text = ax.text(n.depth, n.index, n.label, va="center", ha="left", fontsize=8,
+                       fontweight="bold" if bold else "normal", zorder=3,
+                       bbox={"boxstyle": "round,pad=0.25", "facecolor": n.face, "edgecolor": edge, "linewidth": lw})
+        if n.status in _STATUS_TEXT:
+            ax.annotate(_STATUS_TEXT[n.status], xy=(1.0, 0.5), xycoords=text, xytext=(6, 0),
+                        textcoords="offset points", va="center", fontsize=7, fontweight="bold",
+                        color=_STATUS_COLOUR[n.status])
+    legend = [Patch(facecolor=fill, edgecolor=edge, linewidth=2, label=name) for name, (fill, edge) in colours.items()]
+    legend.append(Patch(facecolor="#fdd835", edgecolor="#8d6e00", label="RunAction"))
+    legend.append(Patch(facecolor="#eeeeee", edgecolor="#9e9e9e", label="control (* = with memory)"))
+    if statuses is not None:
+        legend += [Patch(facecolor="white", edgecolor=_STATUS_COLOUR[s], linewidth=2.5, label=_STATUS_TEXT[s])
+                   for s in (STATUS_RUNNING, STATUS_FAILURE)]
+    fig.legend(handles=legend, loc="upper center", ncol=min(6, len(legend)), fontsize=8,
+               title="condition colour: object a (fill), object b (edge) of d_<a>_<b>", title_fontsize=8,
+               bbox_to_anchor=(0.5, 1.0 - 0.35 / fig.get_figheight()))
+    fig.suptitle(title or f"Behavior Tree ({len(nodes)} nodes)", fontsize=11, y=1.0 - 0.05 / fig.get_figheight(),
+                 va="top")
+    fig.savefig(path, dpi=72)
+    plt.close(fig)
+    return nodes
+
+
+# ---------------------------------------------------------------------------------------------
+# A learned folder.
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class WrittenPlots:
+    """What :func:`write_plots` wrote: the PNG files, and per action the data behind them."""
+
+    files: list[Path] = field(default_factory=list)
+    conditions: dict[str, list[ConditionSeries]] = field(default_factory=dict)
+    criteria: dict[str, tuple[CriterionValues, CriterionValues]] = field(default_factory=dict)
+    tree: list[DrawnNode] = field(default_factory=list)
+
+
+def _aligned(demos: Sequence[Demonstration],
+             config: LearnConfig) -> tuple[AlignedDemonstrations, AlignedDemonstrations]:
+    """The demonstrations as shown (without augmentation) and as the selector saw them (with it)."""
+    shown = align_actions(list(demos))
+    if not config.jitter_copies:
+        return shown, shown
+    return shown, align_actions(jitter(list(demos), config.jitter_copies, config.jitter_sigma, config.seed))
+
+
+def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target: Path | str | None = None,
+                demonstrations: Sequence[Demonstration] | None = None) -> WrittenPlots:
+    """All pictures of a learned folder (``conditions.json``, ``report.json``, ``tree.xml``).
+
+    Writes ``conditions_<action>.png`` and (for VAD, SSD, VCA) ``criteria_<action>.png`` for every
+    action, and ``tree.png`` when there is a tree, into ``target`` (default ``out_dir``).
+
+    Args:
+        out_dir: the folder.
+        demos_dir: the demonstrations (default: the files ``report.json`` lists).
+        target: where to write.
+        demonstrations: the demonstrations themselves (instead of reading them).
+
+    Raises:
+        CorrectionError: a missing or malformed file, demonstrations that are not there.
+    """
+    out = Path(out_dir)
+    target = Path(target) if target is not None else out
+    target.mkdir(parents=True, exist_ok=True)
+    report_path = out / REPORT_FILE
+    try:
+        report = json.loads(report_path.read_text())
+        data = json.loads((out / CONDITIONS_FILE).read_text())
+    except FileNotFoundError as err:
+        raise CorrectionError(f"{err.filename}: no such file (plot a folder written by bt-learn learn)") from None
+    except json.JSONDecodeError as err:
+        raise CorrectionError(f"{out}: not valid JSON: {err}") from None
+    config = config_from_report(report, str(report_path))
+    demos = list(demonstrations) if demonstrations is not None else report_demonstrations(
+        report, out, Path(demos_dir) if demos_dir else None, str(report_path))
+    shown, seen = _aligned(demos, config)
+    conditions = parse_conditions(data, str(out / CONDITIONS_FILE), shown.actions, shown.feature_names)
+    written = WrittenPlots()
+    candidates = [f for f in report.get("features_preselected") or shown.feature_names if f in shown.feature_names]
+    method = f"{config.selector.upper()}" + (f", M = {config.effective_threshold():g} m²"
+                                             if config.selector != "baseline" else "")
+    for action in shown.actions:
+        c = conditions[action]
+        path = target / f"conditions_{_safe(action)}.png"
+        written.conditions[action] = plot_conditions(
+            shown, c, config.n_p, path, title=f"{action}: {len(c.pre)} pre- and {len(c.post)} post-conditions "
+            f"over {len(shown.aligned[action].instances)} demonstrations ({method})")
+        written.files.append(path)
+        if config.selector in DEFAULT_THRESHOLDS:
+            pair = []
+            for phase in ("pre", "post"):
+                values = criterion_values(seen, action, phase, candidates, config.selector, config.threshold,
+                                          config.n_p, config.window)
+                chosen = getattr(c, phase)
+                values.conditions = np.array([f in chosen for f in values.features], bool)
+                pair.append(values)
+            path = target / f"criteria_{_safe(action)}.png"
+            written.criteria[action] = plot_criteria(pair[0], pair[1], path)  # type: ignore[assignment]
+            written.files.append(path)
+    if (out / "tree.xml").is_file():
+        path = target / "tree.png"
+        tree = from_xml((out / "tree.xml").read_text())
+        written.tree = plot_tree(tree, path, title=f"Behavior Tree of {out.name} ({method})")
+        written.files.append(path)
+    return written
+
+
+def tree_picture(xml: str, path: Path | str, statuses: Sequence[int] | None = None,
+                 messages: Sequence[str] | None = None, title: str = "") -> list[DrawnNode]:
+    """:func:`plot_tree` of tree XML (for callers that hold the XML, e.g. the demo)."""
+    return plot_tree(from_xml(xml), path, statuses, messages, title)
+
+
+__all__ = [
+    "ConditionSeries", "CriterionValues", "DrawnNode", "WrittenPlots", "condition_series", "criterion_values",
+    "plot_conditions", "plot_criteria", "plot_tree", "tree_layout", "tree_picture", "write_plots",
+]
