@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from bt_learner_ros.execution import (
+from bt_learner_ros.bt.executor import (
     STATUS_FAILURE,
     STATUS_RUNNING,
     STATUS_SUCCESS,
@@ -14,9 +14,9 @@ from bt_learner_ros.execution import (
     blocking_condition,
     condition_owner,
 )
-from bt_learner_ros.execution import _depth_first as depth_first
-from bt_learner_ros.pytrees import SkillState
-from bt_learner_ros.tree import Action, Condition, Control
+from bt_learner_ros.bt.executor import _depth_first as depth_first
+from bt_learner_ros.bt.behaviours import SkillState
+from bt_learner_ros.bt.tree import Action, Condition, Control
 
 GOAL = Condition("d_trash_trashcan", 0.0, 0.05)
 NEAR_CAN = Condition("dz_trash_trashcan", -0.37, -0.33)  # a pre-condition of Drop, achieved by Move

@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from bt_learner_ros.corrections import build_conditions_file
+from bt_learner_ros.learning.corrections import build_conditions_file
 
 HELP = "build a Behavior Tree from an edited conditions.json (backchaining alone, no re-learning)"
 

@@ -2,7 +2,7 @@
 
 ``bt-learn edit OUT_DIR [--drop ACTION:pre|post:FEATURE] [--widen ACTION:pre|post:FEATURE:MM]
 [--add ACTION:pre|post:FEATURE:MIN:MAX] [--forbid-object NAME] [--demos DEMOS_DIR]``: every option may
-be repeated; the edits apply in the order given (see :mod:`bt_learner_ros.corrections`). ``MM`` is
+be repeated; the edits apply in the order given (see :mod:`bt_learner_ros.learning.corrections`). ``MM`` is
 millimetres on each side, ``MIN``/``MAX`` metres. Edits ``OUT_DIR/conditions.json``, rebuilds
 ``tree.xml`` and records each edit in ``report.json`` under ``edits``. Exit 0 when rebuilt; 2 with one
 line naming the edit and the problem, nothing written.
@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from bt_learner_ros.corrections import correct, edit_from_option
+from bt_learner_ros.learning.corrections import correct, edit_from_option
 from bt_learner_ros.errors import BtLearnerError
 
 HELP = "correct learned conditions (drop, widen, add, forbid an object) and rebuild the tree"

@@ -24,7 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from bt_learner_ros.plots import write_plots  # matplotlib only when drawing
+    from bt_learner_ros.learning.plots import write_plots  # matplotlib only when drawing
 
     written = write_plots(args.out_dir, args.demos, args.to)
     print(f"wrote {len(written.files)} pictures to {args.to or args.out_dir}: "

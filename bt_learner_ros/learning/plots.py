@@ -1,8 +1,8 @@
-"""Pictures of what was learned: conditions over the demonstrations, the selection criteria, the tree.
+"""Pictures of what was learned: conditions over the demonstrations, the selection criteria.
 
-Matplotlib (Agg backend, files only) is imported here and nowhere else in the core; import this module
-only to draw. Every plotting function writes a PNG and returns the data it drew, so that tests (and
-callers) check values, not pixels.
+Matplotlib (Agg backend, files only) is imported here and in :mod:`bt_learner_ros.bt.pictures` (the
+tree), nowhere else in the core; import these modules only to draw. Every plotting function writes a
+PNG and returns the data it drew, so that tests (and callers) check values, not pixels.
 
 - :func:`plot_conditions` -- one PNG per action: each selected pre- and post-condition's feature over
   the aligned demonstrations (the per-action stretched axis of
@@ -11,11 +11,8 @@ callers) check values, not pixels.
 - :func:`plot_criteria` -- one PNG per action: every candidate feature's criterion value (VAD, SSD or
   VCA, mm^2) in the pre- and the post-condition phase against the threshold that was used; the
   features that are conditions (in ``conditions.json``, so corrections show) are marked.
-- :func:`plot_tree` -- the tree without Graphviz: one row per node in depth-first order, indented by
-  depth, condition leaves coloured by their two objects (face: ``a``, edge: ``b`` of ``d_<a>_<b>``),
-  actions highlighted; executor statuses (``ExecutorStatus.nodes``, depth first) drawn on it: the
-  running nodes, the failing conditions.
-- :func:`write_plots` -- all of them for a folder written by ``bt-learn learn`` (``bt-learn plot``).
+- :func:`write_plots` -- all of them, and the tree (:func:`bt_learner_ros.bt.pictures.plot_tree`), for a
+  folder written by ``bt-learn learn`` (``bt-learn plot``).
 """
 
 from __future__ import annotations
@@ -33,39 +30,31 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
-from bt_learner_ros.conditions import (  # noqa: E402
-    DEFAULT_THRESHOLDS,
-    ActionConditions,
-    kmeans_1d_wcss_by_k,
-    max_clusters,
-    vad,
-    vwd,
-)
-from bt_learner_ros.corrections import (  # noqa: E402
+from bt_learner_ros.bt.pictures import DrawnNode, plot_tree  # noqa: E402
+from bt_learner_ros.bt.tree import from_xml  # noqa: E402
+from bt_learner_ros.data.dataset import Demonstration  # noqa: E402
+from bt_learner_ros.learning.config import DEFAULT_THRESHOLDS, LearnConfig  # noqa: E402
+from bt_learner_ros.learning.corrections import (  # noqa: E402
     CONDITIONS_FILE,
     REPORT_FILE,
     CorrectionError,
     config_from_report,
-    feature_objects,
     parse_conditions,
     report_demonstrations,
 )
-from bt_learner_ros.dataset import Demonstration  # noqa: E402
-from bt_learner_ros.learn import LearnConfig  # noqa: E402
-from bt_learner_ros.preprocessing import (  # noqa: E402
+from bt_learner_ros.learning.criteria import max_clusters, vad, vwd  # noqa: E402
+from bt_learner_ros.learning.kmeans import kmeans_1d_wcss_by_k  # noqa: E402
+from bt_learner_ros.learning.preprocessing import (  # noqa: E402
     AlignedDemonstrations,
     align_actions,
     jitter,
     postcondition_phase,
     precondition_phase,
 )
-from bt_learner_ros.tree import Action, Condition, Node, from_xml  # noqa: E402
+from bt_learner_ros.learning.ranges import ActionConditions  # noqa: E402
 
 MM = 1000.0
 """Millimetres per metre (features are stored in metres, plotted in millimetres)."""
-STATUS_RUNNING, STATUS_SUCCESS, STATUS_FAILURE = 1, 2, 3  # as bt_learner_msgs/NodeStatus
-_STATUS_TEXT = {STATUS_RUNNING: "RUNNING", STATUS_SUCCESS: "SUCCESS", STATUS_FAILURE: "FAILURE"}
-_STATUS_COLOUR = {STATUS_RUNNING: "#1a9641", STATUS_SUCCESS: "#4d4d4d", STATUS_FAILURE: "#d7191c"}
 _PHASE_COLOUR = {"pre": "#2c7bb6", "post": "#1a9641"}
 
 
@@ -277,122 +266,6 @@ def plot_criteria(pre: CriterionValues, post: CriterionValues, path: Path | str)
 
 
 # ---------------------------------------------------------------------------------------------
-# The tree.
-# ---------------------------------------------------------------------------------------------
-
-@dataclass
-class DrawnNode:
-    """One node of :func:`plot_tree`: ``index`` depth first (as ``ExecutorStatus.nodes``), its row
-    (top = 0) and depth, its label, ``kind`` (control kind, ``FeatureInRange`` or ``RunAction``),
-    the objects of a condition's feature, the box colours, and its status (0 = none drawn)."""
-
-    index: int
-    parent: int
-    depth: int
-    label: str
-    kind: str
-    objects: tuple[str, ...] = ()
-    face: str = "white"
-    edge: str = "black"
-    status: int = 0
-
-
-_CONTROL_TEXT = {"ReactiveSequence": "ReactiveSequence  →", "Sequence": "Sequence  →*",
-                 "ReactiveFallback": "ReactiveFallback  ?", "Fallback": "Fallback  ?*"}
-
-
-def tree_layout(tree: Node, statuses: Sequence[int] | None = None, messages: Sequence[str] | None = None,
-                objects: Sequence[str] | None = None) -> tuple[list[DrawnNode], dict[str, tuple[str, str]]]:
-    """The rows of :func:`plot_tree` and the colour of each object.
-
-    Args:
-        tree: the tree.
-        statuses: per node, depth first, a ``NodeStatus.STATUS_*`` value (e.g. ``ExecutorStatus.nodes``).
-        messages: per node, its feedback (the live value), shown after failing conditions.
-        objects: the object names, to split feature names whose objects contain ``_``.
-
-    Returns:
-        The rows, depth first, and per object its colours ``(fill, edge)``: a condition on
-        ``d_<a>_<b>`` is filled with a's fill colour and edged with b's edge colour (a darker shade).
-    """
-    nodes: list[DrawnNode] = []
-    stack: list[tuple[Node, int, int]] = [(tree, 0, 0)]
-    while stack:
-        node, parent, depth = stack.pop()
-        index = len(nodes)
-        status = int(statuses[index]) if statuses is not None and index < len(statuses) else 0
-        if isinstance(node, Condition):
-            pair = feature_objects(node.feature, objects) or ()
-            label = f"{node.feature} in [{node.min:.3f}, {node.max:.3f}]"
-            if status == STATUS_FAILURE and messages is not None and index < len(messages) and messages[index]:
-                label += f"   ({messages[index]})"
-            drawn = DrawnNode(index, parent, depth, label, "FeatureInRange", tuple(pair))
-        elif isinstance(node, Action):
-            drawn = DrawnNode(index, parent, depth, node.action, "RunAction", face="#fdd835", edge="#8d6e00")
-        else:
-            drawn = DrawnNode(index, parent, depth, _CONTROL_TEXT[node.kind], node.kind, face="#eeeeee", edge="#9e9e9e")
-            stack.extend((child, index, depth + 1) for child in reversed(node.children))
-        drawn.status = status
-        nodes.append(drawn)
-    names = list(dict.fromkeys(o for n in nodes for o in n.objects))
-    palette = plt.get_cmap("tab20")
-    dark = {name: matplotlib.colors.to_hex(palette((2 * i) % 20)) for i, name in enumerate(names)}
-    light = {name: matplotlib.colors.to_hex(palette((2 * i) % 20 + 1)) for i, name in enumerate(names)}
-    for n in nodes:
-        if n.kind == "FeatureInRange":
-            n.face, n.edge = (light[n.objects[0]], dark[n.objects[1]]) if n.objects else ("white", "black")
-    colours = {name: (light[name], dark[name]) for name in names}
-    return nodes, colours
-
-
-def plot_tree(tree: Node, path: Path | str, statuses: Sequence[int] | None = None,
-              messages: Sequence[str] | None = None, title: str = "",
-              objects: Sequence[str] | None = None) -> list[DrawnNode]:
-    """A PNG of the tree (no Graphviz needed); see the module doc and :func:`tree_layout`.
-
-    Returns:
-        The drawn nodes (rows), depth first.
-    """
-    nodes, colours = tree_layout(tree, statuses, messages, objects)
-    depth = max(n.depth for n in nodes)
-    width = 3.0 + 0.35 * depth + 0.09 * max(len(n.label) for n in nodes)
-    fig = plt.figure(figsize=(width, 1.6 + 0.26 * len(nodes)))
-    ax = fig.add_axes((0.0, 0.0, 1.0, 1.0 - 1.4 / fig.get_figheight()))
-    ax.set_xlim(-0.5, depth + 0.5 + 0.11 * max(len(n.label) for n in nodes))
-    ax.set_ylim(len(nodes) - 0.4, -0.6)
-    ax.axis("off")
-    for n in nodes:
-        if n.index:
-            ax.plot([nodes[n.parent].depth + 0.15, nodes[n.parent].depth + 0.15, n.depth], [n.parent + 0.3, n.index,
-                                                                                           n.index],
-                    color="#bdbdbd", lw=0.8, zorder=1)
-        bold = n.kind == "RunAction" or n.status == STATUS_RUNNING
-        edge = _STATUS_COLOUR[n.status] if n.status in (STATUS_RUNNING, STATUS_FAILURE) else n.edge
-        lw = 2.8 if n.status in (STATUS_RUNNING, STATUS_FAILURE) else (2.2 if n.kind == "FeatureInRange" else 1.0)
-        text = ax.text(n.depth, n.index, n.label, va="center", ha="left", fontsize=8,
-                       fontweight="bold" if bold else "normal", zorder=3,
-                       bbox={"boxstyle": "round,pad=0.25", "facecolor": n.face, "edgecolor": edge, "linewidth": lw})
-        if n.status in _STATUS_TEXT:
-            ax.annotate(_STATUS_TEXT[n.status], xy=(1.0, 0.5), xycoords=text, xytext=(6, 0),
-                        textcoords="offset points", va="center", fontsize=7, fontweight="bold",
-                        color=_STATUS_COLOUR[n.status])
-    legend = [Patch(facecolor=fill, edgecolor=edge, linewidth=2, label=name) for name, (fill, edge) in colours.items()]
-    legend.append(Patch(facecolor="#fdd835", edgecolor="#8d6e00", label="RunAction"))
-    legend.append(Patch(facecolor="#eeeeee", edgecolor="#9e9e9e", label="control (* = with memory)"))
-    if statuses is not None:
-        legend += [Patch(facecolor="white", edgecolor=_STATUS_COLOUR[s], linewidth=2.5, label=_STATUS_TEXT[s])
-                   for s in (STATUS_RUNNING, STATUS_FAILURE)]
-    fig.legend(handles=legend, loc="upper center", ncol=min(6, len(legend)), fontsize=8,
-               title="condition colour: object a (fill), object b (edge) of d_<a>_<b>", title_fontsize=8,
-               bbox_to_anchor=(0.5, 1.0 - 0.35 / fig.get_figheight()))
-    fig.suptitle(title or f"Behavior Tree ({len(nodes)} nodes)", fontsize=11, y=1.0 - 0.05 / fig.get_figheight(),
-                 va="top")
-    fig.savefig(path, dpi=72)
-    plt.close(fig)
-    return nodes
-
-
-# ---------------------------------------------------------------------------------------------
 # A learned folder.
 # ---------------------------------------------------------------------------------------------
 
@@ -477,13 +350,7 @@ def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target
     return written
 
 
-def tree_picture(xml: str, path: Path | str, statuses: Sequence[int] | None = None,
-                 messages: Sequence[str] | None = None, title: str = "") -> list[DrawnNode]:
-    """:func:`plot_tree` of tree XML (for callers that hold the XML, e.g. the demo)."""
-    return plot_tree(from_xml(xml), path, statuses, messages, title)
-
-
 __all__ = [
-    "ConditionSeries", "CriterionValues", "DrawnNode", "WrittenPlots", "condition_series", "criterion_values",
-    "plot_conditions", "plot_criteria", "plot_tree", "tree_layout", "tree_picture", "write_plots",
+    "ConditionSeries", "CriterionValues", "WrittenPlots", "condition_series", "criterion_values", "plot_conditions",
+    "plot_criteria", "write_plots",
 ]

@@ -1,6 +1,6 @@
 """Ticking a learned tree reactively against live features: the core of the executor node (no rclpy).
 
-:class:`TreeExecutor` owns the py_trees tree built from the model (:func:`bt_learner_ros.pytrees.build`)
+:class:`TreeExecutor` owns the py_trees tree built from the model (:func:`bt_learner_ros.bt.behaviours.build`)
 and ticks it against a :class:`FeatureCache`. The policies the node relies on live here so that they
 are testable without ROS:
 
@@ -21,7 +21,7 @@ are testable without ROS:
   action was started ``stuck_restarts`` times without the root succeeding in between, the tick
   report names the condition that blocks (:func:`blocking_condition`), with its range and live value:
   ``blocked: Drop-Trash pre dz_trash_trashcan in [-0.37, -0.33], is -0.29``. That is what a person
-  corrects (:mod:`bt_learner_ros.corrections`).
+  corrects (:mod:`bt_learner_ros.learning.corrections`).
 """
 
 from __future__ import annotations
@@ -36,9 +36,9 @@ from typing import Callable, Mapping, Sequence
 
 import py_trees
 
+from bt_learner_ros.bt.behaviours import SkillRunner, SkillState, build, halt
+from bt_learner_ros.bt.tree import ACTION_TAG, CONDITION_TAG, Action, Condition, Control, Node, from_xml, render_ascii
 from bt_learner_ros.errors import InvalidTreeError
-from bt_learner_ros.pytrees import SkillRunner, SkillState, build, halt
-from bt_learner_ros.tree import ACTION_TAG, CONDITION_TAG, Action, Condition, Control, Node, from_xml, render_ascii
 
 # Same values as bt_learner_msgs/NodeStatus STATUS_* and ExecutorStatus STATE_*.
 STATUS_INVALID, STATUS_RUNNING, STATUS_SUCCESS, STATUS_FAILURE = 0, 1, 2, 3

@@ -1,8 +1,8 @@
 """Correcting learned conditions without recording again: edits, validation, rebuilding the tree.
 
-A person who sees a wrong condition (in the plots of :mod:`bt_learner_ros.plots`, or in the executor's
+A person who sees a wrong condition (in the plots of :mod:`bt_learner_ros.learning.plots`, or in the executor's
 ``blocked:`` status) corrects it in ``conditions.json`` -- by hand, or with an :class:`Edit` -- and the
-tree is rebuilt by backchaining alone (:func:`bt_learner_ros.learn.build_from_conditions`). The action
+tree is rebuilt by backchaining alone (:func:`bt_learner_ros.learning.pipeline.build_from_conditions`). The action
 models backchaining needs (effects, start values, transient flags, the initial state) come from the
 demonstrations the conditions were learned from: ``report.json`` lists their files
 (``demonstrations``, relative to its folder), or another folder is given.
@@ -29,13 +29,14 @@ import math
 from dataclasses import dataclass, fields
 from datetime import datetime, UTC
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
-from bt_learner_ros.conditions import ActionConditions
-from bt_learner_ros.dataset import Demonstration, read_dataset, read_demonstration
+from bt_learner_ros.data.dataset import Demonstration, read_dataset, read_demonstration
 from bt_learner_ros.errors import BtLearnerError
-from bt_learner_ros.learn import LearnConfig, LearnResult, build_from_conditions, write_outputs
-from bt_learner_ros.preprocessing import align_actions, jitter
+from bt_learner_ros.learning.config import LearnConfig
+from bt_learner_ros.learning.pipeline import LearnResult, build_from_conditions, write_outputs
+from bt_learner_ros.learning.preprocessing import align_actions, jitter
+from bt_learner_ros.learning.ranges import ActionConditions
 
 CONDITIONS_FILE = "conditions.json"
 REPORT_FILE = "report.json"
@@ -140,26 +141,6 @@ def parse_edit(text: str) -> Edit:
     if not value.strip():
         raise CorrectionError(f"edit {text!r}: expected KIND ARGUMENT with KIND one of {', '.join(EDIT_KINDS)}")
     return edit_from_option(kind, value)
-
-
-def feature_objects(feature: str, objects: Iterable[str] | None = None) -> tuple[str, str] | None:
-    """The two objects of a pair feature ``d_<a>_<b>`` / ``dx_<a>_<b>`` / ... (``None`` for other names).
-
-    Args:
-        feature: the feature name.
-        objects: the known object names, to split names that contain ``_``; default: split at the
-            first ``_`` after the prefix.
-    """
-    prefix, _, rest = feature.partition("_")
-    if prefix not in FEATURE_PREFIXES or "_" not in rest:
-        return None
-    if objects is not None:
-        known = set(objects)
-        for i, char in enumerate(rest):
-            if char == "_" and rest[:i] in known and rest[i + 1:] in known:
-                return rest[:i], rest[i + 1:]
-    a, _, b = rest.partition("_")
-    return (a, b) if a and b else None
 
 
 def _mentions(feature: str, obj: str) -> bool:
@@ -490,6 +471,6 @@ def correct(out_dir: Path | str, edits: Sequence[Edit | str], demos_dir: Path | 
 
 __all__ = [
     "CorrectionError", "Edit", "Rebuilt", "apply_edits", "build_conditions_file", "conditions_json",
-    "config_from_report", "correct", "edit_from_option", "feature_objects", "parse_conditions", "parse_edit",
+    "config_from_report", "correct", "edit_from_option", "parse_conditions", "parse_edit",
     "rebuild", "report_demonstrations",
 ]
