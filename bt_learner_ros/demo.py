@@ -94,6 +94,7 @@ class Operator(Node):
     def __init__(self) -> None:
         super().__init__("demo_operator")
         self.status: ExecutorStatus | None = None
+        self.snapshot: ExecutorStatus | None = None
         self.goal_reached = False
         self.actions_started: list[str] = []
         self.features: dict[str, float] = {}
@@ -106,6 +107,8 @@ class Operator(Node):
 
     def _on_status(self, msg: ExecutorStatus) -> None:
         self.status = msg
+        if msg.has_snapshot:
+            self.snapshot = msg
         if msg.current_action and (not self.actions_started or self.actions_started[-1] != msg.current_action):
             self.actions_started.append(msg.current_action)
 
@@ -116,26 +119,17 @@ class Operator(Node):
         self.goal_reached = bool(msg.data)
 
 
-def render_picture(xml: str, out: Path) -> str:
-    """A PNG of the tree when Graphviz's ``dot`` exists, else the ``.dot`` file; returns the path."""
-    import py_trees
+def render_picture(xml: str, out: Path, status: ExecutorStatus | None = None) -> str:
+    """``tree.png``: the tree drawn with matplotlib (no Graphviz needed), with the executor's last
+    per-node statuses on it when given; returns the path."""
+    from bt_learner_ros.bt.pictures import tree_picture
 
-    from bt_learner_ros.bt.behaviours import SkillState, build
-
-    class NoSkills:
-        def start(self, action: str) -> None: ...
-        def poll(self, action: str) -> SkillState: return SkillState.RUNNING
-        def cancel(self, action: str) -> None: ...
-
-    root = build(from_xml(xml), lambda _f: math.nan, NoSkills())
-    with_png = shutil.which("dot") is not None
-    names = py_trees.display.render_dot_tree(root, name="tree", target_directory=str(out),
-                                             with_blackboard_variables=False) if with_png else None
-    if names and "png" in names:
-        return names["png"]
-    dot = out / "tree.dot"
-    dot.write_text(py_trees.display.dot_tree(root).to_string())
-    return str(dot)
+    path = out / "tree.png"
+    statuses = [n.status for n in status.nodes] if status is not None and status.nodes else None
+    messages = [n.message for n in status.nodes] if statuses is not None else None
+    title = "the learned tree" + (", with the executor's last statuses" if statuses is not None else "")
+    tree_picture(xml, path, statuses, messages, title=title)
+    return str(path)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -223,7 +217,7 @@ def run(args: argparse.Namespace) -> int:
                 break
             time.sleep(0.01)
         print(f"   actions run: {' -> '.join(operator.actions_started)}")
-        picture = render_picture(learned.xml, learned_dir)
+        picture = render_picture(learned.xml, learned_dir, operator.snapshot)
         print("== artifacts")
         print(f"   tree XML:        {learned_dir / 'tree.xml'}")
         print(f"   conditions:      {learned_dir / 'conditions.json'}")

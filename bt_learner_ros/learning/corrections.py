@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from datetime import datetime, UTC
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -64,6 +64,7 @@ class Edit:
         widen_mm: millimetres added on each side (``widen``).
         low, high: the range, metres (``add``).
         obj: the object (``forbid-object``).
+        given: the text it was parsed from (messages and the record quote it as given).
     """
 
     kind: str
@@ -74,9 +75,13 @@ class Edit:
     low: float = math.nan
     high: float = math.nan
     obj: str = ""
+    given: str = field(default="", compare=False)
 
     def text(self) -> str:
-        """The edit in the syntax :func:`parse_edit` reads, e.g. ``drop Drop-Trash:pre:dz_trash_trashcan``."""
+        """The edit in the syntax :func:`parse_edit` reads, e.g. ``drop Drop-Trash:pre:dz_trash_trashcan``
+        (as given when it was parsed)."""
+        if self.given:
+            return self.given
         if self.kind == "forbid-object":
             return f"forbid-object {self.obj}"
         where = f"{self.action}:{self.phase}:{self.feature}"
@@ -103,6 +108,7 @@ def edit_from_option(kind: str, value: str) -> Edit:
     Raises:
         CorrectionError: an unknown kind, or a value not of the form of its kind.
     """
+    value = value.strip()
     edit = f"{kind} {value}"
     if kind not in EDIT_KINDS:
         raise CorrectionError(f"edit {edit!r}: unknown kind {kind!r}; expected one of {', '.join(EDIT_KINDS)}")
@@ -110,7 +116,7 @@ def edit_from_option(kind: str, value: str) -> Edit:
     if kind == "forbid-object":
         if not value or ":" in value or " " in value:
             raise CorrectionError(f"edit {edit!r}: expected forbid-object NAME (one object name)")
-        return Edit(kind, obj=value)
+        return Edit(kind, obj=value, given=edit)
     forms = {"drop": "ACTION:pre|post:FEATURE", "widen": "ACTION:pre|post:FEATURE:MM",
              "add": "ACTION:pre|post:FEATURE:MIN:MAX"}
     parts = value.split(":")
@@ -121,13 +127,13 @@ def edit_from_option(kind: str, value: str) -> Edit:
     if phase not in PHASES:
         raise CorrectionError(f"edit {edit!r}: expected pre or post after the action, got {phase!r}")
     if kind == "widen":
-        return Edit(kind, action, phase, feature, widen_mm=_number(parts[3], "MM", edit))
+        return Edit(kind, action, phase, feature, widen_mm=_number(parts[3], "MM", edit), given=edit)
     if kind == "add":
         low, high = _number(parts[3], "MIN", edit), _number(parts[4], "MAX", edit)
         if low > high:
             raise CorrectionError(f"edit {edit!r}: expected MIN <= MAX, got [{low:g}, {high:g}]")
-        return Edit(kind, action, phase, feature, low=low, high=high)
-    return Edit(kind, action, phase, feature)
+        return Edit(kind, action, phase, feature, low=low, high=high, given=edit)
+    return Edit(kind, action, phase, feature, given=edit)
 
 
 def parse_edit(text: str) -> Edit:
