@@ -38,12 +38,12 @@ def grasp_xml(action: str = "Grasp-Trash") -> str:
 class ExecutorRig:
     """Executor + skill server processes, and the test's publishers/subscribers in a RosPeer."""
 
-    def __init__(self, tmp_path: Path, ns: str, feature_timeout_s: float = 0.3) -> None:
+    def __init__(self, tmp_path: Path, ns: str, feature_timeout_s: float = 0.3, extra: tuple[str, ...] = ()) -> None:
         self.skills = spawn([sys.executable, SKILL_PEER, f"{ns}/execute_skill", f"{ns}/skill_events"], tmp_path,
                             "skill_server")
         self.executor = spawn([executable("executor_node"), "--ros-args", "-r", f"__ns:={ns}",
                                "-p", "tick_rate_hz:=50.0", "-p", f"feature_timeout_s:={feature_timeout_s}",
-                               "-p", "snapshot_period_s:=0.2"], tmp_path, "executor")
+                               "-p", "snapshot_period_s:=0.2", *extra], tmp_path, "executor")
         self.peer = RosPeer(f"test_{ns.strip('/')}")
         node = self.peer.node
         self.tree_pub = node.create_publisher(LearnedTree, f"{ns}/tree", LATCHED)
