@@ -102,6 +102,11 @@ def test_the_criterion_plotted_selects_what_the_selector_selected(selector: str)
 def test_plot_command_writes_the_pictures_and_names_a_missing_folder(learned: Path, tmp_path: Path, capsys) -> None:
     assert cli.main(["plot", str(learned)]) == 0
     assert "wrote 5 pictures" in capsys.readouterr().out
+    assert cli.main(["plot", str(learned), "--action", "B", "--to", str(tmp_path / "b")]) == 0
+    assert sorted(p.name for p in (tmp_path / "b").iterdir()) == ["conditions_B.png", "criteria_B.png", "tree.png"]
+    capsys.readouterr()
+    assert cli.main(["plot", str(learned), "--action", "Fly"]) == 2
+    assert "unknown action 'Fly'; the actions are A, B" in capsys.readouterr().err
     code = cli.main(["plot", str(tmp_path / "nowhere")])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "nowhere/report.json: no such file" in err

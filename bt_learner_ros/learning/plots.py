@@ -289,7 +289,8 @@ def _aligned(demos: Sequence[Demonstration],
 
 
 def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target: Path | str | None = None,
-                demonstrations: Sequence[Demonstration] | None = None) -> WrittenPlots:
+                demonstrations: Sequence[Demonstration] | None = None,
+                actions: Sequence[str] | None = None) -> WrittenPlots:
     """All pictures of a learned folder (``conditions.json``, ``report.json``, ``tree.xml``).
 
     Writes ``conditions_<action>.png`` and (for VAD, SSD, VCA) ``criteria_<action>.png`` for every
@@ -300,9 +301,11 @@ def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target
         demos_dir: the demonstrations (default: the files ``report.json`` lists).
         target: where to write.
         demonstrations: the demonstrations themselves (instead of reading them).
+        actions: draw only these actions' pictures (default all); the tree is drawn either way.
 
     Raises:
-        CorrectionError: a missing or malformed file, demonstrations that are not there.
+        CorrectionError: a missing or malformed file, demonstrations that are not there, an unknown
+            action.
     """
     out = Path(out_dir)
     target = Path(target) if target is not None else out
@@ -324,7 +327,12 @@ def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target
     candidates = [f for f in report.get("features_preselected") or shown.feature_names if f in shown.feature_names]
     method = f"{config.selector.upper()}" + (f", M = {config.effective_threshold():g} m²"
                                              if config.selector != "baseline" else "")
+    unknown = [a for a in actions or [] if a not in shown.actions]
+    if unknown:
+        raise CorrectionError(f"{out}: unknown action {unknown[0]!r}; the actions are {', '.join(shown.actions)}")
     for action in shown.actions:
+        if actions and action not in actions:
+            continue
         c = conditions[action]
         path = target / f"conditions_{_safe(action)}.png"
         written.conditions[action] = plot_conditions(
