@@ -17,6 +17,7 @@ from bt_learner_ros.bt.executor import (
 from bt_learner_ros.bt.executor import _depth_first as depth_first
 from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.bt.tree import Action, Condition, Control
+from bt_learner_ros.errors import ConfigError
 
 GOAL = Condition("d_trash_trashcan", 0.0, 0.05)
 NEAR_CAN = Condition("dz_trash_trashcan", -0.37, -0.33)  # a pre-condition of Drop, achieved by Move
@@ -154,5 +155,5 @@ def test_success_clears_the_stuck_state() -> None:
 
 @pytest.mark.parametrize("kwargs", [{"stuck_timeout_s": 0.0}, {"stuck_restarts": -1}])
 def test_bad_stuck_settings_are_refused(kwargs: dict) -> None:
-    with pytest.raises(ValueError, match="stuck"):
+    with pytest.raises(ConfigError, match="stuck"):
         TreeExecutor(Skills(), **kwargs)

@@ -38,7 +38,7 @@ import py_trees
 
 from bt_learner_ros.bt.behaviours import SkillRunner, SkillState, build, halt
 from bt_learner_ros.bt.tree import ACTION_TAG, CONDITION_TAG, Action, Condition, Control, Node, from_xml, render_ascii
-from bt_learner_ros.errors import InvalidTreeError
+from bt_learner_ros.errors import ConfigError, InvalidTreeError
 
 # Same values as bt_learner_msgs/NodeStatus STATUS_* and ExecutorStatus STATE_*.
 STATUS_INVALID, STATUS_RUNNING, STATUS_SUCCESS, STATUS_FAILURE = 0, 1, 2, 3
@@ -223,7 +223,7 @@ class FeatureCache:
 
     def __init__(self, timeout_s: float) -> None:
         if not timeout_s > 0:
-            raise ValueError(f"feature timeout must be > 0 seconds, got {timeout_s}")
+            raise ConfigError(f"feature timeout must be > 0 seconds, got {timeout_s}")
         self.timeout_s = timeout_s
         self._lock = threading.Lock()
         self._values: Mapping[str, float] = {}
@@ -328,9 +328,9 @@ class TreeExecutor:
                  clock: Callable[[], float] = time.monotonic, stuck_timeout_s: float = 5.0,
                  stuck_restarts: int = 5) -> None:
         if not stuck_timeout_s > 0:
-            raise ValueError(f"stuck timeout must be > 0 seconds, got {stuck_timeout_s}")
+            raise ConfigError(f"stuck timeout must be > 0 seconds, got {stuck_timeout_s}")
         if stuck_restarts < 0:
-            raise ValueError(f"stuck restarts must be >= 0, got {stuck_restarts}")
+            raise ConfigError(f"stuck restarts must be >= 0, got {stuck_restarts}")
         self.stuck_timeout_s = stuck_timeout_s
         self.stuck_restarts = stuck_restarts
         self._idle_since: float | None = None
