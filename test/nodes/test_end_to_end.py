@@ -40,3 +40,6 @@ def test_demonstrate_learn_execute_perturb_recover(tmp_path: Path) -> None:
     tree = from_xml((out / "learned" / "tree.xml").read_text())
     n_nodes = next(line for line in lines if "N_nbt = " in line).split("N_nbt = ")[1].split()[0]
     assert count_nodes(tree) == int(n_nodes)
+    # the tree picture, drawn without Graphviz, with the executor's last statuses
+    picture = out / "learned" / "tree.png"
+    assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f"tree picture:    {picture}" in result.stdout
