@@ -3,9 +3,9 @@
 :func:`plot_tree` draws one row per node in depth-first order (the ids of ``ExecutorStatus.nodes``),
 indented by depth: controls as grey boxes (``*`` = with memory), ``RunAction`` leaves highlighted,
 ``FeatureInRange`` leaves coloured by the two objects of their feature (fill: ``a``, edge: ``b`` of
-``d_<a>_<b>``). Given the executor's per-node statuses, the running nodes are outlined in green and
-the failing conditions in red, with their live value. Matplotlib (Agg backend) is imported here only;
-import this module only to draw.
+``d_<a>_<b>``). Given the executor's per-node statuses, each node is tagged RUNNING (white on
+green), FAILURE (white on red; a condition with its live value) or SUCCESS. Matplotlib (Agg backend)
+is imported here only; import this module only to draw.
 """
 
 from __future__ import annotations
@@ -136,20 +136,22 @@ def plot_tree(tree: Node, path: Path | str, statuses: Sequence[int] | None = Non
                                                                                            n.index],
                     color="#bdbdbd", lw=0.8, zorder=1)
         bold = n.kind == "RunAction" or n.status == STATUS_RUNNING
-        edge = _STATUS_COLOUR[n.status] if n.status in (STATUS_RUNNING, STATUS_FAILURE) else n.edge
-        lw = 2.8 if n.status in (STATUS_RUNNING, STATUS_FAILURE) else (2.2 if n.kind == "FeatureInRange" else 1.0)
+        lw = 2.2 if n.kind == "FeatureInRange" else 1.0
         text = ax.text(n.depth, n.index, n.label, va="center", ha="left", fontsize=8,
                        fontweight="bold" if bold else "normal", zorder=3,
-                       bbox={"boxstyle": "round,pad=0.25", "facecolor": n.face, "edgecolor": edge, "linewidth": lw})
-        if n.status in _STATUS_TEXT:
-            ax.annotate(_STATUS_TEXT[n.status], xy=(1.0, 0.5), xycoords=text, xytext=(6, 0),
-                        textcoords="offset points", va="center", fontsize=7, fontweight="bold",
-                        color=_STATUS_COLOUR[n.status])
+                       bbox={"boxstyle": "round,pad=0.25", "facecolor": n.face, "edgecolor": n.edge, "linewidth": lw})
+        if n.status == STATUS_SUCCESS:
+            ax.annotate("SUCCESS", xy=(1.0, 0.5), xycoords=text, xytext=(6, 0), textcoords="offset points",
+                        va="center", fontsize=7, color=_STATUS_COLOUR[STATUS_SUCCESS])
+        elif n.status in _STATUS_TEXT:  # RUNNING, FAILURE: white on green / red, unlike any object colour
+            ax.annotate(_STATUS_TEXT[n.status], xy=(1.0, 0.5), xycoords=text, xytext=(8, 0),
+                        textcoords="offset points", va="center", fontsize=7, fontweight="bold", color="white",
+                        bbox={"boxstyle": "square,pad=0.2", "facecolor": _STATUS_COLOUR[n.status], "linewidth": 0})
     legend = [Patch(facecolor=fill, edgecolor=edge, linewidth=2, label=name) for name, (fill, edge) in colours.items()]
     legend.append(Patch(facecolor="#fdd835", edgecolor="#8d6e00", label="RunAction"))
     legend.append(Patch(facecolor="#eeeeee", edgecolor="#9e9e9e", label="control (* = with memory)"))
     if statuses is not None:
-        legend += [Patch(facecolor="white", edgecolor=_STATUS_COLOUR[s], linewidth=2.5, label=_STATUS_TEXT[s])
+        legend += [Patch(facecolor=_STATUS_COLOUR[s], label=f"{_STATUS_TEXT[s]} at the last tick")
                    for s in (STATUS_RUNNING, STATUS_FAILURE)]
     fig.legend(handles=legend, loc="upper center", ncol=min(6, len(legend)), fontsize=8,
                title="condition colour: object a (fill), object b (edge) of d_<a>_<b>", title_fontsize=8,
