@@ -32,6 +32,7 @@ from std_srvs.srv import Trigger
 
 from bt_learner_msgs.msg import ExecutorStatus, FeatureFrame
 from bt_learner_msgs.srv import Learn, Replay
+from bt_learner_ros.bt.pictures import render_picture
 from bt_learner_ros.bt.tree import from_xml, render_ascii
 from bt_learner_ros.evaluation.metrics import missing_from, score_from
 from bt_learner_ros.learning.config import PRESELECTORS, SELECTORS, LearnConfig
@@ -119,19 +120,6 @@ class Operator(Node):
         self.goal_reached = bool(msg.data)
 
 
-def render_picture(xml: str, out: Path, status: ExecutorStatus | None = None) -> str:
-    """``tree.png``: the tree drawn with matplotlib (no Graphviz needed), with the executor's last
-    per-node statuses on it when given; returns the path."""
-    from bt_learner_ros.bt.pictures import tree_picture
-
-    path = out / "tree.png"
-    statuses = [n.status for n in status.nodes] if status is not None and status.nodes else None
-    messages = [n.message for n in status.nodes] if statuses is not None else None
-    title = "the learned tree" + (", with the executor's last statuses" if statuses is not None else "")
-    tree_picture(xml, path, statuses, messages, title=title)
-    return str(path)
-
-
 def run(args: argparse.Namespace) -> int:
     out = Path(args.out).resolve()
     if out.exists():
@@ -217,7 +205,10 @@ def run(args: argparse.Namespace) -> int:
                 break
             time.sleep(0.01)
         print(f"   actions run: {' -> '.join(operator.actions_started)}")
-        picture = render_picture(learned.xml, learned_dir, operator.snapshot)
+        snapshot = operator.snapshot
+        picture = render_picture(from_xml(learned.xml), learned_dir,
+                                 [n.status for n in snapshot.nodes] if snapshot is not None else None,
+                                 [n.message for n in snapshot.nodes] if snapshot is not None else None)
         print("== artifacts")
         print(f"   tree XML:        {learned_dir / 'tree.xml'}")
         print(f"   conditions:      {learned_dir / 'conditions.json'}")

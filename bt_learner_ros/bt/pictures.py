@@ -5,11 +5,16 @@ indented by depth: controls as grey boxes (``*`` = with memory), ``RunAction`` l
 ``FeatureInRange`` leaves coloured by the two objects of their feature (fill: ``a``, edge: ``b`` of
 ``d_<a>_<b>``). Given the executor's per-node statuses, each node is tagged RUNNING (white on
 green), FAILURE (white on red; a condition with its live value) or SUCCESS. Matplotlib (Agg backend)
-is imported here only; import this module only to draw.
+is imported here only; import this module only to draw (the ``make demo`` orchestrator, ``bt-learn
+plot``, the learner node with ``write_plots``).
+
+:func:`render_picture` writes the folder's ``tree.png`` (this picture) and ``tree.dot`` (py_trees' dot
+text, for Graphviz users).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Sequence
@@ -20,6 +25,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
+from bt_learner_ros.bt.behaviours import SkillState, build  # noqa: E402
 from bt_learner_ros.bt.tree import Action, Condition, Node, from_xml  # noqa: E402
 
 STATUS_RUNNING, STATUS_SUCCESS, STATUS_FAILURE = 1, 2, 3  # as bt_learner_msgs/NodeStatus
@@ -169,5 +175,38 @@ def tree_picture(xml: str, path: Path | str, statuses: Sequence[int] | None = No
     return plot_tree(from_xml(xml), path, statuses, messages, title)
 
 
-__all__ = ["DrawnNode", "feature_objects", "plot_tree", "tree_layout", "tree_picture", "STATUS_RUNNING",
-           "STATUS_SUCCESS", "STATUS_FAILURE"]
+class _NoSkills:
+    """A SkillRunner for drawing: nothing runs."""
+
+    def start(self, action: str) -> None:
+        """Nothing to start."""
+
+    def poll(self, action: str) -> SkillState:
+        return SkillState.RUNNING
+
+    def cancel(self, action: str) -> None:
+        """Nothing to cancel."""
+
+
+def render_picture(tree: Node, out: Path, statuses: Sequence[int] | None = None,
+                   messages: Sequence[str] | None = None) -> Path:
+    """Draw ``tree`` into the folder ``out``: ``tree.png`` with matplotlib (:func:`plot_tree`, no Graphviz
+    needed; with the executor's per-node ``statuses`` and ``messages`` when given) and ``tree.dot``
+    (py_trees' Graphviz text).
+
+    Returns:
+        The path of ``tree.png``.
+    """
+    import py_trees.display  # opt-in: pydot
+
+    out = Path(out)
+    title = "the learned tree" + (", with the executor's last statuses" if statuses else "")
+    path = out / "tree.png"
+    plot_tree(tree, path, statuses or None, messages, title=title)
+    root = build(tree, lambda _feature: math.nan, _NoSkills())
+    (out / "tree.dot").write_text(py_trees.display.dot_tree(root).to_string())
+    return path
+
+
+__all__ = ["DrawnNode", "feature_objects", "plot_tree", "render_picture", "tree_layout", "tree_picture",
+           "STATUS_RUNNING", "STATUS_SUCCESS", "STATUS_FAILURE"]

@@ -1,11 +1,12 @@
-"""The tree picture without Graphviz: rows, object colours, actions, executor statuses, a valid PNG."""
+"""bt/pictures.py: the tree picture without Graphviz (rows, object colours, actions, executor statuses, a
+valid PNG) and the dot text beside it."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import pytest
-from test_plots import assert_png
+from png_files import assert_png
 
 from bt_learner_ros.bt.executor import TreeExecutor
 from bt_learner_ros.bt.pictures import (
@@ -13,6 +14,7 @@ from bt_learner_ros.bt.pictures import (
     STATUS_RUNNING,
     feature_objects,
     plot_tree,
+    render_picture,
     tree_layout,
     tree_picture,
 )
@@ -82,3 +84,13 @@ def test_a_picture_from_xml_and_a_large_tree(tmp_path: Path) -> None:
 def test_partial_status_lists_draw_what_they_have(tmp_path: Path, statuses: list[int]) -> None:
     drawn = plot_tree(tree(), tmp_path / "t.png", statuses)
     assert [n.status for n in drawn] == (statuses + [0] * 5)[:5]
+
+
+def test_render_picture_writes_the_png_without_graphviz_and_the_dot_text(tmp_path: Path) -> None:
+    tree = Control("ReactiveSequence", [Condition("d_hand_trash", 0.0, 0.05), Action("Grasp-Trash")], name="root")
+    path = render_picture(tree, tmp_path, [1, 3, 1], ["", "d_hand_trash = 0.3", ""])
+    assert path == tmp_path / "tree.png"
+    assert_png(path)
+    text = (tmp_path / "tree.dot").read_text()
+    assert text.lstrip().startswith("digraph")
+    assert "Grasp-Trash" in text and "d_hand_trash in [0, 0.05]" in text and "root" in text

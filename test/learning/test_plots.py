@@ -7,9 +7,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-import matplotlib.image
 import numpy as np
 import pytest
+from png_files import assert_png
 from tiny_world import demonstrations
 
 from bt_learner_ros import cli
@@ -18,15 +18,6 @@ from bt_learner_ros.learning.config import LearnConfig
 from bt_learner_ros.learning.pipeline import learn
 from bt_learner_ros.learning.plots import criterion_values, write_plots
 from bt_learner_ros.learning.preprocessing import align_actions
-
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-
-
-def assert_png(path: Path) -> None:
-    assert path.read_bytes()[:8] == PNG_SIGNATURE, path
-    image = matplotlib.image.imread(path)
-    assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100 and image.shape[2] in (3, 4), image.shape
-
 
 def hand_made(value_a: float, offset_g: float, name: str) -> Demonstration:
     """Actions A then B, 10 samples each. ``d_hand_cube`` stays at ``value_a`` through A and rises
