@@ -149,8 +149,8 @@ def condition_owner(nodes: Sequence[Node], parents: Sequence[int], index: int) -
     return "goal"
 
 
-def blocking_condition(tree: Node, statuses: Sequence[int], values: Mapping[str, float],
-                       restarted: str = "") -> BlockingCondition | None:
+def blocking_condition(tree: Node, statuses: Sequence[int], values: Mapping[str, float], restarted: str = "",
+                       flat: tuple[list[Node], list[int]] | None = None) -> BlockingCondition | None:
     """The condition that blocks a stuck tree, from the statuses of its last tick.
 
     Args:
@@ -160,12 +160,13 @@ def blocking_condition(tree: Node, statuses: Sequence[int], values: Mapping[str,
         restarted: the action started over and over, when that is why the tree is stuck: the blocking
             condition is then the failing condition this action is meant to achieve (the condition of
             the innermost Fallback around the action's ``RunAction`` that fails).
+        flat: ``tree`` flattened depth first (nodes, parent indices), when the caller keeps it.
 
     Returns:
         Otherwise the deepest failing condition (the root cause: every condition above it failed
         because its achievers failed on it); ``None`` when no condition fails.
     """
-    nodes, parents = _depth_first(tree)
+    nodes, parents = flat if flat is not None else _depth_first(tree)
     failing = [i for i, n in enumerate(nodes) if isinstance(n, Condition) and i < len(statuses)
                and statuses[i] == STATUS_FAILURE]
     if not failing:
@@ -336,6 +337,7 @@ class TreeExecutor:
         self._idle_since: float | None = None
         self._starts: dict[str, int] = {}  # action -> starts since the last root SUCCESS
         self._blocking: BlockingCondition | None = None
+        self._flat: tuple[list[Node], list[int]] | None = None
         self.skills = GatedSkills(skills)
         self.features = FeatureCache(feature_timeout_s)
         self.stop_on_success = stop_on_success
@@ -369,6 +371,7 @@ class TreeExecutor:
             infos.append(TreeNodeInfo(index, parent, _node_type(model), _node_label(model)))
             stack.extend((child, index) for child in reversed(behaviour.children))
         self.tree, self.root, self.nodes, self._behaviours = tree, root, infos, behaviours
+        self._flat = ([b.model for b in behaviours], [info.parent_id for info in infos])  # type: ignore[attr-defined]
         self._action_indices = [i for i, info in enumerate(infos) if info.type == ACTION_TAG]
         self._last_statuses = [STATUS_INVALID] * len(infos)
         self.tick_count, self._done = 0, False
@@ -438,7 +441,7 @@ class TreeExecutor:
             return "", ""
         if stale or self.tree is None:
             return "", reason
-        found = blocking_condition(self.tree, statuses, self._values, restarted)
+        found = blocking_condition(self.tree, statuses, self._values, restarted, self._flat)
         if found is None and self._blocking is not None:
             # a tick that did not reach the condition (a memory node resumed a running child while
             # stuck): it still blocks; its live value
