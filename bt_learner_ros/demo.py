@@ -95,6 +95,7 @@ class Operator(Node):
     def __init__(self) -> None:
         super().__init__("demo_operator")
         self.status: ExecutorStatus | None = None
+        self.snapshot: ExecutorStatus | None = None
         self.goal_reached = False
         self.actions_started: list[str] = []
         self.features: dict[str, float] = {}
@@ -107,6 +108,8 @@ class Operator(Node):
 
     def _on_status(self, msg: ExecutorStatus) -> None:
         self.status = msg
+        if msg.has_snapshot:
+            self.snapshot = msg
         if msg.current_action and (not self.actions_started or self.actions_started[-1] != msg.current_action):
             self.actions_started.append(msg.current_action)
 
@@ -202,7 +205,10 @@ def run(args: argparse.Namespace) -> int:
                 break
             time.sleep(0.01)
         print(f"   actions run: {' -> '.join(operator.actions_started)}")
-        picture = render_picture(from_xml(learned.xml), learned_dir)
+        snapshot = operator.snapshot
+        picture = render_picture(from_xml(learned.xml), learned_dir,
+                                 [n.status for n in snapshot.nodes] if snapshot is not None else None,
+                                 [n.message for n in snapshot.nodes] if snapshot is not None else None)
         print("== artifacts")
         print(f"   tree XML:        {learned_dir / 'tree.xml'}")
         print(f"   conditions:      {learned_dir / 'conditions.json'}")

@@ -1,9 +1,9 @@
 """``bt-learn learn``: learn action conditions and a Behavior Tree from demonstrations.
 
 ``bt-learn learn DEMOS_DIR [--selector {vad,ssd,vca,baseline}] [--threshold X]
-[--preselect {task,none,dt,corr}] --out OUT_DIR`` writes ``OUT_DIR/tree.xml`` (when built), ``OUT_DIR/conditions.json`` and
-``OUT_DIR/report.json``. Exit 0 when the tree was built, 1 with a one-line reason on stderr when it
-could not be (the report is still written), 2 on bad input. With no option it runs the default
+[--preselect {task,none,dt,corr}] --out OUT_DIR`` writes ``OUT_DIR/tree.xml`` (when built),
+``OUT_DIR/conditions.json`` and ``OUT_DIR/report.json``. Exit 0 when the tree was built, 1 with a
+one-line reason on stderr when it could not be (the report is still written), 2 on bad input. With no option it runs the default
 (:class:`~bt_learner_ros.learning.config.LearnConfig`): VAD on the ``task`` pre-selection with a
 threshold chosen from the data -- what a user on a new task runs.
 """
