@@ -325,8 +325,10 @@ def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target
     conditions = parse_conditions(data, str(out / CONDITIONS_FILE), shown.actions, shown.feature_names)
     written = WrittenPlots()
     candidates = [f for f in report.get("features_preselected") or shown.feature_names if f in shown.feature_names]
-    method = f"{config.selector.upper()}" + (f", M = {config.effective_threshold():g} m²"
-                                             if config.selector != "baseline" else "")
+    used = report.get("threshold")  # the threshold the selector used (chosen from the data by default)
+    used = float(used) if isinstance(used, (int, float)) else config.threshold
+    method = f"{config.selector.upper()}" + (f", M = {used:g} m²" if config.selector != "baseline" and used is not None
+                                             else "")
     unknown = [a for a in actions or [] if a not in shown.actions]
     if unknown:
         raise CorrectionError(f"{out}: unknown action {unknown[0]!r}; the actions are {', '.join(shown.actions)}")
@@ -342,7 +344,7 @@ def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target
         if config.selector in DEFAULT_THRESHOLDS:
             pair = []
             for phase in ("pre", "post"):
-                values = criterion_values(seen, action, phase, candidates, config.selector, config.threshold,
+                values = criterion_values(seen, action, phase, candidates, config.selector, used,
                                           config.n_p, config.window)
                 chosen = getattr(c, phase)
                 values.conditions = np.array([f in chosen for f in values.features], bool)

@@ -35,7 +35,9 @@ def learned(tmp_path: Path, capsys) -> Path:
     write_demonstration(hand_made(0.100, 0.0, "demo1"), root / "demo1.csv")
     write_demonstration(hand_made(0.102, 0.5, "demo2"), root / "demo2.csv")
     out = tmp_path / "learned"
-    assert cli.main(["learn", str(root), "--selector", "vad", "--out", str(out)]) == 0, capsys.readouterr().err
+    # the paper's method, so that the ranges are min/max plus 5 mm and the threshold is 1e-3, by hand
+    assert cli.main(["learn", str(root), "--selector", "vad", "--paper", "--preselect", "none", "--threshold", "1e-3",
+                     "--out", str(out)]) == 0, capsys.readouterr().err
     return out
 
 
