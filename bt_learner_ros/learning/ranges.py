@@ -36,12 +36,13 @@ def tolerance_factor(n: int, coverage: float = TOLERANCE_COVERAGE, confidence: f
     """k of the two-sided normal tolerance interval ``mean +- k s`` from ``n`` samples (Howe 1969):
     ``k = sqrt((n - 1) (1 + 1/n) z^2 / chi2_{1-confidence}(n - 1))``, z the ``(1 + coverage) / 2``
     normal quantile. 5.85 for 3 samples, 3.13 for 6, 2.1 for 20 (90 % / 90 %); 0 below 2 samples."""
-    from scipy.stats import chi2, norm
+    from scipy.special import chdtri, ndtri  # the quantiles without importing all of scipy.stats
 
     if n < 2:
         return 0.0
-    z = norm.ppf(0.5 * (1.0 + coverage))
-    return float(np.sqrt((n - 1) * (1.0 + 1.0 / n) * z * z / chi2.ppf(1.0 - confidence, n - 1)))
+    z = ndtri(0.5 * (1.0 + coverage))
+    lower = chdtri(n - 1, confidence)  # the chi-square quantile with 1 - confidence below it
+    return float(np.sqrt((n - 1) * (1.0 + 1.0 / n) * z * z / lower))
 
 
 def condition_ranges(aligned: AlignedDemonstrations, pre: dict[str, list[str]], post: dict[str, list[str]],
