@@ -138,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         print(f"== 1. starting the nodes (logs in {out / 'logs'})")
         processes.start("sim_world_node", "-p", f"task:={args.task}", "-p", f"seed:={args.seed}",
-                        "-p", f"participant:={args.participant}",
+                        "-p", f"participant:={args.participant}", "-p", f"scene:={args.scene}",
                         "-p", f"replay_speed:={args.replay_speed}")
         processes.start("recorder_node", "-p", f"output_dir:={demos_dir}")
         learner_args = ["-p", f"demonstrations_dir:={demos_dir}", "-p", f"output_dir:={learned_dir}",
@@ -236,9 +236,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="out/demo", help="folder for demonstrations, tree and logs")
     parser.add_argument("--participant", type=int, default=3, help="simulated participant (0-based) who demonstrates")
     parser.add_argument("--demos", type=int, default=0, help="demonstrations to record (0 = the task's usual)")
-    parser.add_argument("--selector", default="vad", choices=SELECTORS)
+    parser.add_argument("--selector", default=None, choices=SELECTORS, help="default: the learner's (vad)")
     parser.add_argument("--threshold", type=float, default=None)
-    parser.add_argument("--preselect", default="dt", choices=PRESELECTORS)
+    parser.add_argument("--preselect", default=None, choices=PRESELECTORS, help="default: the learner's (task)")
+    parser.add_argument("--scene", default="new", choices=("new", "demonstrated"),
+                        help="the robot's table: arranged anew, distractors moved (default), or the demonstrated one")
     parser.add_argument("--jitter-copies", type=int, default=None, help="default: the task's (trash: as the paper)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--replay-speed", type=float, default=4.0)

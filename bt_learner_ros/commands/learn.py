@@ -4,8 +4,8 @@
 [--preselect {task,none,dt,corr}] --out OUT_DIR`` writes ``OUT_DIR/tree.xml`` (when built),
 ``OUT_DIR/conditions.json`` and ``OUT_DIR/report.json``. Exit 0 when the tree was built, 1 with a
 one-line reason on stderr when it could not be (the report is still written), 2 on bad input. With no
-option it runs the default (:class:`~bt_learner_ros.learning.config.LearnConfig`): VAD on the ``task`` pre-selection with a
-threshold chosen from the data -- what a user on a new task runs.
+option it runs the default (:class:`~bt_learner_ros.learning.config.LearnConfig`): VAD on the ``task``
+pre-selection with a threshold chosen from the data -- what a user on a new task runs.
 """
 
 from __future__ import annotations
@@ -44,9 +44,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"feature pre-selection (default {default.preselect}: the objects the demonstrations "
                              "interact with; none, dt and corr are the paper's)")
     parser.add_argument("--paper", action="store_true",
-                        help="the paper's steps only: min/max ranges plus the margin, the goal = every post-condition "
-                             "of the last action, pre-conditions in range re-checked (with --preselect none|dt|corr and "
-                             "--threshold, the paper's method)")
+                        help="the paper's steps only: min/max ranges plus the margin, the goal = every "
+                             "post-condition of the last action, pre-conditions in range re-checked (with "
+                             "--preselect none|dt|corr and --threshold, the paper's method)")
     parser.add_argument("--out", type=Path, required=True, metavar="OUT_DIR", help="where to write the outputs")
     parser.add_argument("--n-p", type=int, default=None, help=f"phase length N_p, samples ({DEFAULT_N_P})")
     parser.add_argument("--window", type=int, default=None, help=f"VCA rolling window, samples ({DEFAULT_WINDOW})")

@@ -7,6 +7,7 @@ import threading
 import time
 from dataclasses import dataclass
 
+import numpy as np
 import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
@@ -27,6 +28,8 @@ from bt_learner_ros.nodes.params import declare, parameter
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
 from bt_learner_ros.simulation.demonstrations import demonstrated_scene, simulate_demonstration
 from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task
+from bt_learner_ros.errors import ConfigError
+from bt_learner_ros.simulation.scenes import new_scene
 from bt_learner_ros.simulation.world import World, skill_geometry
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -41,7 +44,11 @@ class SimWorldConfig:
     rate_hz: float = parameter(30.0, "simulation step and feature publishing rate, Hz", low=0.1, high=10000.0)
     replay_speed: float = parameter(1.0, "default playback speed factor of ~/replay", low=0.01, high=1000.0)
     recorder: str = parameter("/recorder", "namespace of the recorder's services")
-    participant: int = parameter(0, "whose scene and skill geometry the robot's world has", low=0, high=100000)
+    participant: int = parameter(0, "whose demonstrations are replayed (and, with scene 'demonstrated', whose "
+                                 "table and skill geometry the robot's world has)", low=0, high=100000)
+    scene: str = parameter("new", "where the robot works: 'new' (a table arranged anew: start poses drawn from the "
+                           "task's distribution, every distractor moved 3-8 cm, the robot's nominal skills) or "
+                           "'demonstrated' (the participant's first demonstrated scene, skills fitted to them)")
 
 
 class SimWorldNode(Node):
@@ -49,9 +56,12 @@ class SimWorldNode(Node):
 
     Parameters:
         task (string): ``trash`` or ``stacking``. seed (int): world and demonstration seed.
-        participant (int): the simulated participant whose table the robot works on: the world starts
-            in that participant's first demonstrated scene (distractors where they stood while the
-            person demonstrated), and the robot's skills end where that participant's actions ended.
+        participant (int): the simulated participant whose demonstrations ``~/replay`` plays.
+        scene (string): where the robot works. ``new`` (default): a table arranged anew -- start poses
+            drawn from the task's distribution and every distractor moved 3-8 cm from where it stood in
+            the demonstrations (:func:`bt_learner_ros.simulation.scenes.new_scene`), the robot's skills
+            with the task's nominal geometry. ``demonstrated``: the participant's first demonstrated
+            scene, the robot's skills ending where that participant's actions ended.
         rate_hz (double): simulation step and feature publishing rate.
         replay_speed (double): default playback speed factor of ``~/replay``.
         recorder (string): namespace of the recorder's services (``<recorder>/start``, ``<recorder>/stop``).
@@ -79,6 +89,8 @@ class SimWorldNode(Node):
         self.rate_hz, self.replay_speed = self.config.rate_hz, self.config.replay_speed
         recorder = self.config.recorder
         self.task = get_task(self.task_name)
+        if self.config.scene not in ("new", "demonstrated"):
+            raise ConfigError(f"parameter scene: expected 'new' or 'demonstrated', got {self.config.scene!r}")
         self._lock = threading.RLock()
         self.world = self._make_world(self.participant)
         self._replaying = False
@@ -104,9 +116,19 @@ class SimWorldNode(Node):
     # --- the robot's world -------------------------------------------------------------------------
 
     def _make_world(self, participant: int) -> World:
-        demos = [simulate_demonstration(self.task, participant, d, seed=self.seed) for d in range(self.task.demos)]
-        return World(self.task, seed=self.seed, positions=demonstrated_scene(self.task, participant, 0, self.seed),
-                     geometry=skill_geometry(self.task, demos))
+        if self.config.scene == "demonstrated":
+            demos = [simulate_demonstration(self.task, participant, d, seed=self.seed) for d in range(self.task.demos)]
+            return World(self.task, seed=self.seed,
+                         positions=demonstrated_scene(self.task, participant, 0, self.seed),
+                         geometry=skill_geometry(self.task, demos))
+        rng = np.random.default_rng(np.random.SeedSequence([self.seed, participant, self.task.seed_key, 13]))
+        world = World(self.task, seed=self.seed, positions=new_scene(self.task, rng))
+        nominal = self.task.nominal_positions()
+        shifts = {name: np.linalg.norm(world.positions[self.task.index(name), :2] - nominal[self.task.index(name), :2])
+                  for name in self.task.distractors}
+        moved = ", ".join(f"{name} {100 * shift:.1f} cm" for name, shift in shifts.items())
+        self.get_logger().info(f"a new scene: distractors moved from where they stood in the demonstrations ({moved})")
+        return world
 
     def _on_step(self) -> None:
         now = time.monotonic()

@@ -37,7 +37,9 @@ def test_correct_rebuilds_publishes_and_records_the_edit(tmp_path: Path) -> None
         demo = simulate_demonstration(task, 6, d)
         write_demonstration(demo, demos / demo.participant / f"{demo.name}.csv")
     learner = spawn([executable("learner_node"), "--ros-args", "-r", "__ns:=/lc", "-p", f"demonstrations_dir:={demos}",
-                     "-p", f"output_dir:={learned}", "-p", "write_plots:=true"], tmp_path, "learner")
+                     "-p", f"output_dir:={learned}", "-p", "write_plots:=true",
+                     # without the task pre-selection the learner takes the lamp for a condition: a wrong one to drop
+                     "-p", "preselect:=none", "-p", "threshold:=0.001"], tmp_path, "learner")
     with learner, RosPeer("learner_correct_test") as peer:
         learn = peer.node.create_client(Learn, "/lc/learner/learn")
         correct = peer.node.create_client(Correct, "/lc/learner/correct")

@@ -76,4 +76,5 @@ def test_learner_parameters_leave_the_threshold_unset_and_take_the_core_defaults
     params = declare(node, LearnerParameters)
     assert params.selector == "ssd" and params.threshold is None
     assert (params.n_p, params.window, params.baseline_features) == (5, 10, [])
-    assert "default" in node.describe_parameter("threshold").description
+    assert params.preselect == "task"  # the learner's default
+    assert "chosen from the data" in node.describe_parameter("threshold").description
