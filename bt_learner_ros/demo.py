@@ -24,18 +24,19 @@ import time
 from pathlib import Path
 
 import rclpy
+from bt_learner_msgs.msg import ExecutorStatus, FeatureFrame
+from bt_learner_msgs.srv import Learn, Replay
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
-from bt_learner_msgs.msg import ExecutorStatus, FeatureFrame
-from bt_learner_msgs.srv import Learn, Replay
 from bt_learner_ros.bt.pictures import render_picture
-from bt_learner_ros.bt.tree import from_xml, render_ascii
+from bt_learner_ros.bt.tree import Condition, from_xml, iter_nodes, render_ascii
 from bt_learner_ros.evaluation.metrics import missing_from, score_from
 from bt_learner_ros.learning.config import PRESELECTORS, SELECTORS, LearnConfig
+from bt_learner_ros.learning.relevance import feature_objects
 from bt_learner_ros.nodes.services import call_service
 from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task
 
@@ -178,9 +179,17 @@ def run(args: argparse.Namespace) -> int:
         n_cs = f", N_cs = {score_from(conditions, spec):.2f} ({found} of {needed} necessary conditions)"
         print(f"   N_nbt = {learned.n_nodes} nodes{n_cs}, {len(learned.features_selected)} features in conditions, "
               f"learned in {learned.learning_seconds * 1000:.0f} ms from {len(learned.demonstrations)} demonstrations")
-        print(f"   selector {report['selector']}, threshold {report['threshold']}, pre-selection {report['preselect']}")
+        print(f"   selector {report['selector']}, threshold {report['threshold']:.3g} m^2"
+              f"{' (chosen from the data)' if report.get('threshold_automatic') else ''}, "
+              f"pre-selection {report['preselect']}"
+              + (f" (task objects: {', '.join(report['task_objects'])})" if report.get("task_objects") else ""))
+        on_distractors = [c for c in iter_nodes(tree) if isinstance(c, Condition)
+                          and set(feature_objects(c.feature) or ()) & set(task.distractors)]
+        print(f"   conditions on distractors ({', '.join(task.distractors)}) in the tree: {len(on_distractors)}")
 
-        print("== 4. the robot runs the learned tree (executor_node -> ExecuteSkill -> sim_world_node)")
+        where = ("a table arranged anew: start poses drawn anew, every distractor moved 3-8 cm, the robot's own "
+                 "skills" if args.scene == "new" else "the participant's demonstrated table")
+        print(f"== 4. the robot runs the learned tree on {where} (executor_node -> ExecuteSkill -> sim_world_node)")
         # the perturbation: while the robot carries the object, just before it reaches its target
         # (its horizontal distance to the target below a third of where it started), the object
         # slips out of the hand and lands back in its start region

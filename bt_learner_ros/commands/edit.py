@@ -13,8 +13,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from bt_learner_ros.learning.corrections import correct, edit_from_option
 from bt_learner_ros.errors import BtLearnerError
+from bt_learner_ros.learning.corrections import correct, edit_from_option
 
 HELP = "correct learned conditions (drop, widen, add, forbid an object) and rebuild the tree"
 

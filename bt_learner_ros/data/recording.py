@@ -188,7 +188,7 @@ class _BagStream:
 
 def make_typestore(custom_types: Mapping[str, str] | None = None) -> object:
     """A rosbags ROS 2 Jazzy type store with ``custom_types`` (``msgtype -> .msg text``) registered."""
-    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.ROS2_JAZZY)
     types: dict = {}

@@ -16,9 +16,9 @@ import numpy as np
 
 from bt_learner_ros.bt.tree import Condition
 from bt_learner_ros.learning.backchain import ActionModel, GoalCondition, PreCondition
-from bt_learner_ros.learning.relevance import feature_objects
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase
 from bt_learner_ros.learning.ranges import ActionConditions
+from bt_learner_ros.learning.relevance import feature_objects
 
 
 def in_range_since(series: np.ndarray, index: int, low: np.ndarray, high: np.ndarray) -> np.ndarray:

@@ -45,8 +45,8 @@ from bt_learner_ros.learning.preprocessing import (
     where,
 )
 from bt_learner_ros.learning.preselection import CorrelationPreselector, DecisionTreePreselector
-from bt_learner_ros.learning.relevance import TaskRelevancePreselector
 from bt_learner_ros.learning.ranges import ActionConditions, condition_ranges
+from bt_learner_ros.learning.relevance import TaskRelevancePreselector
 from bt_learner_ros.learning.selection import make_selector
 
 

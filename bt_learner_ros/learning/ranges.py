@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bt_learner_ros.errors import LearningError
-from bt_learner_ros.learning.relevance import feature_objects
 from bt_learner_ros.learning.config import DEFAULT_MARGIN, DEFAULT_N_P
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, precondition_phase
+from bt_learner_ros.learning.relevance import feature_objects
 
 
 @dataclass

@@ -35,6 +35,7 @@ import numpy as np
 
 from bt_learner_ros.errors import LearningError
 from bt_learner_ros.learning.config import DEFAULT_CONTACT_RADIUS
+
 DEFAULT_MIN_MOTION = 0.05
 """Metres a pair's distance must change within every demonstration for the pair to count as moving."""
 

@@ -36,7 +36,6 @@ from bt_learner_ros.learning.criteria import max_clusters, vad, vwd
 from bt_learner_ros.learning.kmeans import kmeans_1d_wcss
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, precondition_phase
 
-
 AUTO_FLOOR = 1e-12
 """m^2: criterion values below this (exact agreement, noise-free data) count as this in :func:`auto_threshold`."""
 AUTO_MIN_SEPARATION = 1.0

@@ -7,12 +7,12 @@ import math
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
-from builtin_interfaces.msg import Time
-from sensor_msgs.msg import CameraInfo, Image
-
 from bt_learner_msgs.msg import ActionConditions as ActionConditionsMsg
 from bt_learner_msgs.msg import Condition as ConditionMsg
 from bt_learner_msgs.msg import ConditionSet, FeatureFrame, LearnedTree, NodeStatus, RecorderStatus
+from builtin_interfaces.msg import Time
+from sensor_msgs.msg import CameraInfo, Image
+
 from bt_learner_ros.bt.tree import to_xml
 from bt_learner_ros.errors import MessageError
 from bt_learner_ros.perception.config import CameraModel, make_camera

@@ -9,14 +9,14 @@ from typing import Callable
 
 import rclpy
 from action_msgs.msg import GoalStatus
+from bt_learner_msgs.action import ExecuteSkill
+from bt_learner_msgs.msg import ConditionSet, ExecutorStatus, FeatureFrame, LearnedTree
 from rclpy.action import ActionClient
 from rclpy.action.client import ClientGoalHandle
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from bt_learner_msgs.action import ExecuteSkill
-from bt_learner_msgs.msg import ConditionSet, ExecutorStatus, FeatureFrame, LearnedTree
 from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.bt.executor import TreeExecutor, parse_tree
 from bt_learner_ros.errors import InvalidTreeError, MessageError
@@ -28,7 +28,6 @@ from bt_learner_ros.nodes.conversions import (
 )
 from bt_learner_ros.nodes.params import declare, parameter
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
-
 
 _FINAL = (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_CANCELED, GoalStatus.STATUS_ABORTED)
 

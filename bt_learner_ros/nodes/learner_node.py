@@ -8,11 +8,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import rclpy
+from bt_learner_msgs.msg import ConditionSet, LearnedTree, RecorderStatus
+from bt_learner_msgs.srv import Correct, Learn
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from bt_learner_msgs.msg import ConditionSet, LearnedTree, RecorderStatus
-from bt_learner_msgs.srv import Correct, Learn
 from bt_learner_ros.errors import BtLearnerError
 from bt_learner_ros.learning import config as learning
 from bt_learner_ros.learning.config import LearnConfig

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
+from bt_learner_msgs.msg import FeatureFrame
 from builtin_interfaces.msg import Time
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
@@ -19,7 +20,6 @@ from rclpy.qos import qos_profile_sensor_data
 from rclpy.task import Future
 from sensor_msgs.msg import CameraInfo, Image
 
-from bt_learner_msgs.msg import FeatureFrame
 from bt_learner_ros.errors import BtLearnerError, ConfigError
 from bt_learner_ros.nodes.conversions import (
     array_to_image,

@@ -8,13 +8,13 @@ from pathlib import Path
 
 import rclpy
 from ament_index_python.packages import get_package_share_directory
+from bt_learner_msgs.msg import FeatureFrame, RecorderStatus
+from bt_learner_msgs.srv import StartDemonstration, StopDemonstration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 
-from bt_learner_msgs.msg import FeatureFrame, RecorderStatus
-from bt_learner_msgs.srv import StartDemonstration, StopDemonstration
 from bt_learner_ros.data.recording import DemonstrationRecorder, RawTopic, make_typestore
 from bt_learner_ros.errors import BtLearnerError
 from bt_learner_ros.nodes.conversions import recorder_status_msg, stamp_to_seconds

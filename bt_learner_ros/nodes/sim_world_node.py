@@ -9,6 +9,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import rclpy
+from bt_learner_msgs.action import ExecuteSkill
+from bt_learner_msgs.msg import FeatureFrame
+from bt_learner_msgs.srv import Replay, StartDemonstration, StopDemonstration
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
@@ -17,19 +20,15 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
-from bt_learner_msgs.action import ExecuteSkill
-from bt_learner_msgs.msg import FeatureFrame
-from bt_learner_msgs.srv import Replay, StartDemonstration, StopDemonstration
 from bt_learner_ros.bt.behaviours import SkillState
-from bt_learner_ros.errors import BtLearnerError
+from bt_learner_ros.errors import BtLearnerError, ConfigError
 from bt_learner_ros.nodes.conversions import feature_frame, seconds_to_stamp, stamp_to_seconds
-from bt_learner_ros.nodes.services import call_service
 from bt_learner_ros.nodes.params import declare, parameter
+from bt_learner_ros.nodes.services import call_service
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
 from bt_learner_ros.simulation.demonstrations import demonstrated_scene, simulate_demonstration
-from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task
-from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.simulation.scenes import new_scene
+from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task
 from bt_learner_ros.simulation.world import World, skill_geometry
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)

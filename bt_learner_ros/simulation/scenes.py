@@ -31,10 +31,10 @@ from typing import Callable
 
 import numpy as np
 
+from bt_learner_ros.bt.tree import ACTION_TAG, CONDITION_TAG, Condition, Node, to_xml
 from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.simulation.tasks import TaskDefinition
 from bt_learner_ros.simulation.world import ExecutionResult, World, run_simulated
-from bt_learner_ros.bt.tree import ACTION_TAG, CONDITION_TAG, Condition, Node, to_xml
 
 N_SCENES = 10
 """Scenes per participant (each run once undisturbed and once perturbed)."""
