@@ -12,6 +12,7 @@ from bt_learner_ros.learning.preselection import (
     CorrelationPreselector,
     DecisionTreePreselector,
     kendall_tau_matrix,
+    near_constant_features,
     silhouette_scores,
 )
 
@@ -27,6 +28,34 @@ def test_decision_tree_uses_exactly_the_separating_features():
     dt = DecisionTreePreselector().fit(X, labels, ["const", "a_vs_rest", "b_vs_c", "const2"])
     assert dt.selected_ == ["a_vs_rest", "b_vs_c"]
     assert sum(dt.importances_.values()) == pytest.approx(1.0)
+
+
+def _reach_grasp_carry(seed: int) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Three demonstrations of Reach (the hand's distance falls 0.4 -> 0 m), Grasp (nothing moves),
+    Carry (the object rises 0 -> 0.3 m), 3 mm noise on every feature; ten static features (distances
+    between objects nobody moves). Only ``reach`` and ``lift`` separate the actions; at each action
+    boundary a few samples of the two actions overlap within the noise."""
+    rng = np.random.default_rng(seed)
+    xs, ys = [], []
+    for _ in range(3):
+        n = (rng.integers(90, 110), rng.integers(40, 60), rng.integers(90, 110))
+        reach = np.concatenate([np.linspace(0.4, 0.0, n[0]), np.zeros(n[1] + n[2])])
+        lift = np.concatenate([np.zeros(n[0] + n[1]), np.linspace(0.0, 0.3, n[2])])
+        labels = np.repeat(["Reach", "Grasp", "Carry"], n)
+        static = np.full((len(labels), 10), 0.5)
+        xs.append(np.column_stack([reach, lift, static]) + rng.normal(0, 0.003, (len(labels), 12)))
+        ys.append(labels)
+    return np.concatenate(xs), np.concatenate(ys), ["reach", "lift"] + [f"static{i}" for i in range(10)]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_decision_tree_keeps_the_separating_features_not_the_noise(seed):
+    X, y, names = _reach_grasp_carry(seed)
+    dt = DecisionTreePreselector().fit(X, y, names)
+    assert dt.selected_ == ["reach", "lift"]
+    # the unpruned tree (the old behaviour) splits on the noise of the static features at the boundaries
+    unpruned = DecisionTreePreselector(ccp_alpha=0.0).fit(X, y, names)
+    assert len(unpruned.selected_) >= 8
 
 
 def test_decision_tree_needs_two_actions_and_matching_shapes():
@@ -72,3 +101,40 @@ def test_correlation_preselection_keeps_one_representative_per_group():
     # ties inside a group (all distances 0) go to the first member
     assert pre.selected_ == ["a1", "b1", "c"]
     assert pre.silhouette_[3] == max(pre.silhouette_.values())
+
+
+def test_near_constant_features_by_the_smoothed_range_in_every_demonstration():
+    rng = np.random.default_rng(5)
+    t = 120
+    noise = rng.normal(0, 0.003, (2, t, 4))
+    still = np.full((2, t), 0.8)
+    moved_once = np.stack([np.full(t, 0.3), np.linspace(0.3, 0.35, t)])  # 5 cm in the second demo only
+    nudged = np.stack([np.full(t, 0.2), np.r_[np.full(t // 2, 0.2), np.full(t - t // 2, 0.202)]])  # 2 mm step
+    moving = np.stack([np.linspace(0.5, 0.0, t)] * 2)
+    x = np.stack([still, moved_once, nudged, moving], axis=-1) + noise
+    assert near_constant_features(x).tolist() == [True, False, True, False]
+    # without the running median the raw noise (range ~ 2 cm at 3 mm) would not count as constant
+    assert not near_constant_features(x, smoothing=1)[0]
+    assert near_constant_features(x, max_range=0.0).tolist() == [False] * 4
+
+
+def test_correlation_never_picks_a_near_constant_feature_as_a_representative():
+    rng = np.random.default_rng(6)
+    t = 200
+    x1, x2 = rng.normal(0, 0.01, t).cumsum(), rng.normal(0, 0.01, t).cumsum()
+    columns = {"a1": x1, "a2": 2 * x1 + 1, "b1": x2, "b2": np.exp(x2),
+               "d_mug_lamp": 0.6 + rng.normal(0, 0.002, t), "d_box_book": np.full(t, 0.4)}
+    names = list(columns)
+    series = np.stack([columns[n] for n in names], axis=1)
+    pre = CorrelationPreselector().fit(series[None], names)
+    assert pre.constant_ == ["d_mug_lamp", "d_box_book"]
+    assert pre.selected_ == ["a1", "b1"]
+    assert pre.labels_[4:].tolist() == [-1, -1]
+    # without setting them aside each is a singleton cluster and its own representative
+    old = CorrelationPreselector(constant_range=0.0).fit(series[None], names)
+    assert {"d_mug_lamp", "d_box_book"} <= set(old.selected_)
+
+
+def test_correlation_with_only_near_constant_features_says_so():
+    with pytest.raises(LearningError, match="all 2 features are near-constant"):
+        CorrelationPreselector().fit(np.full((1, 50, 2), 0.3), ["d_mug_lamp", "d_box_book"])

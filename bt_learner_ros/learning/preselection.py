@@ -5,15 +5,17 @@ attributes), each producing ``selected_`` -- the pre-selected feature names (F-h
 
 - :class:`DecisionTreePreselector` -- a scikit-learn decision tree maps feature vectors of all
   labelled samples of all demonstrations to action labels; F-hat is the set of features its splits
-  use (a traversal of the fitted tree).
+  use (a traversal of the fitted tree), pruned by cost-complexity (:data:`DEFAULT_CCP_ALPHA`) so it
+  keeps the splits that separate actions and not those that fit the noise at action boundaries.
 - :class:`CorrelationPreselector` -- Kendall's tau between the stretched feature series, hierarchical
   clustering of the features on the distance ``1 - |tau|``, the number of clusters with the highest
   silhouette score, and per cluster the representative with the lowest mean distance to the other
-  members.
+  members. Near-constant features (:func:`near_constant_features`) are set aside first.
 """
 
 from __future__ import annotations
 
+import warnings
 from typing import Sequence
 
 import numpy as np
@@ -24,15 +26,36 @@ DEFAULT_MAX_POINTS = 200
 """Kendall's tau is computed on at most this many evenly spaced time steps of the series."""
 DEFAULT_MAX_SAMPLES = 6000
 """The decision tree is fitted on at most this many evenly spaced labelled samples."""
+DEFAULT_CCP_ALPHA = 0.005
+"""Cost-complexity pruning of the decision tree (sklearn's ``ccp_alpha``, weighted Gini impurity).
+
+The rule: pruning keeps a subtree only if it lowers the tree's weighted Gini impurity by at least
+``ccp_alpha`` per leaf it adds. Moving m of N samples out of a node where they are a small minority
+lowers it by about 2 m / N, so 0.005 asks every added leaf to put at least 0.25 % of the samples on the
+right side. A tree grown until its leaves are pure also separates the few samples around each action
+boundary, where the features of two actions overlap by the marker noise and the labelling jitter,
+with splits on features that carry no information (on the simulated data the pure tree kept 33 of the
+67 trash and 76 of the 97 stacking features). 0.005 is the smallest of 0.0005, 0.001, 0.002, 0.005
+that removes every such split on a hand-made dataset of three demonstrations with 3 mm noise (two
+features separate three actions, ten static features are noise; see the tests); the same for every
+task, not tuned on the evaluation's figures."""
+DEFAULT_CONSTANT_RANGE = 0.01
+"""Metres: a feature whose smoothed series changes by less than this in every demonstration is
+near-constant (:func:`near_constant_features`)."""
+DEFAULT_CONSTANT_SMOOTHING = 9
+"""Samples of the running median that removes the marker noise before the range is taken (0.3 s at
+30 Hz: longer than the noise's correlation, shorter than any demonstrated motion)."""
 
 
 class DecisionTreePreselector:
     """Rule extraction from a decision tree (section 2.1).
 
     Args:
-        max_depth: depth limit of the tree; ``None`` grows it until the leaves are pure (sklearn's
-            default, as the paper does not restrict it).
-        min_samples_leaf: sklearn's ``min_samples_leaf``.
+        max_depth: depth limit of the tree; ``None`` (the paper does not restrict it) grows it until
+            the leaves are pure, before pruning.
+        min_samples_leaf: sklearn's ``min_samples_leaf`` (a count >= 1 or a share in (0, 1)).
+        ccp_alpha: sklearn's cost-complexity pruning parameter (:data:`DEFAULT_CCP_ALPHA`); 0 keeps the
+            unpruned tree, which splits on noise.
         random_state: seed of the tree's feature permutation (ties between equally good splits).
         max_samples: fit on at most this many evenly spaced samples (consecutive samples of a 30 Hz
             recording are near-duplicates; this keeps the cost of many demonstrations bounded).
@@ -43,10 +66,12 @@ class DecisionTreePreselector:
         tree_: the fitted ``DecisionTreeClassifier``.
     """
 
-    def __init__(self, max_depth: int | None = None, min_samples_leaf: int = 1, random_state: int = 0,
+    def __init__(self, max_depth: int | None = None, min_samples_leaf: int | float = 1,
+                 ccp_alpha: float = DEFAULT_CCP_ALPHA, random_state: int = 0,
                  max_samples: int | None = DEFAULT_MAX_SAMPLES) -> None:
         self.max_depth = max_depth
         self.min_samples_leaf = min_samples_leaf
+        self.ccp_alpha = ccp_alpha
         self.random_state = random_state
         self.max_samples = max_samples
 
@@ -76,6 +101,7 @@ class DecisionTreePreselector:
             rows = np.round(np.linspace(0, X.shape[0] - 1, self.max_samples)).astype(int)
             X, labels = X[rows], labels[rows]
         self.tree_ = DecisionTreeClassifier(max_depth=self.max_depth, min_samples_leaf=self.min_samples_leaf,
+                                            ccp_alpha=self.ccp_alpha,
                                             random_state=self.random_state).fit(X, labels.astype(str))
         split_features = self.tree_.tree_.feature  # -2 marks a leaf
         used = sorted({int(i) for i in split_features if i >= 0})
@@ -145,6 +171,37 @@ def silhouette_scores(distance: np.ndarray, labelings: np.ndarray) -> np.ndarray
     return scores
 
 
+def near_constant_features(stretched: np.ndarray, max_range: float = DEFAULT_CONSTANT_RANGE,
+                           smoothing: int = DEFAULT_CONSTANT_SMOOTHING) -> np.ndarray:
+    """Which features do not change within any demonstration beyond the noise.
+
+    The rule: run a median of ``smoothing`` samples along time over each demonstration's series
+    (removes the marker noise of a few millimetres, keeps any motion), then a feature is near-constant
+    when the range (max - min) of the smoothed series is below ``max_range`` in *every* demonstration
+    -- e.g. the distance between two objects nobody moves. Such a feature carries no information about
+    the task's progress; its Kendall tau with every other feature is noise around 0.
+
+    Args:
+        stretched: shape (N_d, T, F) (or (T, F) for one demonstration), metres (stretched series
+            are interpolated; NaN left over is ignored by the range).
+        max_range: metres.
+        smoothing: samples of the running median (1 = none).
+
+    Returns:
+        Shape (F,), bool. A feature never observed counts as near-constant.
+    """
+    from scipy.ndimage import median_filter
+
+    x = np.asarray(stretched, dtype=float)
+    if x.ndim == 2:
+        x = x[None]
+    smooth = median_filter(x, size=(1, max(1, int(smoothing)), 1), mode="nearest")
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns
+        spread = np.nanmax(smooth, axis=1) - np.nanmin(smooth, axis=1)  # (N_d, F)
+    return np.all(~(spread >= max_range), axis=0)
+
+
 class CorrelationPreselector:
     """Correlation-based pre-selection (section 2.1).
 
@@ -152,18 +209,27 @@ class CorrelationPreselector:
         linkage: the hierarchical clustering's linkage (scipy), ``average`` by default (the distance
             matrix is not Euclidean, so Ward does not apply).
         max_points: Kendall's tau on at most this many evenly spaced time steps.
+        constant_range, constant_smoothing: the near-constant rule (:func:`near_constant_features`);
+            those features are set aside before clustering: they are in no cluster and never a
+            representative (each would otherwise be a singleton cluster of its own -- tau 0 with
+            everything -- and take a representative's place). ``constant_range=0`` keeps them all.
 
     Attributes:
         selected_: the cluster representatives (F-hat), in column order.
-        tau_: Kendall's tau matrix, shape (F, F).
-        labels_: the cluster of each feature, shape (F,).
+        constant_: the near-constant features set aside, in column order.
+        tau_: Kendall's tau matrix, shape (F, F) (all features).
+        labels_: the cluster of each feature, shape (F,); -1 for a near-constant one.
         n_clusters_: the chosen number of clusters (highest silhouette score).
         silhouette_: number of clusters -> silhouette score, for every number tried.
     """
 
-    def __init__(self, linkage: str = "average", max_points: int = DEFAULT_MAX_POINTS) -> None:
+    def __init__(self, linkage: str = "average", max_points: int = DEFAULT_MAX_POINTS,
+                 constant_range: float = DEFAULT_CONSTANT_RANGE,
+                 constant_smoothing: int = DEFAULT_CONSTANT_SMOOTHING) -> None:
         self.linkage = linkage
         self.max_points = max_points
+        self.constant_range = constant_range
+        self.constant_smoothing = constant_smoothing
 
     def fit(self, stretched: np.ndarray, feature_names: Sequence[str]) -> "CorrelationPreselector":
         """Cluster the features and pick one representative per cluster.
@@ -174,27 +240,34 @@ class CorrelationPreselector:
             feature_names: the F names.
 
         Raises:
-            LearningError: shapes disagree.
+            LearningError: shapes disagree, or every feature is near-constant.
         """
         from scipy.cluster.hierarchy import cut_tree, linkage
         from scipy.spatial.distance import squareform
 
         x = np.asarray(stretched, dtype=float)
         names = list(feature_names)
+        if x.shape[-1] != len(names):
+            raise LearningError(f"correlation pre-selection: expected {len(names)} feature columns, got {x.shape[-1]}")
+        constant = near_constant_features(x, self.constant_range, self.constant_smoothing)
+        self.constant_ = [name for name, c in zip(names, constant) if c]
+        if constant.all():
+            raise LearningError(f"correlation pre-selection: all {len(names)} features are near-constant (change by "
+                                f"less than {self.constant_range} m within every demonstration)")
         x = x.reshape(-1, x.shape[-1])
-        if x.shape[1] != len(names):
-            raise LearningError(f"correlation pre-selection: expected {len(names)} feature columns, got {x.shape[1]}")
-        n = len(names)
         self.tau_ = kendall_tau_matrix(x, self.max_points)
-        distance = 1.0 - np.abs(self.tau_)
+        kept = np.flatnonzero(~constant)  # indices of the clustered features
+        n = len(kept)
+        distance = 1.0 - np.abs(self.tau_[np.ix_(kept, kept)])
         np.fill_diagonal(distance, 0.0)
         distance = 0.5 * (distance + distance.T)
+        self.labels_ = np.full(len(names), -1)
         if n < 3:
             # Silhouette needs 2 <= k <= n-1: with one or two features keep them all.
-            self.labels_ = np.arange(n)
+            self.labels_[kept] = np.arange(n)
             self.n_clusters_ = n
             self.silhouette_ = {}
-            self.selected_ = names
+            self.selected_ = [names[i] for i in kept]
             return self
         tree = linkage(squareform(distance, checks=False), method=self.linkage)
         candidates = np.arange(2, n)
@@ -203,14 +276,15 @@ class CorrelationPreselector:
         self.silhouette_ = {int(k): float(s) for k, s in zip(candidates, scores)}
         best = int(np.argmax(scores))  # first maximum: the fewest clusters among ties
         self.n_clusters_ = int(candidates[best])
-        self.labels_ = labelings[best]
+        labels = labelings[best]
+        self.labels_[kept] = labels
         chosen = []
         for cluster in range(self.n_clusters_):
-            members = np.flatnonzero(self.labels_ == cluster)
+            members = np.flatnonzero(labels == cluster)  # positions in ``kept``
             if len(members) == 1:
-                chosen.append(int(members[0]))
+                chosen.append(int(kept[members[0]]))
                 continue
             within = distance[np.ix_(members, members)].sum(axis=1) / (len(members) - 1)
-            chosen.append(int(members[int(np.argmin(within))]))
+            chosen.append(int(kept[members[int(np.argmin(within))]]))
         self.selected_ = [names[i] for i in sorted(chosen)]
         return self
