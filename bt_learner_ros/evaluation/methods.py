@@ -16,14 +16,21 @@ from dataclasses import dataclass
 
 from bt_learner_ros.learning.config import PRESELECT_LABELS, SELECTOR_REGISTRY
 
-# Our thresholds (metres^2: the selectors compare variances of features in metres), chosen from the
-# sweep in docs/results.md: (restrictive, permissive) per selector -- fewer conditions, more conditions.
-THRESHOLDS: dict[str, tuple[float, float]] = {"vad": (1e-4, 1e-3), "ssd": (1e-5, 1e-4), "vca": (-1e-4, -1e-3)}
+# Our thresholds (metres^2: the selectors compare variances of features in metres): (restrictive,
+# permissive) per selector -- fewer conditions, more conditions. Chosen from `bt-learn evaluate DATASET
+# --sweep --no-execute` on the simulated trash and stacking datasets (`bt-learn simulate`, seed 0; see
+# docs/results.md) by one rule: restrictive = the lowest threshold of the sweep where N_cs first reaches
+# about 0.9 on both tasks while trees are built for most participants; permissive = ten times that.
+# VAD/VCA: 1e-4 gives N_cs 0.93 / 0.94 (trash, all built) and 0.95 (stacking; built for 5-6 of 10,
+# 3e-4 builds all). SSD: since K_max comes from the recorded demonstrations only (no jittered copies),
+# its variances are larger than when it was chosen at 1e-5 -- now 1e-5 builds 2 of 19 trash trees
+# (N_cs 0.00), 3e-5 gives N_cs 0.56, 5e-5 gives 0.85 (trash, 18/19 built) and 1.00 (stacking, 9/10).
+THRESHOLDS: dict[str, tuple[float, float]] = {"vad": (1e-4, 1e-3), "ssd": (5e-5, 5e-4), "vca": (-1e-4, -1e-3)}
 # The paper's (Tables 1-4), for its own feature scales.
 PAPER_THRESHOLDS: dict[str, tuple[float, float]] = {"vad": (0.025, 0.2), "ssd": (2.0, 15.0), "vca": (-0.005, -0.075)}
 SWEEP_THRESHOLDS: dict[str, tuple[float, ...]] = {
     "vad": (3e-6, 1e-5, 2e-5, 5e-5, 1e-4, 3e-4, 1e-3, 3e-3),
-    "ssd": (1e-6, 3e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3),
+    "ssd": (1e-6, 3e-6, 1e-5, 2e-5, 3e-5, 5e-5, 1e-4, 3e-4, 5e-4, 1e-3, 3e-3),
     "vca": (-3e-6, -1e-5, -2e-5, -5e-5, -1e-4, -3e-4, -1e-3, -3e-3),
 }
 
