@@ -89,8 +89,8 @@ def test_silhouette_scores_equal_sklearn():
 def test_correlation_preselection_keeps_one_representative_per_group():
     rng = np.random.default_rng(4)
     t = 200
-    x1, x2, x3 = rng.normal(size=t).cumsum(), rng.normal(size=t).cumsum(), rng.normal(size=t)
-    # group 1: monotone transforms of x1 (tau = +-1); group 2: of x2; x3 alone
+    x1, x2, x3 = rng.normal(size=t).cumsum(), rng.normal(size=t).cumsum(), rng.normal(size=t).cumsum()
+    # group 1: monotone transforms of x1 (tau = +-1); group 2: of x2; x3 alone (all three move: random walks)
     columns = {"a1": x1, "a2": 2 * x1 + 1, "a3": -x1 ** 3, "b1": np.exp(x2 / 10), "b2": x2, "c": x3}
     names = list(columns)
     series = np.stack([columns[n] for n in names], axis=1)
@@ -103,19 +103,23 @@ def test_correlation_preselection_keeps_one_representative_per_group():
     assert pre.silhouette_[3] == max(pre.silhouette_.values())
 
 
-def test_near_constant_features_by_the_smoothed_range_in_every_demonstration():
+def test_near_constant_features_change_by_less_than_twelve_times_their_noise_in_every_demonstration():
     rng = np.random.default_rng(5)
-    t = 120
-    noise = rng.normal(0, 0.003, (2, t, 4))
+    t = 150
+    noise = rng.normal(0, 0.003, (2, t, 6))
+    noise[..., 4:] = 0.0  # the last two columns without noise
     still = np.full((2, t), 0.8)
-    moved_once = np.stack([np.full(t, 0.3), np.linspace(0.3, 0.35, t)])  # 5 cm in the second demo only
-    nudged = np.stack([np.full(t, 0.2), np.r_[np.full(t // 2, 0.2), np.full(t - t // 2, 0.202)]])  # 2 mm step
+    moved_once = np.stack([np.full(t, 0.3), np.linspace(0.3, 0.36, t)])  # 6 cm (20 sigma) in the second demo
+    nudged = np.stack([np.full(t, 0.2), np.r_[np.full(t // 2, 0.2), np.full(t - t // 2, 0.203)]])  # 3 mm step
     moving = np.stack([np.linspace(0.5, 0.0, t)] * 2)
-    x = np.stack([still, moved_once, nudged, moving], axis=-1) + noise
-    assert near_constant_features(x).tolist() == [True, False, True, False]
-    # without the running median the raw noise (range ~ 2 cm at 3 mm) would not count as constant
-    assert not near_constant_features(x, smoothing=1)[0]
-    assert near_constant_features(x, max_range=0.0).tolist() == [False] * 4
+    exact = np.full((2, t), 0.4)
+    clean_ramp = np.stack([np.linspace(0.1, 0.101, t)] * 2)  # 1 mm, but no noise at all
+    x = np.stack([still, moved_once, nudged, moving, exact, clean_ramp], axis=-1) + noise
+    assert near_constant_features(x).tolist() == [True, False, True, False, True, False]
+    # relative to the noise: ten times the noise and ten times the motion give the same answer
+    assert near_constant_features(10 * x).tolist() == [True, False, True, False, True, False]
+    assert near_constant_features(x, ratio=None).tolist() == [False] * 6
+    assert near_constant_features(x[1]).tolist() == near_constant_features(x).tolist()  # one (T, F) demonstration
 
 
 def test_correlation_never_picks_a_near_constant_feature_as_a_representative():
@@ -131,7 +135,7 @@ def test_correlation_never_picks_a_near_constant_feature_as_a_representative():
     assert pre.selected_ == ["a1", "b1"]
     assert pre.labels_[4:].tolist() == [-1, -1]
     # without setting them aside each is a singleton cluster and its own representative
-    old = CorrelationPreselector(constant_range=0.0).fit(series[None], names)
+    old = CorrelationPreselector(constant_ratio=None).fit(series[None], names)
     assert {"d_mug_lamp", "d_box_book"} <= set(old.selected_)
 
 

@@ -39,12 +39,14 @@ with splits on features that carry no information (on the simulated data the pur
 that removes every such split on a hand-made dataset of three demonstrations with 3 mm noise (two
 features separate three actions, ten static features are noise; see the tests); the same for every
 task, not tuned on the evaluation's figures."""
-DEFAULT_CONSTANT_RANGE = 0.01
-"""Metres: a feature whose smoothed series changes by less than this in every demonstration is
-near-constant (:func:`near_constant_features`)."""
+DEFAULT_CONSTANT_RATIO = 12.0
+"""A feature whose smoothed series changes by less than this many times its noise in every
+demonstration is near-constant (:func:`near_constant_features`). On the simulated tasks (1-3 mm marker
+noise) the distances between objects nobody moves reach at most 9 times their noise, the least-moving
+task feature (the trash's sideways offset) at least 15; 12 lies between, the same for every task."""
 DEFAULT_CONSTANT_SMOOTHING = 9
-"""Samples of the running median that removes the marker noise before the range is taken (0.3 s at
-30 Hz: longer than the noise's correlation, shorter than any demonstrated motion)."""
+"""Samples of the running median that separates the motion from the noise (0.3 s at 30 Hz: longer
+than the noise's correlation, shorter than any demonstrated motion)."""
 
 
 class DecisionTreePreselector:
@@ -171,35 +173,43 @@ def silhouette_scores(distance: np.ndarray, labelings: np.ndarray) -> np.ndarray
     return scores
 
 
-def near_constant_features(stretched: np.ndarray, max_range: float = DEFAULT_CONSTANT_RANGE,
+def near_constant_features(stretched: np.ndarray, ratio: float | None = DEFAULT_CONSTANT_RATIO,
                            smoothing: int = DEFAULT_CONSTANT_SMOOTHING) -> np.ndarray:
-    """Which features do not change within any demonstration beyond the noise.
+    """Which features do not change within any demonstration beyond their noise.
 
-    The rule: run a median of ``smoothing`` samples along time over each demonstration's series
-    (removes the marker noise of a few millimetres, keeps any motion), then a feature is near-constant
-    when the range (max - min) of the smoothed series is below ``max_range`` in *every* demonstration
-    -- e.g. the distance between two objects nobody moves. Such a feature carries no information about
-    the task's progress; its Kendall tau with every other feature is noise around 0.
+    The rule, per demonstration and feature: the running median of ``smoothing`` samples along time is
+    the motion, the rest is noise with the robust standard deviation ``sigma = 1.4826 * median(|x -
+    median_filter(x)|)``; the feature *changes* when the range (max - min) of the running median
+    exceeds ``ratio * sigma``. A feature is near-constant when it changes in no demonstration -- e.g.
+    the distance between two objects nobody moves. Such a feature carries no information about the
+    task's progress, and its Kendall tau with every other feature is noise around 0. The rule is
+    relative to the noise, so it holds for any marker noise and needs no length in metres.
 
     Args:
-        stretched: shape (N_d, T, F) (or (T, F) for one demonstration), metres (stretched series
-            are interpolated; NaN left over is ignored by the range).
-        max_range: metres.
-        smoothing: samples of the running median (1 = none).
+        stretched: shape (N_d, T, F) (or (T, F) for one demonstration), metres (stretched series are
+            interpolated; NaN left over is ignored).
+        ratio: the range of the motion, in units of the noise, a changing feature exceeds; ``None``
+            marks no feature near-constant.
+        smoothing: samples of the running median (>= 3).
 
     Returns:
-        Shape (F,), bool. A feature never observed counts as near-constant.
+        Shape (F,), bool. A feature without noise and without change (exactly constant) is
+        near-constant; one never observed too.
     """
     from scipy.ndimage import median_filter
 
     x = np.asarray(stretched, dtype=float)
     if x.ndim == 2:
         x = x[None]
-    smooth = median_filter(x, size=(1, max(1, int(smoothing)), 1), mode="nearest")
+    if ratio is None:
+        return np.zeros(x.shape[-1], dtype=bool)
+    smooth = median_filter(x, size=(1, max(3, int(smoothing)), 1), mode="nearest")
     with np.errstate(invalid="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns
-        spread = np.nanmax(smooth, axis=1) - np.nanmin(smooth, axis=1)  # (N_d, F)
-    return np.all(~(spread >= max_range), axis=0)
+        sigma = 1.4826 * np.nanmedian(np.abs(x - smooth), axis=1)  # (N_d, F)
+        motion = np.nanmax(smooth, axis=1) - np.nanmin(smooth, axis=1)  # (N_d, F)
+    changes = motion > ratio * sigma  # False for NaN
+    return ~changes.any(axis=0)
 
 
 class CorrelationPreselector:
@@ -209,10 +219,10 @@ class CorrelationPreselector:
         linkage: the hierarchical clustering's linkage (scipy), ``average`` by default (the distance
             matrix is not Euclidean, so Ward does not apply).
         max_points: Kendall's tau on at most this many evenly spaced time steps.
-        constant_range, constant_smoothing: the near-constant rule (:func:`near_constant_features`);
+        constant_ratio, constant_smoothing: the near-constant rule (:func:`near_constant_features`);
             those features are set aside before clustering: they are in no cluster and never a
             representative (each would otherwise be a singleton cluster of its own -- tau 0 with
-            everything -- and take a representative's place). ``constant_range=0`` keeps them all.
+            everything -- and take a representative's place). ``constant_ratio=None`` keeps them all.
 
     Attributes:
         selected_: the cluster representatives (F-hat), in column order.
@@ -224,11 +234,11 @@ class CorrelationPreselector:
     """
 
     def __init__(self, linkage: str = "average", max_points: int = DEFAULT_MAX_POINTS,
-                 constant_range: float = DEFAULT_CONSTANT_RANGE,
+                 constant_ratio: float | None = DEFAULT_CONSTANT_RATIO,
                  constant_smoothing: int = DEFAULT_CONSTANT_SMOOTHING) -> None:
         self.linkage = linkage
         self.max_points = max_points
-        self.constant_range = constant_range
+        self.constant_ratio = constant_ratio
         self.constant_smoothing = constant_smoothing
 
     def fit(self, stretched: np.ndarray, feature_names: Sequence[str]) -> "CorrelationPreselector":
@@ -249,11 +259,11 @@ class CorrelationPreselector:
         names = list(feature_names)
         if x.shape[-1] != len(names):
             raise LearningError(f"correlation pre-selection: expected {len(names)} feature columns, got {x.shape[-1]}")
-        constant = near_constant_features(x, self.constant_range, self.constant_smoothing)
+        constant = near_constant_features(x, self.constant_ratio, self.constant_smoothing)
         self.constant_ = [name for name, c in zip(names, constant) if c]
         if constant.all():
             raise LearningError(f"correlation pre-selection: all {len(names)} features are near-constant (change by "
-                                f"less than {self.constant_range} m within every demonstration)")
+                                f"less than {self.constant_ratio} times their noise in every demonstration)")
         x = x.reshape(-1, x.shape[-1])
         self.tau_ = kendall_tau_matrix(x, self.max_points)
         kept = np.flatnonzero(~constant)  # indices of the clustered features
