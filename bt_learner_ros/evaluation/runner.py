@@ -118,7 +118,10 @@ class MethodResult:
         """Execution success over all participants (an unbuilt tree counts as a failure); NaN if not run."""
         if not any(p.executed for p in self.participants):
             return math.nan
-        return float(np.mean([float(getattr(p, attribute) or 0.0) for p in self.participants]))
+        values = [getattr(p, attribute) for p in self.participants]
+        if all(v is None for v in values):
+            return math.nan
+        return float(np.mean([float(v or 0.0) for v in values]))
 
     def _mean(self, attribute: str) -> float:
         values = [getattr(p, attribute) for p in self.participants if not math.isnan(getattr(p, attribute))]
@@ -258,10 +261,11 @@ def _run_one(method: Method, participant: str) -> ParticipantResult:
         out.demo_success = out.demo_success_perturbed = False
         return out
     from bt_learner_ros.simulation.scenes import make_scenes, run_scene
-    from bt_learner_ros.simulation.world import run_tree
+    from bt_learner_ros.simulation.world import run_simulated
 
     tick_hz = settings["tick_hz"]
-    scenes = make_scenes(definition, _participant_seed(settings["seed"], participant), settings["n_scenes"])
+    n_scenes = settings["paper_scenes"] if method.paper else settings["n_scenes"]
+    scenes = make_scenes(definition, _participant_seed(settings["seed"], participant), n_scenes)
     outcomes: dict[bool, list[bool]] = {False: [], True: []}
     for scene in scenes:
         for perturbed in (False, True):
@@ -275,9 +279,9 @@ def _run_one(method: Method, participant: str) -> ParticipantResult:
                 out.engine_agree += int(other.success == run.success)
     out.success = float(np.mean(outcomes[False]))
     out.success_perturbed = float(np.mean(outcomes[True]))
-    plain = run_tree(result.tree, _world(participant), tick_hz=tick_hz, success_rule="goal")
+    plain = run_simulated(result.tree, _world(participant), tick_hz=tick_hz, success_rule="goal")
     at = plain.time * PERTURB_FRACTION if plain.success else DEFAULT_PERTURB_AT.get(definition.name, 3.0)
-    perturbed = run_tree(result.tree, _world(participant), tick_hz=tick_hz, perturb_at=at, success_rule="goal")
+    perturbed = run_simulated(result.tree, _world(participant), tick_hz=tick_hz, perturb_at=at, success_rule="goal")
     out.demo_success, out.demo_success_perturbed = plain.success, perturbed.success
     return out
 
@@ -326,7 +330,7 @@ def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: b
              participants: Sequence[str] | None = None, jitter_copies: int | None = None,
              jitter_sigma: float | None = None, n_p: int | None = None, window: int | None = None,
              seed: int = 0, workers: int | None = None, tick_hz: float = 10.0, n_scenes: int | None = None,
-             btcpp_scenes: int = BTCPP_SCENES, progress: bool = True) -> Evaluation:
+             paper_scenes: int | None = None, btcpp_scenes: int = BTCPP_SCENES, progress: bool = True) -> Evaluation:
     """Run ``methods`` on every participant of ``dataset`` (see the module docstring).
 
     Args:
@@ -342,14 +346,17 @@ def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: b
         workers: processes (default: ``min(2, cpus)``; 1 = in this process).
         tick_hz: tree tick rate in the world, Hz.
         n_scenes: new scenes per participant (default :data:`~bt_learner_ros.simulation.scenes.N_SCENES`).
+        paper_scenes: new scenes per participant for the paper's columns (default ``n_scenes``; the grid of
+            ``bt-learn evaluate --grid`` runs them in fewer, for time).
         btcpp_scenes: of those, how many also run in BehaviorTree.CPP (0 = none).
         progress: a tqdm progress bar on stderr.
     """
     from bt_learner_ros.simulation.scenes import N_SCENES
 
     n_scenes = N_SCENES if n_scenes is None else int(n_scenes)
-    if n_scenes < 1:
-        raise ConfigError(f"the number of scenes must be >= 1, got {n_scenes}")
+    paper_scenes = n_scenes if paper_scenes is None else int(paper_scenes)
+    if n_scenes < 1 or paper_scenes < 1:
+        raise ConfigError(f"the number of scenes must be >= 1, got {min(n_scenes, paper_scenes)}")
     if btcpp_scenes < 0:
         raise ConfigError(f"the number of BehaviorTree.CPP scenes must be >= 0, got {btcpp_scenes}")
     if dataset.task is None:
@@ -379,7 +386,8 @@ def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: b
         "seed": config.seed,
         "tick_hz": float(tick_hz),
         "n_scenes": n_scenes,
-        "btcpp_scenes": min(int(btcpp_scenes), n_scenes),
+        "paper_scenes": paper_scenes,
+        "btcpp_scenes": min(int(btcpp_scenes), n_scenes, paper_scenes),
     }
     definition = _definition_of(spec) if execute else None
     settings["executed_in_world"] = definition is not None

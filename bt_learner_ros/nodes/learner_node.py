@@ -12,16 +12,11 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from bt_learner_msgs.msg import ConditionSet, LearnedTree, RecorderStatus
-from bt_learner_msgs.srv import Learn
+from bt_learner_msgs.srv import Correct, Learn
 from bt_learner_ros.errors import BtLearnerError
-from bt_learner_ros.learning.config import (
-    DEFAULT_N_P,
-    DEFAULT_WINDOW,
-    PRESELECTORS,
-    SELECTORS,
-    LearnConfig,
-    thresholds_help,
-)
+from bt_learner_ros.learning import config as learning
+from bt_learner_ros.learning.config import LearnConfig
+from bt_learner_ros.learning.corrections import correct
 from bt_learner_ros.learning.from_folder import learn_from_folder
 from bt_learner_ros.learning.pipeline import LearnResult, write_outputs
 from bt_learner_ros.nodes.conversions import condition_set_msg, learned_tree_msg
@@ -38,18 +33,21 @@ class LearnerParameters:
     demonstrations_dir: str = parameter("demonstrations", "folder of recorded demonstrations "
                                         "(<participant>/<demo>.csv)")
     output_dir: str = parameter("learned", "folder for tree.xml, conditions.json and report.json")
-    selector: str = parameter("vad", f"condition selection: {', '.join(SELECTORS)}")
-    threshold: float | None = parameter(None, f"selector threshold M, m^2; not set = the selector's default "
-                                        f"({thresholds_help()})", ros_type=float)
-    preselect: str = parameter("none", f"feature pre-selection: {', '.join(PRESELECTORS)}")
-    n_p: int = parameter(DEFAULT_N_P, "pre/post-condition phase length N_p, samples", low=1, high=10000)
-    window: int = parameter(DEFAULT_WINDOW, "VCA rolling window, samples", low=1, high=10000)
+    selector: str = parameter("vad", f"condition selection: {', '.join(learning.SELECTORS)}")
+    threshold: float | None = parameter(None, "selector threshold M, m^2; not set = chosen from the data "
+                                        f"(where they do not split: {learning.thresholds_help()})", ros_type=float)
+    preselect: str = parameter("task", f"feature pre-selection: {', '.join(learning.PRESELECTORS)} (task: the "
+                               "objects the demonstrations interact with)")
+    n_p: int = parameter(learning.DEFAULT_N_P, "pre/post-condition phase length N_p, samples", low=1, high=10000)
+    window: int = parameter(learning.DEFAULT_WINDOW, "VCA rolling window, samples", low=1, high=10000)
     baseline_features: list[str] = parameter([], "pre-defined features of the baseline selector "
                                              "(not set = task.yaml's baseline_features)", ros_type=list)
     jitter_copies: int = parameter(0, "jittering augmentation: extra noisy copies per demonstration", low=0,
                                    high=1000)
     learn_on_new_demonstration: bool = parameter(False, "learn again after every new demonstration")
     min_demonstrations: int = parameter(2, "fewest demonstrations to learn from automatically", low=1, high=100000)
+    write_plots: bool = parameter(False, "also write the condition, criterion and tree pictures (PNG) to output_dir "
+                                  "after every tree built")
 
 
 class LearnerNode(Node):
@@ -59,14 +57,16 @@ class LearnerNode(Node):
         demonstrations_dir (string): the recorder's output folder (``<participant>/<demo>.csv``).
         output_dir (string): where ``tree.xml``, ``conditions.json`` and ``report.json`` are written.
         selector (string): condition selection, ``vad``, ``ssd``, ``vca`` or ``baseline``.
-        threshold (double): the selector's threshold, m^2; not set = the selector's default.
-        preselect (string): feature pre-selection, ``none``, ``dt`` or ``corr``.
+        threshold (double): the selector's threshold, m^2; not set = chosen from the data.
+        preselect (string): feature pre-selection, ``task`` (default), ``none``, ``dt`` or ``corr``.
         n_p (int): phase length N_p in samples (5). window (int): VCA window in samples (10).
         baseline_features (string[]): the pre-defined feature list of the ``baseline`` selector (not set =
             ``task.yaml``'s ``baseline_features``).
         jitter_copies (int): jittering augmentation, extra noisy copies of each demonstration (0 = none).
         learn_on_new_demonstration (bool): learn again whenever the recorder reports a new demonstration.
         min_demonstrations (int): do not learn automatically from fewer demonstrations than this.
+        write_plots (bool): after every tree built (learned or corrected), also draw the pictures of
+            ``bt-learn plot`` into ``output_dir`` (conditions, criteria and tree PNGs; takes seconds).
 
     Publishes:
         ``~/tree`` (bt_learner_msgs/LearnedTree, transient-local): the last tree that was built.
@@ -79,6 +79,8 @@ class LearnerNode(Node):
 
     Services:
         ``~/learn`` (bt_learner_msgs/Learn): learn from the named demonstrations (empty = all).
+        ``~/correct`` (bt_learner_msgs/Correct): edit the conditions in ``output_dir`` (``bt-learn edit``
+            syntax), rebuild the tree without learning again, publish it; a bad edit changes nothing.
     """
 
     def __init__(self) -> None:
@@ -90,6 +92,7 @@ class LearnerNode(Node):
         self.result_pub = self.create_publisher(LearnedTree, "~/result", LATCHED)
         self.conditions_pub = self.create_publisher(ConditionSet, "~/conditions", LATCHED)
         self.create_service(Learn, "~/learn", self._on_learn)
+        self.create_service(Correct, "~/correct", self._on_correct)
         if self.params.learn_on_new_demonstration:
             self.create_subscription(RecorderStatus, "recorder_status", self._on_recorder_status, LATCHED)
         self.get_logger().info(
@@ -120,6 +123,8 @@ class LearnerNode(Node):
                 return msg, str(err)
             msg = learned_tree_msg(result, labels, stamp)
             self._write(result)
+            if result.built:
+                self._plots()
             self.result_pub.publish(msg)
             if result.built:
                 self.tree_pub.publish(msg)
@@ -137,6 +142,49 @@ class LearnerNode(Node):
             write_outputs(result, Path(self.params.output_dir))
         except (BtLearnerError, OSError) as err:
             self.get_logger().error(f"could not write results to {self.params.output_dir}: {err}")
+
+    def _plots(self) -> None:
+        if not self.params.write_plots:
+            return
+        from bt_learner_ros.learning.plots import write_plots  # matplotlib only when asked for
+
+        try:
+            written = write_plots(Path(self.params.output_dir))
+        except (BtLearnerError, OSError) as err:
+            self.get_logger().error(f"could not draw the pictures in {self.params.output_dir}: {err}")
+            return
+        self.get_logger().info(f"wrote {len(written.files)} pictures to {self.params.output_dir}")
+
+    def correct(self, edits: list[str]) -> tuple[LearnedTree | None, str]:
+        """Apply ``edits`` to the learned conditions, rebuild and publish; returns (msg or None, what
+        changed or why nothing did)."""
+        stamp = self.get_clock().now().to_msg()
+        with self._lock:
+            try:
+                rebuilt = correct(Path(self.params.output_dir), edits)
+            except BtLearnerError as err:
+                self.get_logger().error(f"correction refused, nothing changed: {err}")
+                return None, str(err)
+            result = rebuilt.result
+            msg = learned_tree_msg(result, [d.label for d in rebuilt.demonstrations], stamp)
+            self.result_pub.publish(msg)
+            self.tree_pub.publish(msg)
+            self.conditions_pub.publish(condition_set_msg(result, stamp))
+            self._plots()
+        changes = [c for entry in rebuilt.report["edits"][-len(edits):] for c in entry.get("changes", [])]
+        summary = (f"rebuilt a tree of {result.n_nodes} nodes after {len(edits)} edit(s): "
+                   + ("; ".join(changes[:5]) or "nothing changed")
+                   + (f"; ... ({len(changes)} changes)" if len(changes) > 5 else ""))
+        self.get_logger().info(summary)
+        return msg, summary
+
+    def _on_correct(self, request: Correct.Request, response: Correct.Response) -> Correct.Response:
+        msg, text = self.correct(list(request.edits))
+        response.ok = msg is not None
+        response.message = text
+        if msg is not None:
+            response.tree = msg
+        return response
 
     def _on_learn(self, request: Learn.Request, response: Learn.Response) -> Learn.Response:
         msg, error = self.learn(list(request.demonstrations))
