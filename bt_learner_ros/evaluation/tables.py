@@ -44,7 +44,9 @@ def _cell(value: float, fmt: str) -> str:
 
 
 def _threshold_text(method: Method) -> str:
-    return "multiple" if method.threshold is None else f"{method.threshold:g}"
+    if method.threshold is None:
+        return "multiple" if method.selector == "baseline" else "auto"  # the default chooses it from the data
+    return f"{method.threshold:g}"
 
 
 def _table_rows(methods: Sequence[MethodResult]) -> tuple[list[str], list[str], list[list[str]]]:
