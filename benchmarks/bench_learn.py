@@ -12,6 +12,8 @@ Targets: under 1 s per learn at 6 demonstrations; 60 demonstrations at most 12 t
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import argparse
 import statistics
 import sys
@@ -23,7 +25,10 @@ from bt_learner_ros.learning.pipeline import learn
 from bt_learner_ros.simulation.demonstrations import simulate_demonstration
 from bt_learner_ros.simulation.tasks import get_task
 
-COMBINATIONS = [(s, p) for s in ("vad", "ssd", "vca") for p in ("none", "dt", "corr")] + [("baseline", "none")]
+COMBINATIONS = ([("vad", "task")] + [(s, p) for s in ("vad", "ssd", "vca") for p in ("none", "dt", "corr")]
+                + [("baseline", "none")])
+"""The default (``LearnConfig()``: VAD on the ``task`` pre-selection, automatic threshold) first, then the
+paper's selectors and pre-selections at their default thresholds."""
 
 
 def _time(demos, config: LearnConfig, repeats: int) -> float:
@@ -52,6 +57,9 @@ def main(argv: list[str] | None = None) -> int:
     worst_small, worst_ratio = 0.0, 0.0
     for selector, preselect in COMBINATIONS:
         config = LearnConfig(selector=selector, preselect=preselect, baseline_features=baseline)
+        if preselect != "task":
+            config = replace(config.as_in_paper(), threshold=None if selector == "baseline" else
+                             {"vad": 1e-3, "ssd": 1e-4, "vca": -1e-3}[selector])
         t_small = _time(small, config, args.repeats)
         t_large = _time(large, config, max(1, args.repeats // 2))
         nodes = learn(small, config).n_nodes
