@@ -3,8 +3,9 @@
 - :func:`action_models` -- per action, its pre-conditions (stable or transient: does the feature stay
   in range while the action runs?, and in which order they became true), its post-conditions and
   effects, and the mean feature values at its start and end (:class:`~bt_learner_ros.learning.backchain.ActionModel`);
-- :func:`goal_conditions` -- the goal: the last action's post-conditions (they hold at the end of every
-  demonstration), ordered by when they became true for good;
+- :func:`goal_conditions` -- the goal: the post-conditions of the demonstrations' last actions that hold
+  at the end of every demonstration (one last action's, when all end alike), ordered by when they
+  became true for good;
 - :func:`in_range_since` -- the first sample of the run of in-range samples that ends at a given sample.
 """
 
@@ -17,7 +18,8 @@ import numpy as np
 from bt_learner_ros.bt.tree import Condition
 from bt_learner_ros.learning.backchain import ActionModel, GoalCondition, PreCondition
 from bt_learner_ros.learning.relevance import feature_objects
-from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase
+from bt_learner_ros.errors import LearningError
+from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, where
 from bt_learner_ros.learning.ranges import ActionConditions
 
 
@@ -57,7 +59,7 @@ def action_models(aligned: AlignedDemonstrations, conditions: dict[str, ActionCo
         invariant_share: see above; None = in range is enough.
 
     Returns:
-        One model per action, in demonstrated order.
+        One model per action, in :attr:`~.preprocessing.AlignedDemonstrations.actions` order.
     """
     index = {n: i for i, n in enumerate(aligned.feature_names)}
     used = sorted({f for c in conditions.values() for f in (*c.pre, *c.post)}, key=index.__getitem__)
@@ -92,9 +94,37 @@ def action_models(aligned: AlignedDemonstrations, conditions: dict[str, ActionCo
     return models
 
 
+def _last_action_goal(aligned: AlignedDemonstrations, action: str, learned: ActionConditions,
+                      actor: str) -> list[Condition]:
+    """The goal one last action contributes: its post-conditions, with the rules for the actor's
+    relations of :func:`goal_conditions`."""
+    index = {n: i for i, n in enumerate(aligned.feature_names)}
+    names = list(learned.post)
+    open_ended: set[str] = set()
+    if actor:
+        world = [n for n in names if actor not in (feature_objects(n) or ())]
+        if world:
+            block = aligned.aligned[action]
+            start = block.values[:, 0, [index[f] for f in world]].mean(axis=0)
+            changes = any(not learned.post[f][0] <= v <= learned.post[f][1] for f, v in zip(world, start))
+            if not changes:
+                open_ended = {n for n in names if n not in world and n.startswith("d_")}
+            names = [n for n in names if n in world or n in open_ended]
+    return [Condition(f, float(learned.post[f][0]), math.inf if f in open_ended else float(learned.post[f][1]))
+            for f in names]
+
+
 def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
                     actor: str = "") -> list[GoalCondition]:
-    """The last action's post-conditions, ordered by when they became true for good.
+    """The goal: the post-conditions of the demonstrations' last actions that hold at the end of every
+    demonstration, ordered by when they became true for good.
+
+    Each demonstration's last action contributes its post-conditions. When all demonstrations end with
+    the same action that is the paper's goal; when they end with different ones (the actions shown in
+    different orders: the last trash piece dropped is either one), a contribution is kept where it holds
+    at the last labelled sample of every demonstration -- the conditions common to the end of every
+    demonstration. A last action none of whose contributions holds at the end of some demonstration
+    means the demonstrations do not end in a common state: an error naming both.
 
     With an ``actor`` (the hand), the goal is the state of the world the task leaves behind: the
     post-conditions on the actor's relations are left out -- where exactly the demonstrator's hand went
@@ -103,28 +133,37 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
     withdraws the hand): then its effect is kept as the actor's distances ``d_<actor>_<x>`` as "at least"
     conditions (``[min, inf]``: the hand has let go and is away), or backchaining would leave the last
     action out. Not in the paper, whose goal is every post-condition of the last action.
+
+    Raises:
+        LearningError: a demonstration does not end in the state another one's last action leaves.
     """
     index = {n: i for i, n in enumerate(aligned.feature_names)}
-    last = conditions[aligned.actions[-1]] if aligned.actions else ActionConditions("")
-    goal = []
-    names = list(last.post)
-    open_ended: set[str] = set()
-    if actor:
-        world = [n for n in names if actor not in (feature_objects(n) or ())]
-        if world:
-            block = aligned.aligned[aligned.actions[-1]]
-            start = block.values[:, 0, [index[f] for f in world]].mean(axis=0)
-            changes = any(not last.post[f][0] <= v <= last.post[f][1] for f, v in zip(world, start))
-            if not changes:
-                open_ended = {n for n in names if n not in world and n.startswith("d_")}
-            names = [n for n in names if n in world or n in open_ended]
-    if not names:
+    demos = aligned.demos
+    finals = [d.values[d.segments[-1].stop - 1] for d in demos]
+    lasts = list(dict.fromkeys(d.sequence[-1] for d in demos if d.segments))
+    kept: list[Condition] = []
+    for action in lasts:
+        proposed = _last_action_goal(aligned, action, conditions[action], actor)
+        if len(lasts) == 1:
+            kept.extend(proposed)
+            continue
+        common = [c for c in proposed if all(c.holds(float(v[index[c.feature]])) for v in finals)]
+        if proposed and not common:
+            c = proposed[0]
+            d = next(k for k, v in enumerate(finals) if not c.holds(float(v[index[c.feature]])))
+            owner = next(x for x in demos if x.sequence[-1] == action)
+            raise LearningError(
+                f"{where(demos[d].demo)}: the demonstrations do not end in a common goal: "
+                f"{demos[d].demo.label} ends with {demos[d].sequence[-1]}, and none of the post-conditions "
+                f"of {action} (the last action of {owner.demo.label}) holds at its end, e.g. {c.feature} in "
+                f"[{c.min:.4g}, {c.max:.4g}] is {float(finals[d][index[c.feature]]):.4g}"
+            )
+        kept.extend(c for c in common if c not in kept)
+    if not kept:
         return []
-    columns = [index[f] for f in names]
-    low = np.array([last.post[f][0] for f in names])
-    high = np.array([math.inf if f in open_ended else last.post[f][1] for f in names])
+    columns = [index[c.feature] for c in kept]
+    low = np.array([c.min for c in kept])
+    high = np.array([c.max for c in kept])
     since = np.mean([in_range_since(d.values[:, columns], d.segments[-1].stop - 1, low, high) / d.values.shape[0]
-                     for d in aligned.demos], axis=0)
-    for feature, lo, hi, order in zip(names, low, high, since):
-        goal.append(GoalCondition(Condition(feature, float(lo), float(hi)), float(order)))
-    return goal
+                     for d in demos], axis=0)
+    return [GoalCondition(c, float(order)) for c, order in zip(kept, since)]

@@ -38,7 +38,7 @@ is used to judge scene conditions or for recovery expansions, so trees that were
 do not change.
 
 Scene conditions: a learned condition that holds in the demonstrations' initial state and that no
-action performed before it (in the demonstrated order) achieves -- the hand's rest pose before a
+action performed before it (in at least one demonstration, ``preceding``) achieves -- the hand's rest pose before a
 motion, where the trash stood, distances between static distractors -- describes the scene the
 demonstrations started in, not something the robot
 can bring about. Checking it in the tree could only make the tree fail where it could act (after
@@ -46,6 +46,11 @@ the trash is knocked to a new spot, "the trash stands where it stood" is false, 
 it true), so such conditions are kept in the learned conditions but not put in the tree; they are
 reported as ``scene_conditions``. A condition that no action achieves and that does not hold
 initially still ends the build (below).
+
+Order: the demonstrations may show the actions in different orders; backchaining orders them from
+their conditions alone (an action runs when its pre-conditions hold, and those are achieved first), the
+way PA-BT derives ordering constraints. The demonstrated order of ``actions`` only breaks ties between
+achievers, and scene conditions are judged by what precedes an action in any demonstration.
 
 Recovery expansions: the plan's loop expands only the conditions that fail in the model's nominal
 run, so a condition that held there stays a bare leaf -- and when the world later breaks it (the
@@ -78,7 +83,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
+from typing import Collection, Mapping, Sequence
 
 from bt_learner_ros.bt.tree import Action, Condition, Control, Node
 from bt_learner_ros.errors import TreeBuildError
@@ -286,7 +291,8 @@ def _ppa_size(model: ActionModel, split_transient: bool) -> int:
 def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[ActionModel],
               initial: Mapping[str, float], split_transient: bool = True, reactive_fallback: bool = False,
               check_scene_conditions: bool = False, recovery_budget: float = DEFAULT_RECOVERY_BUDGET,
-              max_expansions: int = DEFAULT_MAX_EXPANSIONS, max_nodes: int = DEFAULT_MAX_NODES) -> BackchainResult:
+              max_expansions: int = DEFAULT_MAX_EXPANSIONS, max_nodes: int = DEFAULT_MAX_NODES,
+              preceding: Mapping[str, Collection[str]] | None = None) -> BackchainResult:
     """Build the tree that achieves ``goal`` from ``initial`` with ``actions`` (see the module doc).
 
     Args:
@@ -303,6 +309,8 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
         reactive_fallback: expand a condition into a ``ReactiveFallback`` (the achiever is halted the
             moment the condition holds); default ``Fallback``, see the module doc.
         max_expansions, max_nodes: bounds that end the build with a reason.
+        preceding: action -> the actions that come before it in at least one demonstration (for scene
+            conditions); default: the actions before it in ``actions``' order.
 
     Returns:
         The tree, or ``tree=None`` with the reason.
@@ -312,18 +320,20 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
         return BackchainResult(None, "empty goal: no post-condition was selected for the last action")
     scene: list[tuple[str, Condition]] = []
 
-    position = {a.action: i for i, a in enumerate(actions)}
+    if preceding is None:
+        preceding = {a.action: {b.action for b in actions[:i]} for i, a in enumerate(actions)}
+    every = {a.action for a in actions}
 
     judged: dict[tuple[Condition, str | None], bool] = {}
 
     def in_tree(condition: Condition, owner: str | None) -> bool:
         """False for a scene condition: it holds in the initial state and no action that comes before
-        ``owner`` in the demonstrations achieves it."""
+        ``owner`` in a demonstration achieves it."""
         key = (condition, owner)
         if key not in judged:
-            before = position.get(owner, len(actions)) if owner is not None else len(actions)
+            before = set(preceding.get(owner, ())) if owner is not None else every
             judged[key] = (check_scene_conditions or not _holds(condition, initial)
-                           or any(position[m.action] < before for m in achievers(condition, actions, owner)))
+                           or any(m.action in before for m in achievers(condition, actions, owner)))
             if not judged[key]:
                 scene.append((owner or "goal", condition))
         return judged[key]

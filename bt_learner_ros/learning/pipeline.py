@@ -10,8 +10,8 @@
 4. condition selection with VAD, SSD or VCA, or the baseline's fixed feature list
    (:mod:`bt_learner_ros.learning.selection`), and the ranges ``[min, max]`` per selected feature
    (:mod:`bt_learner_ros.learning.ranges`);
-5. the action models and the goal: the post-conditions of the last action (they hold at the end of
-   every demonstration) (:mod:`bt_learner_ros.learning.action_models`);
+5. the action models and the goal: the post-conditions of the last actions that hold at the end of
+   every demonstration (:mod:`bt_learner_ros.learning.action_models`);
 6. backchaining (:mod:`bt_learner_ros.learning.backchain`).
 
 :func:`write_outputs` writes ``tree.xml`` (when built), ``conditions.json`` and ``report.json``.
@@ -58,8 +58,8 @@ class LearnResult:
         reason: why not ("" when built).
         tree: the tree (``bt_learner_ros.bt.tree`` model), ``None`` when not built.
         conditions: action -> its learned conditions, in demonstrated order.
-        goal: the goal conditions (the last action's post-conditions).
-        actions: the actions in demonstrated order.
+        goal: the goal conditions (the last actions' post-conditions common to every demonstration's end).
+        actions: the actions in demonstrated order (the first demonstration's when the orders differ).
         features_selected: the features used by at least one condition, in column order.
         n_nodes: N_nbt, nodes of the tree (0 when not built).
         seconds: learning time, seconds.
@@ -203,8 +203,9 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
     """Learn action conditions and a Behavior Tree from demonstrations (one participant's).
 
     Args:
-        demos: the demonstrations; same feature columns, every action in every demonstration, the
-            same last action.
+        demos: the demonstrations; same feature columns; the actions in any order, some possibly
+            showing only a subset; every action at least twice (but for the baseline); ending in a
+            common goal.
         config: how; default :class:`LearnConfig()`.
 
     Returns:
@@ -225,7 +226,8 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
             f"selector {config.selector} compares demonstrations and needs at least {MIN_DEMONSTRATIONS}, "
             f"got {len(demos)} ({where(demos[0])})"
         )
-    recorded = align_actions(demos)
+    least = 1 if config.selector == "baseline" else MIN_DEMONSTRATIONS
+    recorded = align_actions(demos, min_instances=least)
     if config.jitter_copies:
         aligned = align_actions(jitter(demos, config.jitter_copies, config.jitter_sigma, config.seed))
     else:
@@ -243,7 +245,8 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
     initial = dict(zip(aligned.feature_names, aligned.initial_values().tolist()))
     chained: BackchainResult = backchain(goal, models, initial, split_transient=config.split_transient,
                                          reactive_fallback=config.reactive_fallback,
-                                         check_scene_conditions=config.check_scene_conditions)
+                                         check_scene_conditions=config.check_scene_conditions,
+                                         preceding=aligned.preceding())
     used = {f for c in conditions.values() for f in (*c.pre, *c.post)}
     seconds = time.perf_counter() - started
     return LearnResult(

@@ -18,7 +18,9 @@ The steps every condition-selection method shares:
    ``t_a,start`` and ``t_a,end`` of section 2.2 are well defined and the variance across
    demonstrations at a time step (eq. 2) compares like with like. Stretching whole demonstrations
    would compare the end of a grasp in one demonstration with the middle of a move in another
-   whenever participants spend different shares of the demonstration on each action.
+   whenever participants spend different shares of the demonstration on each action. Because the
+   axis is per action, demonstrations may show the actions in different orders, or only some of them
+   (a step already done): each action is aligned over the instances it has (:func:`check_sequences`).
 5. :func:`precondition_phase` / :func:`postcondition_phase` -- the first / last ``N_p`` stretched
    samples of an action (section 2.2), clipped to the action's length.
 
@@ -204,7 +206,8 @@ class AlignedDemonstrations:
     Attributes:
         feature_names: the F feature names, in column order.
         demos: the prepared demonstrations.
-        actions: the action labels in demonstrated order (first appearance in the first demonstration).
+        actions: the action labels in :func:`demonstrated_order` (the demonstrations' common order where
+            one exists, else the first demonstration's).
         aligned: per action, its instances on the per-action stretched axis.
     """
 
@@ -218,8 +221,22 @@ class AlignedDemonstrations:
         return len(self.demos)
 
     def initial_values(self) -> np.ndarray:
-        """Mean feature values at the first labelled sample of every demonstration, shape (F,)."""
-        return np.mean([d.values[d.segments[0].start] for d in self.demos], axis=0)
+        """Mean feature values at the first labelled sample of the demonstrations that show every action,
+        shape (F,) (of every demonstration when none does: a demonstration of a subset starts where a
+        step is already done, not where the task starts)."""
+        every = set(self.actions)
+        complete = [d for d in self.demos if set(d.sequence) >= every] or self.demos
+        return np.mean([d.values[d.segments[0].start] for d in complete], axis=0)
+
+    def preceding(self) -> dict[str, set[str]]:
+        """Action -> the actions that come before it in at least one demonstration."""
+        found: dict[str, set[str]] = {a: set() for a in self.actions}
+        for demo in self.demos:
+            seen: set[str] = set()
+            for label in demo.sequence:
+                found.setdefault(label, set()).update(seen - {label})
+                seen.add(label)
+        return found
 
     def final_values(self) -> np.ndarray:
         """Feature values at the last labelled sample of every demonstration, shape (N_d, F)."""
@@ -263,54 +280,86 @@ def prepare(demos: Sequence[Demonstration], feature_names: Sequence[str] | None 
     return prepared
 
 
-def check_sequences(prepared: Sequence[PreparedDemonstration]) -> list[str]:
-    """The actions in demonstrated order, after checking the demonstrations can be reconciled.
+def demonstrated_order(prepared: Sequence[PreparedDemonstration]) -> list[str]:
+    """One order of every demonstrated action, consistent with all demonstrations where one exists.
 
-    Per-action alignment needs every action in every demonstration (its order may differ), and the
-    goal (the post-conditions of the last action) needs every demonstration to end with the same
-    action.
+    Each demonstration says that its actions come in its order (an action repeated within one
+    demonstration counts at its first instance). When these precedences admit one order of all actions
+    (the demonstrations agree, or some show only a subset), it is that order -- ties broken by first
+    appearance, the first demonstration's first; else (the demonstrations show the actions in
+    different orders) the first demonstration's order, followed by the actions it lacks in the order
+    they first appear in the others. Backchaining does not follow this order; it only breaks ties with
+    it (:mod:`~bt_learner_ros.learning.backchain`).
+    """
+    appearance: list[str] = []
+    for demo in prepared:
+        for label in demo.sequence:
+            if label not in appearance:
+                appearance.append(label)
+    rank = {a: i for i, a in enumerate(appearance)}
+    after: dict[str, set[str]] = {a: set() for a in appearance}
+    for demo in prepared:
+        firsts = list(dict.fromkeys(demo.sequence))
+        for i, a in enumerate(firsts):
+            after[a].update(firsts[i + 1:])
+    indegree = {a: 0 for a in appearance}
+    for a in appearance:
+        for b in after[a]:
+            indegree[b] += 1
+    order: list[str] = []
+    ready = sorted((a for a in appearance if indegree[a] == 0), key=rank.__getitem__)
+    while ready:
+        a = ready.pop(0)
+        order.append(a)
+        for b in after[a]:
+            indegree[b] -= 1
+            if indegree[b] == 0:
+                ready.append(b)
+        ready.sort(key=rank.__getitem__)
+    if len(order) == len(appearance):
+        return order
+    return appearance  # the orders conflict: the first demonstration's, then the rest by appearance
+
+
+def check_sequences(prepared: Sequence[PreparedDemonstration], min_instances: int = 1) -> list[str]:
+    """The actions in :func:`demonstrated_order`, after checking each has enough instances.
+
+    The demonstrations may show the actions in different orders, and some may show only a subset of
+    them (a step already done); each action's conditions are learned from all its instances. Whether
+    the demonstrations end in a common goal is checked with the learned conditions
+    (:func:`~bt_learner_ros.learning.action_models.goal_conditions`).
+
+    Args:
+        prepared: the demonstrations.
+        min_instances: the fewest instances an action needs (VAD, SSD and VCA compare instances: 2).
 
     Raises:
-        LearningError: naming the demonstrations and how their action sequences differ.
+        LearningError: an action with fewer instances, naming it and the demonstrations that show it.
     """
-    first = prepared[0]
-    order: list[str] = []
-    for label in first.sequence:
-        if label not in order:
-            order.append(label)
-    every = set(order)
-    for other in prepared[1:]:
-        labels = set(other.sequence)
-        if labels != every:
-            lacking = sorted(every - labels)
-            surplus = sorted(labels - every)
-            how = "; ".join(
-                part for part in (
-                    f"lacks {', '.join(lacking)}" if lacking else "",
-                    f"has {', '.join(surplus)} which {first.demo.label} lacks" if surplus else "",
-                ) if part
-            )
+    order = demonstrated_order(prepared)
+    for action in order:
+        shown = [p for p in prepared if action in p.sequence]
+        count = sum(p.sequence.count(action) for p in shown)
+        if count < min_instances:
             raise LearningError(
-                f"{where(other.demo)}: action sequences differ and cannot be aligned per action: "
-                f"{other.demo.label} {how} "
-                f"({other.demo.label}: {' > '.join(other.sequence)}; {first.demo.label}: {' > '.join(first.sequence)})"
-            )
-        if other.sequence[-1] != first.sequence[-1]:
-            raise LearningError(
-                f"{where(other.demo)}: action sequences differ in their last action, which defines the goal: "
-                f"{other.demo.label} ends with "
-                f"{other.sequence[-1]}, {first.demo.label} with {first.sequence[-1]} "
-                f"({other.demo.label}: {' > '.join(other.sequence)}; {first.demo.label}: {' > '.join(first.sequence)})"
+                f"{where(shown[0].demo)}: action {action} has {count} instance(s) "
+                f"(in {', '.join(p.demo.label for p in shown)}), and learning its conditions compares "
+                f"instances: it needs at least {min_instances}; demonstrate it again or leave it out "
+                f"({len(prepared)} demonstrations: "
+                + "; ".join(f"{p.demo.label}: {' > '.join(p.sequence)}" for p in prepared) + ")"
             )
     return order
 
 
-def align_actions(demos: Sequence[Demonstration], feature_names: Sequence[str] | None = None) -> AlignedDemonstrations:
+def align_actions(demos: Sequence[Demonstration], feature_names: Sequence[str] | None = None,
+                  min_instances: int = 1) -> AlignedDemonstrations:
     """Interpolate, segment and stretch every action to its longest instance (see the module doc).
 
     Args:
-        demos: the demonstrations (one participant's, typically).
+        demos: the demonstrations (one participant's, typically), in any order of their actions,
+            some possibly showing a subset of them.
         feature_names: the columns to use; default the first demonstration's.
+        min_instances: the fewest instances every action needs (:func:`check_sequences`).
 
     Returns:
         The aligned demonstrations; ``aligned[a].values`` has shape (n_instances_a, L_a, F).
@@ -320,7 +369,7 @@ def align_actions(demos: Sequence[Demonstration], feature_names: Sequence[str] |
     """
     prepared = prepare(demos, feature_names)
     names = list(feature_names) if feature_names is not None else list(demos[0].feature_names)
-    order = check_sequences(prepared)
+    order = check_sequences(prepared, min_instances)
     result = AlignedDemonstrations(names, prepared, order)
     for action in order:
         instances = [(i, s) for i, p in enumerate(prepared) for s in p.segments if s.action == action]

@@ -115,7 +115,7 @@ def test_bad_input_is_a_one_line_error(demos):
         learn(demos[:1], LearnConfig(selector="vad"))
     broken = demonstrations(2, seed=1)
     broken[1].actions[broken[1].actions == "Carry"] = ""
-    with pytest.raises(LearningError, match=r"p01/demo1 lacks Carry"):
+    with pytest.raises(LearningError, match=r"p01/demo0: action Carry has 1 instance\(s\) \(in p01/demo0\)"):
         learn(broken, LearnConfig())
     unseen = demonstrations(2, seed=2)
     unseen[1].values[:, 3] = np.nan

@@ -87,16 +87,18 @@ def test_align_actions_stretches_each_action_to_its_longest_instance():
     assert aligned.initial_values().tolist() == [0.0, 0.0]
 
 
-def test_align_actions_reconciles_a_different_order_but_not_a_missing_action():
+def test_align_actions_reconciles_different_orders_and_subsets():
     d1 = _demo("d1", ["A", "B", "C"], [[0, 0]] * 3)
     d2 = _demo("d2", ["B", "A", "C"], [[0, 0]] * 3)
-    assert align_actions([d1, d2]).actions == ["A", "B", "C"]
+    assert align_actions([d1, d2]).actions == ["A", "B", "C"]  # orders conflict: the first demonstration's
     d3 = _demo("d3", ["A", "C"], [[0, 0]] * 2)
-    with pytest.raises(LearningError, match=r"p/d3 lacks B .*p/d3: A > C; p/d1: A > B > C"):
-        align_actions([d1, d3])
-    d4 = _demo("d4", ["A", "C", "B"], [[0, 0]] * 3)
-    with pytest.raises(LearningError, match=r"last action.*p/d4 ends with B, p/d1 with C"):
-        align_actions([d1, d4])
+    aligned = align_actions([d1, d3])
+    assert aligned.actions == ["A", "B", "C"] and len(aligned.aligned["B"].instances) == 1
+    assert aligned.preceding() == {"A": set(), "B": {"A"}, "C": {"A", "B"}}
+    d4 = _demo("d4", ["C", "D"], [[0, 0]] * 2)
+    assert align_actions([d4, d1]).actions == ["A", "B", "C", "D"]  # one order consistent with both
+    with pytest.raises(LearningError, match=r"^p/d1: action B has 1 instance\(s\) \(in p/d1\).*p/d3: A > C\)$"):
+        align_actions([d1, d3], min_instances=2)
 
 
 def test_align_actions_rejects_other_feature_columns_and_unlabelled_demonstrations():
