@@ -130,7 +130,8 @@ def test_an_action_shown_once_is_a_one_line_error_naming_it():
     rng = np.random.default_rng(5)
     demos = [_demo("d1", ["Set-B"], rng, start={"a": 1.0}), _demo("d2", ["Set-B"], rng, start={"a": 1.0}),
              _demo("d3", ["Set-A", "Set-B"], rng)]
-    with pytest.raises(LearningError, match=r"^p01/d3: action Set-A has 1 instance\(s\) \(in p01/d3\).* at least 2") as err:
+    once = r"^p01/d3: action Set-A has 1 instance\(s\) \(in p01/d3\).* at least 2"
+    with pytest.raises(LearningError, match=once) as err:
         learn(demos, LearnConfig(preselect="none"))
     assert "\n" not in str(err.value)
     # the baseline does not compare instances
