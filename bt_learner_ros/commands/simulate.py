@@ -1,6 +1,7 @@
-"""``bt-learn simulate``: write a simulated demonstration set of one of the paper's tasks.
+"""``bt-learn simulate``: write a simulated demonstration set of one of the paper's tasks or the tidy-up task.
 
-``bt-learn simulate --task {trash,stacking} --out DATASET [--participants N] [--demos M] [--seed S]``
+``bt-learn simulate --task {trash,stacking,tidy} --out DATASET [--participants N] [--demos M] [--seed S]
+[--fixed-order]``
 writes ``DATASET/<participant>/<demo>.csv`` and ``DATASET/task.yaml`` (see
 :func:`bt_learner_ros.simulation.demonstrations.simulate_dataset`).
 """
@@ -14,24 +15,27 @@ from pathlib import Path
 
 from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task
 
-HELP = "write simulated human demonstrations of the paper's trash or stacking task"
+HELP = "write simulated human demonstrations of the paper's trash or stacking task, or of the tidy-up task"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", required=True, choices=TASK_NAMES, help="which task to demonstrate")
     parser.add_argument("--out", required=True, type=Path, help="dataset folder to write")
     parser.add_argument("--participants", type=int, default=None,
-                        help="number of participants (default: the paper's, trash 19, stacking 10)")
+                        help="number of participants (default: the paper's, trash 19, stacking 10; tidy 10)")
     parser.add_argument("--demos", type=int, default=None,
-                        help="demonstrations per participant (default: the paper's, trash 3, stacking 6)")
+                        help="demonstrations per participant (default: the paper's, trash 3, stacking 6; tidy 4)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (same seed, same dataset)")
+    parser.add_argument("--fixed-order", action="store_true",
+                        help="a task demonstrated in several orders (tidy: either piece first) in its first "
+                             "order only (default: drawn per demonstration, every participant shows both)")
 
 
 def run(args: argparse.Namespace) -> int:
     from bt_learner_ros.simulation.demonstrations import simulate_dataset
 
     started = time.perf_counter()
-    dataset = simulate_dataset(args.task, args.out, args.participants, args.demos, args.seed)
+    dataset = simulate_dataset(args.task, args.out, args.participants, args.demos, args.seed, args.fixed_order)
     task = get_task(args.task)
     samples = sum(d.n_samples for d in dataset.demonstrations)
     print(f"{args.task}: {len(dataset.participants())} participants x "

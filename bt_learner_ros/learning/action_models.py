@@ -6,12 +6,15 @@
 - :func:`goal_conditions` -- the goal: the post-conditions of the demonstrations' last actions that hold
   at the end of every demonstration (one last action's, when all end alike), ordered by when they
   became true for good;
+- :func:`order_dependent` -- with demonstrations in different orders: is a condition made true by different
+  actions in different demonstrations (an artefact of the order)?
 - :func:`in_range_since` -- the first sample of the run of in-range samples that ends at a given sample.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Sequence
 
 import numpy as np
 
@@ -40,7 +43,7 @@ def in_range_since(series: np.ndarray, index: int, low: np.ndarray, high: np.nda
 
 
 def action_models(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
-                  n_p: int, invariant_share: float | None = None) -> list[ActionModel]:
+                  n_p: int, invariant_share: float | None = None, actor: str = "") -> list[ActionModel]:
     """Backchaining's view of each action: ordered, stable/transient pre-conditions, effects, starts.
 
     A pre-condition is *stable* (re-checked every tick while the action runs) when its feature stays in
@@ -50,13 +53,17 @@ def action_models(aligned: AlignedDemonstrations, conditions: dict[str, ActionCo
     range's width from its value at the action's start -- an invariant of the action (the carried object
     stays in the hand), not a feature the person's motion happened to keep in range (the hand's height
     over the table during a carry, which a robot's higher arc leaves; re-checking it halts the carry
-    half-way, every time). Not in the paper.
+    half-way, every time). Not in the paper. When the demonstrations show the actions in different orders,
+    a pre-condition between two objects (not the ``actor``'s: how far the hand is from the cup also says
+    it is empty) that different actions make true in different demonstrations (:func:`order_dependent`)
+    is left out of the model (``ActionModel.order_dependent``): the orders show the action does not need it.
 
     Args:
         aligned: the demonstrations on the per-action stretched axis.
         conditions: action -> its learned conditions (:func:`~bt_learner_ros.learning.ranges.condition_ranges`).
         n_p: phase length N_p, stretched samples.
         invariant_share: see above; None = in range is enough.
+        actor: the hand (its relations are never judged order-dependent); "" = judge every relation.
 
     Returns:
         One model per action, in :attr:`~.preprocessing.AlignedDemonstrations.actions` order.
@@ -86,11 +93,16 @@ def action_models(aligned: AlignedDemonstrations, conditions: dict[str, ActionCo
             ], axis=0)
             pres = [PreCondition(Condition(f, float(lo), float(hi)), bool(st), float(o))
                     for f, lo, hi, st, o in zip(names, low, high, stable, since)]
+            starts = [(d, seg.start) for d, seg in block.instances]
+            dependent = [p.condition for p in pres if actor not in (feature_objects(p.condition.feature) or ())
+                         and order_dependent(aligned, p.condition, starts)]
+            pres = [p for p in pres if p.condition not in dependent]
         phase = postcondition_phase(block.length, n_p)
         effects = {f: float(block.values[:, phase, index[f]].mean()) for f in learned.post}
         start = {f: float(block.values[:, 0, index[f]].mean()) for f in used}
         end = {f: float(block.values[:, phase, index[f]].mean()) for f in used}
-        models.append(ActionModel(action, pres, dict(learned.post), effects, start, end))
+        models.append(ActionModel(action, pres, dict(learned.post), effects, start, end,
+                                  [c.feature for c in dependent] if names else []))
     return models
 
 
@@ -114,6 +126,36 @@ def _last_action_goal(aligned: AlignedDemonstrations, action: str, learned: Acti
             for f in names]
 
 
+def made_true_by(aligned: AlignedDemonstrations, demo: int, index: int, condition: Condition) -> str | None:
+    """Which action made ``condition`` true before sample ``index`` of demonstration ``demo``: the action
+    of the last segment that starts before the run of in-range samples ending at ``index`` does.
+
+    Returns ``""`` when it held from the demonstration's first labelled sample on and the demonstration
+    shows every action (the scene gave it), ``None`` when it held from the start of a demonstration of a
+    subset (a step may have been done before: it says nothing).
+    """
+    prepared = aligned.demos[demo]
+    column = aligned.feature_names.index(condition.feature)
+    since = int(in_range_since(prepared.values[:, [column]], index, np.array([condition.min]),
+                               np.array([condition.max]))[0])
+    if since <= prepared.segments[0].start:
+        return "" if set(prepared.sequence) >= set(aligned.actions) else None
+    return [s.action for s in prepared.segments if s.start < since][-1]
+
+
+def order_dependent(aligned: AlignedDemonstrations, condition: Condition,
+                    where_needed: Sequence[tuple[int, int]]) -> bool:
+    """Whether different actions make ``condition`` true in different demonstrations (:func:`made_true_by`
+    at each ``(demonstration, sample)`` of ``where_needed``): when the demonstrations show the actions in
+    different orders, such a condition is an artefact of the order -- the hand happens to be as far from
+    the cup after dropping the paper as at its rest pose -- not something an action needs or the task
+    leaves behind. Only judged when the demonstrated orders differ (False otherwise)."""
+    if not aligned.orders_differ:
+        return False
+    makers = {made_true_by(aligned, d, i, condition) for d, i in where_needed} - {None, ""}
+    return len(makers) > 1
+
+
 def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
                     actor: str = "") -> list[GoalCondition]:
     """The goal: the post-conditions of the demonstrations' last actions that hold at the end of every
@@ -121,10 +163,13 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
 
     Each demonstration's last action contributes its post-conditions. When all demonstrations end with
     the same action that is the paper's goal; when they end with different ones (the actions shown in
-    different orders: the last trash piece dropped is either one), a contribution is kept where it holds
+    different orders: the last object put away is either one), a contribution is kept where it holds
     at the last labelled sample of every demonstration -- the conditions common to the end of every
-    demonstration. A last action none of whose contributions holds at the end of some demonstration
-    means the demonstrations do not end in a common state: an error naming both.
+    demonstration -- and not :func:`order_dependent` (a relation between the two objects' heights is made
+    true by whichever is put away last: an artefact of the order, which the tree would try to restore
+    with the wrong action). A last action none
+    of whose contributions holds at the end of some demonstration means the demonstrations do not end in
+    a common state: an error naming both.
 
     With an ``actor`` (the hand), the goal is the state of the world the task leaves behind: the
     post-conditions on the actor's relations are left out -- where exactly the demonstrator's hand went
@@ -158,7 +203,8 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
                 f"of {action} (the last action of {owner.demo.label}) holds at its end, e.g. {c.feature} in "
                 f"[{c.min:.4g}, {c.max:.4g}] is {float(finals[d][index[c.feature]]):.4g}"
             )
-        kept.extend(c for c in common if c not in kept)
+        ends = [(k, d.segments[-1].stop - 1) for k, d in enumerate(demos)]
+        kept.extend(c for c in common if c not in kept and not order_dependent(aligned, c, ends))
     if not kept:
         return []
     columns = [index[c.feature] for c in kept]
@@ -166,4 +212,14 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
     high = np.array([c.max for c in kept])
     since = np.mean([in_range_since(d.values[:, columns], d.segments[-1].stop - 1, low, high) / d.values.shape[0]
                      for d in demos], axis=0)
-    return [GoalCondition(c, float(order)) for c, order in zip(kept, since)]
+    if not aligned.orders_differ:
+        return [GoalCondition(c, float(order)) for c, order in zip(kept, since)]
+    # several orders: the mean time mixes them; order by the action that makes each condition true for good
+    # (in the order of ``aligned.actions``), so that what one action achieves is checked together
+    position = {a: i for i, a in enumerate(aligned.actions)}
+    ends = [(k, d.segments[-1].stop - 1) for k, d in enumerate(demos)]
+    ranked = []
+    for c, order in zip(kept, since):
+        makers = sorted({made_true_by(aligned, d, i, c) or "" for d, i in ends}, key=lambda a: position.get(a, -1))
+        ranked.append((position.get(makers[-1], -1), float(order), c))
+    return [GoalCondition(c, float(rank) + order) for rank, order, c in sorted(ranked, key=lambda r: r[:2])]

@@ -131,6 +131,8 @@ class ActionModel:
             tell an effect from a feature that stays put); a missing feature counts as changed.
         end: feature -> the value the feature has at the end of the action in the demonstrations (its
             post-condition phase), for every learned feature, post-condition or not.
+        order_dependent: features of learned pre-conditions left out of ``pre``: different actions made
+            them true in demonstrations of different orders (not needed by the action).
     """
 
     action: str
@@ -139,6 +141,7 @@ class ActionModel:
     effects: dict[str, float] = field(default_factory=dict)
     start: dict[str, float] = field(default_factory=dict)
     end: dict[str, float] = field(default_factory=dict)
+    order_dependent: list[str] = field(default_factory=list)
 
 
 @dataclass

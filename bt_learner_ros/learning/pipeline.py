@@ -78,6 +78,8 @@ class LearnResult:
         threshold_automatic: whether M was chosen from the data.
         task_objects: the objects the ``task`` pre-selection kept (empty for the other pre-selections).
         in_tree: which learned conditions the tree checks (:attr:`~.backchain.BackchainResult.in_tree`).
+        order_dependent: action -> its pre-condition features left out of the tree because different
+            actions made them true in demonstrations of different orders (:mod:`.action_models`).
     """
 
     built: bool
@@ -101,6 +103,7 @@ class LearnResult:
     threshold_automatic: bool = False
     task_objects: list[str] = field(default_factory=list)
     in_tree: set[tuple[str, str, str]] = field(default_factory=set)
+    order_dependent: dict[str, list[str]] = field(default_factory=dict)
 
     def conditions_json(self) -> dict:
         """``conditions.json``: ``{action: {"pre": {feature: [min, max]}, "post": {...}}}``."""
@@ -139,6 +142,7 @@ class LearnResult:
             "plan": list(self.plan),
             "transient_preconditions": {a: list(f) for a, f in self.transient.items()},
             "scene_conditions": [{"of": owner, "feature": f} for owner, f in self.scene_conditions],
+            "order_dependent_preconditions": {a: list(f) for a, f in self.order_dependent.items() if f},
             "config": asdict(self.config),
         }
 
@@ -240,7 +244,7 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
     conditions = condition_ranges(recorded, selector.pre_, selector.post_, config.n_p, config.margin,
                                   config.relative_margin, config.tolerance_interval)
     aligned = recorded
-    models = action_models(aligned, conditions, config.n_p, config.invariant_share)
+    models = action_models(aligned, conditions, config.n_p, config.invariant_share, config.actor)
     goal = goal_conditions(aligned, conditions, config.actor)
     initial = dict(zip(aligned.feature_names, aligned.initial_values().tolist()))
     chained: BackchainResult = backchain(goal, models, initial, split_transient=config.split_transient,
@@ -272,6 +276,7 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
         task_objects=list(_task_relevance(recorded, config).task_objects_)
         if config.preselect == "task" and config.selector != "baseline" else [],
         in_tree=set(chained.in_tree),
+        order_dependent={m.action: list(m.order_dependent) for m in models},
     )
 
 

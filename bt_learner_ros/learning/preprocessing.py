@@ -228,6 +228,17 @@ class AlignedDemonstrations:
         complete = [d for d in self.demos if set(d.sequence) >= every] or self.demos
         return np.mean([d.values[d.segments[0].start] for d in complete], axis=0)
 
+    @property
+    def orders_differ(self) -> bool:
+        """Whether two demonstrations show their common actions in different orders."""
+        for i, one in enumerate(self.demos):
+            for other in self.demos[i + 1:]:
+                common = set(one.sequence) & set(other.sequence)
+                if [a for a in dict.fromkeys(one.sequence) if a in common] != \
+                        [a for a in dict.fromkeys(other.sequence) if a in common]:
+                    return True
+        return False
+
     def preceding(self) -> dict[str, set[str]]:
         """Action -> the actions that come before it in at least one demonstration."""
         found: dict[str, set[str]] = {a: set() for a in self.actions}

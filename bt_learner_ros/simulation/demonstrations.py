@@ -16,10 +16,14 @@ A demonstration is generated as a real recording would come about:
    often hidden by the hand while grasping. Features are computed with the task's
    :class:`~bt_learner_ros.data.features.FeatureLayout` -- the function the perception node uses -- so an
    unseen marker makes every feature it takes part in NaN.
-4. **Labels.** Every action boundary is shifted by a few frames, as a human annotator's would be;
+4. **Order.** A task with several :attr:`~.tasks.TaskDefinition.orders` (tidy-up: either piece of
+   trash first) is performed in one drawn per demonstration: each pair of a participant's
+   demonstrations shows both orders, which one first is random (:func:`demonstration_order`);
+   ``fixed_order`` always uses the first order.
+5. **Labels.** Every action boundary is shifted by a few frames, as a human annotator's would be;
    a short unlabelled idle precedes the first and follows the last action.
 
-Everything is reproducible from ``(seed, task, participant, demo)``.
+Everything is reproducible from ``(seed, task, participant, demo)`` (and ``fixed_order``).
 """
 
 from __future__ import annotations
@@ -80,8 +84,9 @@ def _rng(task: TaskDefinition, seed: int, *keys: int) -> np.random.Generator:
 def participant_style(task: TaskDefinition, participant: int, seed: int = 0) -> ParticipantStyle:
     """The style of participant number ``participant`` (from 0) of ``task``, reproducible from ``seed``."""
     rng = _rng(task, seed, participant, 1_000_000)
-    carry_spread = 0.03 if task.name == "trash" else 0.012
-    bias_spread = 0.012 if task.name == "trash" else 0.004
+    into_a_can = task.name in ("trash", "tidy")  # dropped from a height, not placed on a cube
+    carry_spread = 0.03 if into_a_can else 0.012
+    bias_spread = 0.012 if into_a_can else 0.004
     return ParticipantStyle(
         speed=float(rng.uniform(1.9, 3.0)),
         reach_lift=float(rng.uniform(0.02, 0.10)),
@@ -188,13 +193,15 @@ class _Recorder:
         return np.concatenate(self.frames, axis=0), np.asarray(self.labels, dtype=object)
 
 
-def _perform(task: TaskDefinition, rec: _Recorder, style: ParticipantStyle, rng: np.random.Generator) -> None:
-    """Play the task's actions with ``style`` (already varied for this demonstration)."""
+def _perform(task: TaskDefinition, rec: _Recorder, style: ParticipantStyle, rng: np.random.Generator,
+             order: tuple[str, ...] | None = None) -> None:
+    """Play the task's actions (in ``order``, default the task's) with ``style`` (already varied for this
+    demonstration)."""
     speed = style.speed
     bias = np.array([*style.approach_bias, 0.0])
     place_bias = np.array([*style.place_bias, 0.0])
     rec.idle(rng.uniform(0.2, 0.5), "")
-    for spec in task.actions:
+    for spec in (task.action(name) for name in order) if order is not None else task.actions:
         obj = task.index(spec.obj)
         if spec.kind == "reach":
             target = rec.p[obj] + bias + rng.normal(0, 0.003, 3) * [1, 1, 0]
@@ -302,9 +309,26 @@ def demo_name(demo: int) -> str:
     return f"demo{demo + 1}"
 
 
-def simulate_trajectory(task: TaskDefinition, participant: int, demo: int,
-                        seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The true and the observed marker trajectories and the labels of one demonstration.
+def demonstration_order(task: TaskDefinition, participant: int, demo: int, seed: int = 0,
+                        fixed_order: bool = False) -> tuple[str, ...]:
+    """The order of the actions in demonstration ``demo`` of ``participant`` (both from 0).
+
+    With several :attr:`~.tasks.TaskDefinition.orders`, a participant's demonstrations come in blocks
+    of that many; each block shows every order once, in a random arrangement (so two demonstrations
+    show both orders, and the first one's order is either). ``fixed_order``: always the first order.
+    """
+    orders = task.demonstrated_orders
+    if fixed_order or len(orders) == 1:
+        return orders[0]
+    block, within = divmod(demo, len(orders))
+    arrangement = _rng(task, seed, participant, block, 3).permutation(len(orders))
+    return orders[int(arrangement[within])]
+
+
+def simulate_trajectory(task: TaskDefinition, participant: int, demo: int, seed: int = 0,
+                        fixed_order: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The true and the observed marker trajectories and the labels of one demonstration (in
+    :func:`demonstration_order`).
 
     Returns:
         ``true`` (T, n_objects, 3) and ``observed`` (T, n_objects, 3, NaN = unseen), metres, and the
@@ -317,7 +341,7 @@ def simulate_trajectory(task: TaskDefinition, participant: int, demo: int,
     scene = task.sample_scene(rng)
     scene[0] += rng.normal(0.0, 1.0, 3) * np.array([0.04, 0.03, 0.02])
     rec = _Recorder(task, scene, task.sample_rate, rng)
-    _perform(task, rec, style, rng)
+    _perform(task, rec, style, rng, demonstration_order(task, participant, demo, seed, fixed_order))
     true, labels = rec.trajectory()
     observed = _observe(true, style, rec.grasp_frames, task.sample_rate, rng)
     return true, observed, _jitter_labels(labels, style.label_jitter, rng)
@@ -337,25 +361,28 @@ def participant_index(name: str) -> int | None:
     return None
 
 
-def simulate_demonstration(task: TaskDefinition, participant: int, demo: int, seed: int = 0) -> Demonstration:
-    """One simulated demonstration of ``task`` by participant ``participant`` (from 0), number ``demo``.
+def simulate_demonstration(task: TaskDefinition, participant: int, demo: int, seed: int = 0,
+                           fixed_order: bool = False) -> Demonstration:
+    """One simulated demonstration of ``task`` by participant ``participant`` (from 0), number ``demo``
+    (``fixed_order``: see :func:`demonstration_order`).
 
     Returns a :class:`~bt_learner_ros.data.dataset.Demonstration` with ``t`` in seconds at the task's sample
     rate and the task's features (metres, rounded to 10 micrometres, NaN where a marker was unseen).
     """
-    _, observed, labels = simulate_trajectory(task, participant, demo, seed)
+    _, observed, labels = simulate_trajectory(task, participant, demo, seed, fixed_order)
     values = np.round(task.layout.compute(observed), VALUE_DECIMALS)
     t = np.round(np.arange(len(labels)) / task.sample_rate, 6)
     return Demonstration(participant_name(participant), demo_name(demo), t, labels, task.feature_names, values)
 
 
 def simulate_dataset(task: str, out: Path, participants: int | None = None, demos: int | None = None,
-                     seed: int = 0) -> DemonstrationSet:
+                     seed: int = 0, fixed_order: bool = False) -> DemonstrationSet:
     """Simulate ``participants`` x ``demos`` demonstrations of ``task`` and write them under ``out``.
 
     Writes ``out/<participant>/<demo>.csv`` (the dataset contract) and ``out/task.yaml`` (goal,
     necessary conditions, ``baseline_features``, learning hints). ``None`` = the paper's counts
-    (trash 19 x 3, stacking 10 x 6). Returns the set as written.
+    (trash 19 x 3, stacking 10 x 6, tidy 10 x 4). ``fixed_order``: a task with several orders is
+    demonstrated in its first one only (:func:`demonstration_order`). Returns the set as written.
     """
     definition = get_task(task)
     participants = definition.participants if participants is None else participants
@@ -366,10 +393,12 @@ def simulate_dataset(task: str, out: Path, participants: int | None = None, demo
     ensure_folder(out)
     spec = definition.task_spec()
     spec.extra["simulation"] = {"seed": int(seed), "participants": participants, "demos": demos}
+    if len(definition.demonstrated_orders) > 1:
+        spec.extra["simulation"]["orders"] = "fixed" if fixed_order else "mixed"
     written = []
     for p in range(participants):
         for d in range(demos):
-            demo = simulate_demonstration(definition, p, d, seed)
+            demo = simulate_demonstration(definition, p, d, seed, fixed_order)
             write_demonstration(demo, out / demo.participant / f"{demo.name}.csv")
             written.append(demo)
     write_task(spec, out / TASK_FILE)

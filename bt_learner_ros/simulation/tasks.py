@@ -1,4 +1,5 @@
-"""The paper's two tasks: objects, feature layouts, actions and their skills, necessary conditions.
+"""The paper's two tasks and a tidy-up task: objects, feature layouts, actions and their skills,
+necessary conditions.
 
 Both tasks live on a table, in the table frame (the ``table`` marker is the origin, on the table
 surface; x right, y away from the demonstrator, z up; metres). Each object's marker sits at its centre,
@@ -31,6 +32,21 @@ configuration tracks the height of everything above the support plane: 3 feature
 Actions (each cube: reach, grasp, carry over its base, place): ``Move-to-Cube2``, ``Grasp-Cube2``,
 ``Move-Cube2-to-Cube1``, ``Place-Cube2``, ``Move-to-Cube3``, ``Grasp-Cube3``, ``Move-Cube3-to-Cube2``,
 ``Place-Cube3``. Goal: cube2 rests on cube1 and cube3 on cube2.
+
+**Tidy-up** (not in the paper: a task whose demonstrated order really varies; 10 participants x 4
+demonstrations, 117 features, 26 necessary conditions). A crumpled paper ball (``paper``) goes into
+the trashcan and a crushed cup (``cup``, both radius 3 cm) into a second desk bin (``bin``, like the
+trashcan); a participant handles them in either order, drawn per demonstration (each pair of a
+participant's demonstrations shows both orders, in a random arrangement; :attr:`TaskDefinition.orders`).
+Tracked objects, in configuration order: ``hand, table, paper, cup, trashcan, bin, mug, box, book,
+lamp`` -- the trash task's scene with a second object and a second container. The three moving objects
+keep all four pair components with every other object (9 + 8 + 7 = 24 pairs, 96 features), the 21 pairs
+of static objects their distance: 96 + 21 = **117**. Actions per object, as in the trash task:
+``Move-to-Paper``, ``Grasp-Paper``, ``Move-Paper-to-Trashcan``, ``Drop-Paper``, and ``Move-to-Cup``,
+``Grasp-Cup``, ``Move-Cup-to-Bin``, ``Drop-Cup``. Goal: the paper lies in the trashcan and the cup in
+the bin. Necessary conditions and baseline features: the trash task's 13 and 7 for each object.
+(Two pieces into one can would let the second land on the first or beside it, so that the first
+piece's height in the can -- part of its goal -- depends on the order.)
 
 **Skills** (what the robot does for each action kind, :class:`ActionSpec`; the world simulator runs
 them with the same minimum-jerk kinematics the human demonstrations are generated with):
@@ -162,6 +178,9 @@ class TaskDefinition:
         table_extent: half-widths (x, y) of the table top, metres.
         start_regions: per movable object, the (x_min, x_max, y_min, y_max) box it starts in, metres.
         min_separation: minimum horizontal distance between movable start poses, metres.
+        hand_rest: the hand's nominal rest pose, metres.
+        orders: the orders (each a permutation of the action names) participants demonstrate the task
+            in, drawn per demonstration; empty = always the order of ``actions``.
     """
 
     name: str
@@ -182,6 +201,7 @@ class TaskDefinition:
     start_regions: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)
     min_separation: float = 0.1
     hand_rest: tuple[float, float, float] = (-0.05, -0.35, 0.12)
+    orders: tuple[tuple[str, ...], ...] = ()
 
     def __post_init__(self) -> None:
         names = [o.name for o in self.objects]
@@ -198,6 +218,14 @@ class TaskDefinition:
         unknown = sorted(set(self.baseline_features) - features)
         if unknown:
             raise ConfigError(f"task {self.name}: baseline features {unknown} are not features of the layout")
+        for order in self.orders:
+            if sorted(order) != sorted(self.action_names):
+                raise ConfigError(f"task {self.name}: order {' > '.join(order)} is not a permutation of its actions")
+
+    @property
+    def demonstrated_orders(self) -> tuple[tuple[str, ...], ...]:
+        """The orders participants demonstrate the task in (:attr:`orders`, else ``actions``' own)."""
+        return self.orders or (tuple(self.action_names),)
 
     @property
     def object_names(self) -> list[str]:
@@ -250,6 +278,8 @@ class TaskDefinition:
             "distractors": self.distractors,
             "jitter": {"copies": self.jitter_copies, "sigma": self.jitter_sigma},
         }
+        if self.orders:
+            extra["orders"] = [list(o) for o in self.orders]
         return TaskSpec(self.name, self.goal, list(self.necessary_conditions), extra)
 
     # -- scenes ---------------------------------------------------------------------------------------
@@ -377,7 +407,7 @@ def fall_time(height: float) -> float:
     return math.sqrt(2.0 * max(height, 0.0) / GRAVITY)
 
 
-# -- the two tasks --------------------------------------------------------------------------------------
+# -- the tasks ------------------------------------------------------------------------------------------
 
 
 def _static_pair_features(objects: tuple[SceneObject, ...], keep_dz_with: str = "") -> list[str]:
@@ -519,13 +549,84 @@ def _stacking() -> TaskDefinition:
     )
 
 
-_TASKS = {"trash": _trash, "stacking": _stacking}
+def _into_container(obj: str, container: str) -> tuple[tuple[ActionSpec, ...], tuple[NecessaryCondition, ...],
+                                                      tuple[str, ...]]:
+    """The actions, the 13 necessary conditions and the 7 baseline features of putting ``obj`` into
+    ``container``: the trash task's, named after ``obj`` and ``container``."""
+    label, into = obj.capitalize(), container.capitalize()
+    move, grasp, carry, drop = f"Move-to-{label}", f"Grasp-{label}", f"Move-{label}-to-{into}", f"Drop-{label}"
+    actions = (
+        ActionSpec(move, "reach", obj, height=0.085),
+        ActionSpec(grasp, "grasp", obj, height=0.04),
+        ActionSpec(carry, "carry", obj, container, height=0.31),
+        ActionSpec(drop, "drop", obj, container),
+    )
+    nc = NecessaryCondition
+    hand, rel = f"hand_{obj}", f"{obj}_{container}"
+    necessary = (
+        nc(move, "post", f"d_{hand}"), nc(move, "post", f"dz_{hand}"),
+        nc(grasp, "pre", f"d_{hand}"), nc(grasp, "pre", f"dz_{hand}"),
+        nc(grasp, "post", f"d_{hand}"), nc(grasp, "post", f"dz_{hand}"),
+        nc(carry, "pre", f"d_{hand}"),
+        nc(carry, "post", f"d_{rel}"), nc(carry, "post", f"dx_{rel}"), nc(carry, "post", f"dy_{rel}"),
+        nc(drop, "pre", f"d_{rel}"),
+        nc(drop, "post", f"d_{rel}"), nc(drop, "post", f"dz_{rel}"),
+    )
+    baseline = (f"d_{hand}", f"dz_{hand}", f"d_hand_{container}", f"d_{rel}", f"dx_{rel}", f"dy_{rel}",
+                f"dz_table_{obj}")
+    return actions, necessary, baseline
+
+
+def _tidy() -> TaskDefinition:
+    piece = {"half_height": 0.03, "footprint": (0.03, 0.03)}
+    container = {"spread": (0.004, 0.004, 0.0), "footprint": (0.1, 0.1), "container_height": 0.22}
+    objects = (
+        SceneObject("hand", "hand", (-0.05, -0.35, 0.12)),
+        SceneObject("table", "static", (0.0, 0.0, 0.0), footprint=(0.6, 0.4)),
+        SceneObject("paper", "movable", (-0.2, 0.05, 0.03), **piece),
+        SceneObject("cup", "movable", (0.0, -0.05, 0.03), **piece),
+        SceneObject("trashcan", "static", (0.35, 0.12, 0.0), **container),
+        SceneObject("bin", "static", (0.38, -0.2, 0.0), **container),
+        SceneObject("mug", "static", (-0.42, 0.18, 0.05), spread=(0.001, 0.001, 0.0), half_height=0.05,
+                    footprint=(0.04, 0.04)),
+        SceneObject("box", "static", (0.05, 0.33, 0.04), spread=(0.001, 0.001, 0.0), half_height=0.04,
+                    footprint=(0.08, 0.05)),
+        SceneObject("book", "static", (-0.32, -0.22, 0.015), spread=(0.001, 0.001, 0.0), half_height=0.015,
+                    footprint=(0.1, 0.07)),
+        SceneObject("lamp", "static", (0.5, 0.33, 0.2), spread=(0.001, 0.001, 0.0), half_height=0.2,
+                    footprint=(0.06, 0.06)),
+    )
+    layout = FeatureLayout(tuple(o.name for o in objects), tuple(_static_pair_features(objects)))
+    paper, necessary_paper, baseline_paper = _into_container("paper", "trashcan")
+    cup, necessary_cup, baseline_cup = _into_container("cup", "bin")
+    paper_first = tuple(a.name for a in paper + cup)
+    cup_first = tuple(a.name for a in cup + paper)
+    return TaskDefinition(
+        name="tidy",
+        goal="the paper lies in the trashcan and the cup in the bin",
+        objects=objects,
+        layout=layout,
+        actions=paper + cup,
+        goal_relations=(GoalRelation("paper", "in", "trashcan"), GoalRelation("cup", "in", "bin")),
+        necessary_conditions=necessary_paper + necessary_cup,
+        baseline_features=baseline_paper + baseline_cup,
+        participants=10,
+        demos=4,
+        jitter_copies=4,
+        jitter_sigma=0.004,
+        time_limit=60.0,
+        start_regions={"paper": (-0.3, -0.05, -0.1, 0.2), "cup": (-0.05, 0.15, -0.15, 0.15)},
+        orders=(paper_first, cup_first),
+    )
+
+
+_TASKS = {"trash": _trash, "stacking": _stacking, "tidy": _tidy}
 TASK_NAMES: tuple[str, ...] = tuple(_TASKS)
 _CACHE: dict[str, TaskDefinition] = {}
 
 
 def get_task(name: str) -> TaskDefinition:
-    """The definition of task ``name`` (``trash`` or ``stacking``); :class:`ConfigError` otherwise."""
+    """The definition of task ``name`` (``trash``, ``stacking`` or ``tidy``); :class:`ConfigError` otherwise."""
     if name not in _TASKS:
         raise ConfigError(f"unknown task {name!r}; expected one of {', '.join(TASK_NAMES)}")
     if name not in _CACHE:

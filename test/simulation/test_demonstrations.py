@@ -106,7 +106,7 @@ def test_recordings_have_noise_dropouts_and_jittered_labels(name: str) -> None:
     assert max(styles) >= 2
 
 
-@pytest.mark.parametrize("name", ["trash", "stacking"])
+@pytest.mark.parametrize("name", ["trash", "stacking", "tidy"])
 def test_every_necessary_condition_holds_in_every_demonstration_at_its_phase(name: str) -> None:
     """Per participant, each necessary feature stays in a tight range across demonstrations at the
     phase it names, while the same feature outside that phase varies far more."""
@@ -154,3 +154,22 @@ def test_simulate_command_writes_a_dataset(tmp_path: Path, capsys: pytest.Captur
 def test_simulate_command_rejects_unknown_task(tmp_path: Path) -> None:
     with pytest.raises(SystemExit):
         main(["simulate", "--task", "cooking", "--out", str(tmp_path)])
+
+
+def test_tidy_demonstrations_show_both_orders_and_a_fixed_order_on_request(tmp_path: Path) -> None:
+    task = get_task("tidy")
+    paper_first, cup_first = (list(o) for o in task.demonstrated_orders)
+    firsts = []
+    for participant in range(4):
+        orders = [action_sequence(simulate_demonstration(task, participant, d).actions) for d in range(4)]
+        assert sorted(map(tuple, orders[:2])) == sorted(map(tuple, (paper_first, cup_first)))  # each pair: both
+        assert sorted(map(tuple, orders[2:])) == sorted(map(tuple, (paper_first, cup_first)))
+        firsts.append(orders[0][0])
+    assert set(firsts) == {"Move-to-Paper", "Move-to-Cup"}  # which comes first is drawn
+    fixed = simulate_dataset("tidy", tmp_path / "fixed", participants=2, demos=3, fixed_order=True)
+    assert all(action_sequence(d.actions) == paper_first for d in fixed.demonstrations)
+    assert fixed.task is not None and fixed.task.extra["simulation"]["orders"] == "fixed"
+    # the goal holds at the end of every demonstration, whichever object was put away last
+    for d in range(2):
+        true, _, _ = simulate_trajectory(task, 0, d)
+        assert task.goal_reached(true[-1])

@@ -11,7 +11,7 @@ from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task, minimum_jerk, 
 
 
 @pytest.mark.parametrize("name, n_features, n_conditions, participants, demos",
-                         [("trash", 67, 13, 19, 3), ("stacking", 97, 44, 10, 6)])
+                         [("trash", 67, 13, 19, 3), ("stacking", 97, 44, 10, 6), ("tidy", 117, 26, 10, 4)])
 def test_tasks_have_the_papers_counts(name: str, n_features: int, n_conditions: int, participants: int,
                                       demos: int) -> None:
     task = get_task(name)
@@ -46,9 +46,20 @@ def test_static_pairs_keep_only_their_distance() -> None:
 
 
 def test_unknown_task_lists_the_known_ones() -> None:
-    with pytest.raises(ConfigError, match="expected one of trash, stacking"):
+    with pytest.raises(ConfigError, match="expected one of trash, stacking, tidy"):
         get_task("cooking")
-    assert TASK_NAMES == ("trash", "stacking")
+    assert TASK_NAMES == ("trash", "stacking", "tidy")
+
+
+def test_tidy_is_two_trash_tasks_in_either_order() -> None:
+    tidy = get_task("tidy")
+    assert tidy.action_names[:4] == ["Move-to-Paper", "Grasp-Paper", "Move-Paper-to-Trashcan", "Drop-Paper"]
+    assert tidy.action_names[4:] == ["Move-to-Cup", "Grasp-Cup", "Move-Cup-to-Bin", "Drop-Cup"]
+    assert tidy.demonstrated_orders == (tuple(tidy.action_names), tuple(tidy.action_names[4:] + tidy.action_names[:4]))
+    assert tidy.distractors == ["mug", "box", "book", "lamp"]
+    assert len(tidy.baseline_features) == 14 and "d_hand_bin" in tidy.baseline_features
+    assert tidy.task_spec().extra["orders"][1][0] == "Move-to-Cup"
+    assert get_task("trash").demonstrated_orders == (tuple(get_task("trash").action_names),)
 
 
 def test_task_spec_carries_baseline_features_and_conditions() -> None:
