@@ -24,18 +24,19 @@ import time
 from pathlib import Path
 
 import rclpy
+from bt_learner_msgs.msg import ExecutorStatus, FeatureFrame
+from bt_learner_msgs.srv import Learn, Replay
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
-from bt_learner_msgs.msg import ExecutorStatus, FeatureFrame
-from bt_learner_msgs.srv import Learn, Replay
 from bt_learner_ros.bt.pictures import render_picture
-from bt_learner_ros.bt.tree import from_xml, render_ascii
+from bt_learner_ros.bt.tree import Condition, from_xml, iter_nodes, render_ascii
 from bt_learner_ros.evaluation.metrics import missing_from, score_from
 from bt_learner_ros.learning.config import PRESELECTORS, SELECTORS, LearnConfig
+from bt_learner_ros.learning.relevance import feature_objects
 from bt_learner_ros.nodes.services import call_service
 from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task
 
@@ -95,6 +96,7 @@ class Operator(Node):
     def __init__(self) -> None:
         super().__init__("demo_operator")
         self.status: ExecutorStatus | None = None
+        self.snapshot: ExecutorStatus | None = None
         self.goal_reached = False
         self.actions_started: list[str] = []
         self.features: dict[str, float] = {}
@@ -107,6 +109,8 @@ class Operator(Node):
 
     def _on_status(self, msg: ExecutorStatus) -> None:
         self.status = msg
+        if msg.has_snapshot:
+            self.snapshot = msg
         if msg.current_action and (not self.actions_started or self.actions_started[-1] != msg.current_action):
             self.actions_started.append(msg.current_action)
 
@@ -135,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         print(f"== 1. starting the nodes (logs in {out / 'logs'})")
         processes.start("sim_world_node", "-p", f"task:={args.task}", "-p", f"seed:={args.seed}",
-                        "-p", f"participant:={args.participant}",
+                        "-p", f"participant:={args.participant}", "-p", f"scene:={args.scene}",
                         "-p", f"replay_speed:={args.replay_speed}")
         processes.start("recorder_node", "-p", f"output_dir:={demos_dir}")
         learner_args = ["-p", f"demonstrations_dir:={demos_dir}", "-p", f"output_dir:={learned_dir}",
@@ -175,9 +179,17 @@ def run(args: argparse.Namespace) -> int:
         n_cs = f", N_cs = {score_from(conditions, spec):.2f} ({found} of {needed} necessary conditions)"
         print(f"   N_nbt = {learned.n_nodes} nodes{n_cs}, {len(learned.features_selected)} features in conditions, "
               f"learned in {learned.learning_seconds * 1000:.0f} ms from {len(learned.demonstrations)} demonstrations")
-        print(f"   selector {report['selector']}, threshold {report['threshold']}, pre-selection {report['preselect']}")
+        print(f"   selector {report['selector']}, threshold {report['threshold']:.3g} m^2"
+              f"{' (chosen from the data)' if report.get('threshold_automatic') else ''}, "
+              f"pre-selection {report['preselect']}"
+              + (f" (task objects: {', '.join(report['task_objects'])})" if report.get("task_objects") else ""))
+        on_distractors = [c for c in iter_nodes(tree) if isinstance(c, Condition)
+                          and set(feature_objects(c.feature) or ()) & set(task.distractors)]
+        print(f"   conditions on distractors ({', '.join(task.distractors)}) in the tree: {len(on_distractors)}")
 
-        print("== 4. the robot runs the learned tree (executor_node -> ExecuteSkill -> sim_world_node)")
+        where = ("a table arranged anew: start poses drawn anew, every distractor moved 3-8 cm, the robot's own "
+                 "skills" if args.scene == "new" else "the participant's demonstrated table")
+        print(f"== 4. the robot runs the learned tree on {where} (executor_node -> ExecuteSkill -> sim_world_node)")
         # the perturbation: while the robot carries the object, just before it reaches its target
         # (its horizontal distance to the target below a third of where it started), the object
         # slips out of the hand and lands back in its start region
@@ -202,7 +214,10 @@ def run(args: argparse.Namespace) -> int:
                 break
             time.sleep(0.01)
         print(f"   actions run: {' -> '.join(operator.actions_started)}")
-        picture = render_picture(from_xml(learned.xml), learned_dir)
+        snapshot = operator.snapshot
+        picture = render_picture(from_xml(learned.xml), learned_dir,
+                                 [n.status for n in snapshot.nodes] if snapshot is not None else None,
+                                 [n.message for n in snapshot.nodes] if snapshot is not None else None)
         print("== artifacts")
         print(f"   tree XML:        {learned_dir / 'tree.xml'}")
         print(f"   conditions:      {learned_dir / 'conditions.json'}")
@@ -230,9 +245,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="out/demo", help="folder for demonstrations, tree and logs")
     parser.add_argument("--participant", type=int, default=3, help="simulated participant (0-based) who demonstrates")
     parser.add_argument("--demos", type=int, default=0, help="demonstrations to record (0 = the task's usual)")
-    parser.add_argument("--selector", default="vad", choices=SELECTORS)
+    parser.add_argument("--selector", default=None, choices=SELECTORS, help="default: the learner's (vad)")
     parser.add_argument("--threshold", type=float, default=None)
-    parser.add_argument("--preselect", default="dt", choices=PRESELECTORS)
+    parser.add_argument("--preselect", default=None, choices=PRESELECTORS, help="default: the learner's (task)")
+    parser.add_argument("--scene", default="new", choices=("new", "demonstrated"),
+                        help="the robot's table: arranged anew, distractors moved (default), or the demonstrated one")
     parser.add_argument("--jitter-copies", type=int, default=None, help="default: the task's (trash: as the paper)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--replay-speed", type=float, default=4.0)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import time
 from collections import OrderedDict
 from dataclasses import asdict, dataclass, field
@@ -44,8 +45,8 @@ from bt_learner_ros.learning.preprocessing import (
     where,
 )
 from bt_learner_ros.learning.preselection import CorrelationPreselector, DecisionTreePreselector
-from bt_learner_ros.learning.relevance import TaskRelevancePreselector
 from bt_learner_ros.learning.ranges import ActionConditions, condition_ranges
+from bt_learner_ros.learning.relevance import TaskRelevancePreselector
 from bt_learner_ros.learning.selection import make_selector
 
 
@@ -78,6 +79,8 @@ class LearnResult:
         threshold_automatic: whether M was chosen from the data.
         task_objects: the objects the ``task`` pre-selection kept (empty for the other pre-selections).
         in_tree: which learned conditions the tree checks (:attr:`~.backchain.BackchainResult.in_tree`).
+        sources: the files the demonstrations were read from (before augmentation; in-memory ones
+            are left out), so that plots and rebuilds find the data again.
         order_dependent: action -> its pre-condition features left out of the tree because different
             actions made them true in demonstrations of different orders (:mod:`.action_models`).
     """
@@ -103,6 +106,7 @@ class LearnResult:
     threshold_automatic: bool = False
     task_objects: list[str] = field(default_factory=list)
     in_tree: set[tuple[str, str, str]] = field(default_factory=set)
+    sources: list[str] = field(default_factory=list)
     order_dependent: dict[str, list[str]] = field(default_factory=dict)
 
     def conditions_json(self) -> dict:
@@ -144,6 +148,7 @@ class LearnResult:
             "scene_conditions": [{"of": owner, "feature": f} for owner, f in self.scene_conditions],
             "order_dependent_preconditions": {a: list(f) for a, f in self.order_dependent.items() if f},
             "config": asdict(self.config),
+            "demonstrations": list(self.sources),
         }
 
 
@@ -243,13 +248,44 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
     # ranges from the demonstrations as recorded: jittered copies only widen them by their own noise
     conditions = condition_ranges(recorded, selector.pre_, selector.post_, config.n_p, config.margin,
                                   config.relative_margin, config.tolerance_interval)
-    aligned = recorded
+    task_objects = (list(_task_relevance(recorded, config).task_objects_)
+                    if config.preselect == "task" and config.selector != "baseline" else [])
+    return build_from_conditions(recorded, conditions, config, candidates=candidates,
+                                 sources=[d.source for d in demos], started=started,
+                                 n_demonstrations=len(demos) * (1 + config.jitter_copies),
+                                 threshold=getattr(selector, "threshold_", None),
+                                 threshold_automatic=bool(getattr(selector, "automatic_", False)),
+                                 task_objects=task_objects)
+
+
+def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
+                          config: LearnConfig, *, candidates: Sequence[str] | None = None,
+                          sources: Sequence[str] = (), started: float | None = None,
+                          n_demonstrations: int | None = None, threshold: float | None = None,
+                          threshold_automatic: bool = False, task_objects: Sequence[str] = ()) -> LearnResult:
+    """The steps after condition selection: action models, goal, backchaining (figure 1, steps 5-6).
+
+    Shared by :func:`learn` and by rebuilding a tree from edited conditions
+    (:mod:`bt_learner_ros.learning.corrections`).
+
+    Args:
+        aligned: the recorded demonstrations on the per-action stretched axis.
+        conditions: action -> its conditions (ranges in metres), every action of ``aligned``.
+        config: the configuration (``n_p``, layout flags, goal and re-check rules).
+        candidates: F-hat, for the report; default all features.
+        sources: the files of the demonstrations (before augmentation), for the report.
+        started: ``time.perf_counter()`` when learning started (default: now), for ``seconds``.
+        n_demonstrations: demonstrations used, jittered copies included (default: those of ``aligned``).
+        threshold, threshold_automatic, task_objects: what selection found, for the report.
+    """
+    started = time.perf_counter() if started is None else started
     models = action_models(aligned, conditions, config.n_p, config.invariant_share, config.actor)
     goal = goal_conditions(aligned, conditions, config.actor)
     initial = dict(zip(aligned.feature_names, aligned.initial_values().tolist()))
     chained: BackchainResult = backchain(goal, models, initial, split_transient=config.split_transient,
                                          reactive_fallback=config.reactive_fallback,
                                          check_scene_conditions=config.check_scene_conditions,
+                                         recovery_budget=config.recovery_budget,
                                          preceding=aligned.preceding())
     used = {f for c in conditions.values() for f in (*c.pre, *c.post)}
     seconds = time.perf_counter() - started
@@ -257,32 +293,34 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
         built=chained.built,
         reason=chained.reason,
         tree=chained.tree,
-        conditions=conditions,
+        conditions={a: conditions[a] for a in aligned.actions},
         goal=[g.condition for g in goal],
         actions=list(aligned.actions),
         features_selected=[f for f in aligned.feature_names if f in used],
         n_nodes=count_nodes(chained.tree) if chained.tree is not None else 0,
         seconds=seconds,
         config=config,
-        features_preselected=list(candidates),
+        features_preselected=list(aligned.feature_names if candidates is None else candidates),
         n_features=len(aligned.feature_names),
-        n_demonstrations=len(demos) * (1 + config.jitter_copies),
-        participants=sorted({d.participant for d in demos}),
+        n_demonstrations=aligned.n_demonstrations if n_demonstrations is None else int(n_demonstrations),
+        participants=sorted({d.demo.participant for d in aligned.demos}),
         plan=list(chained.plan),
         transient={m.action: [p.condition.feature for p in m.pre if not p.stable] for m in models},
         scene_conditions=sorted({(owner, c.feature) for owner, c in chained.scene_conditions}),
-        threshold=getattr(selector, "threshold_", None),
-        threshold_automatic=bool(getattr(selector, "automatic_", False)),
-        task_objects=list(_task_relevance(recorded, config).task_objects_)
-        if config.preselect == "task" and config.selector != "baseline" else [],
+        sources=[s for s in sources if s],
+        threshold=threshold,
+        threshold_automatic=threshold_automatic,
+        task_objects=list(task_objects),
         in_tree=set(chained.in_tree),
         order_dependent={m.action: list(m.order_dependent) for m in models},
     )
 
 
-def write_outputs(result: LearnResult, out_dir: Path | str) -> None:
+def write_outputs(result: LearnResult, out_dir: Path | str, extra: dict | None = None) -> None:
     """Write ``tree.xml`` (only when built; a stale one is removed), ``conditions.json`` and
-    ``report.json`` into ``out_dir``, each atomically.
+    ``report.json`` into ``out_dir``, each atomically. The report's ``demonstrations`` lists the
+    demonstrations' files relative to ``out_dir`` (absolute when that is not possible); ``extra`` is
+    merged into the report.
 
     Raises:
         OutputError: ``out_dir`` exists and is not a folder, or cannot be created.
@@ -293,4 +331,15 @@ def write_outputs(result: LearnResult, out_dir: Path | str) -> None:
     else:
         (out / "tree.xml").unlink(missing_ok=True)
     atomic_write_text(out / "conditions.json", json.dumps(result.conditions_json(), indent=2) + "\n")
-    atomic_write_text(out / "report.json", json.dumps(result.report(), indent=2) + "\n")
+    report = result.report()
+    report["demonstrations"] = [relative_to(source, out) for source in result.sources]
+    report.update(extra or {})
+    atomic_write_text(out / "report.json", json.dumps(report, indent=2) + "\n")
+
+
+def relative_to(path: str | Path, folder: Path) -> str:
+    """``path`` relative to ``folder`` when both are on one file system tree, else absolute (POSIX form)."""
+    try:
+        return Path(os.path.relpath(Path(path).resolve(), folder.resolve())).as_posix()
+    except ValueError:  # another drive (Windows)
+        return Path(path).resolve().as_posix()

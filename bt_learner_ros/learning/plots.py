@@ -1,0 +1,366 @@
+"""Pictures of what was learned: conditions over the demonstrations, the selection criteria.
+
+Matplotlib (Agg backend, files only) is imported here and in :mod:`bt_learner_ros.bt.pictures` (the
+tree), nowhere else in the core; import these modules only to draw. Every plotting function writes a
+PNG and returns the data it drew, so that tests (and callers) check values, not pixels.
+
+- :func:`plot_conditions` -- one PNG per action: each selected pre- and post-condition's feature over
+  the aligned demonstrations (the per-action stretched axis of
+  :func:`bt_learner_ros.preprocessing.align_actions`), millimetres, the learned range as a band, the
+  pre- and post-condition phases shaded.
+- :func:`plot_criteria` -- one PNG per action: every candidate feature's criterion value (VAD, SSD or
+  VCA, mm^2) in the pre- and the post-condition phase against the threshold that was used; the
+  features that are conditions (in ``conditions.json``, so corrections show) are marked.
+- :func:`write_plots` -- all of them, and the tree (:func:`bt_learner_ros.bt.pictures.plot_tree`), for a
+  folder written by ``bt-learn learn`` (``bt-learn plot``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
+
+from bt_learner_ros.bt.pictures import DrawnNode, plot_tree  # noqa: E402
+from bt_learner_ros.bt.tree import from_xml  # noqa: E402
+from bt_learner_ros.data.dataset import Demonstration  # noqa: E402
+from bt_learner_ros.learning.config import DEFAULT_THRESHOLDS, LearnConfig  # noqa: E402
+from bt_learner_ros.learning.corrections import (  # noqa: E402
+    CONDITIONS_FILE,
+    REPORT_FILE,
+    CorrectionError,
+    config_from_report,
+    parse_conditions,
+    report_demonstrations,
+)
+from bt_learner_ros.learning.criteria import max_clusters, vad, vwd  # noqa: E402
+from bt_learner_ros.learning.kmeans import kmeans_1d_wcss_by_k  # noqa: E402
+from bt_learner_ros.learning.preprocessing import (  # noqa: E402
+    AlignedDemonstrations,
+    align_actions,
+    jitter,
+    postcondition_phase,
+    precondition_phase,
+)
+from bt_learner_ros.learning.ranges import ActionConditions  # noqa: E402
+
+MM = 1000.0
+"""Millimetres per metre (features are stored in metres, plotted in millimetres)."""
+_PHASE_COLOUR = {"pre": "#2c7bb6", "post": "#1a9641"}
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
+
+
+# ---------------------------------------------------------------------------------------------
+# Conditions over the demonstrations.
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class ConditionSeries:
+    """What one panel of :func:`plot_conditions` shows.
+
+    Attributes:
+        action, phase, feature: the condition (``phase`` is ``pre`` or ``post``).
+        series_mm: the feature in every instance of the action, shape (n_instances, L), mm, on the
+            per-action stretched axis.
+        instances: the demonstration label of each row.
+        range_mm: the learned range (min, max), mm.
+        phase_samples: the condition's phase, ``(start, stop)`` stretched samples.
+    """
+
+    action: str
+    phase: str
+    feature: str
+    series_mm: np.ndarray
+    instances: list[str]
+    range_mm: tuple[float, float]
+    phase_samples: tuple[int, int]
+
+
+def condition_series(aligned: AlignedDemonstrations, conditions: ActionConditions,
+                     n_p: int) -> list[ConditionSeries]:
+    """The data of :func:`plot_conditions` for one action: pre-conditions first, then post-conditions."""
+    block = aligned.aligned[conditions.action]
+    index = {n: i for i, n in enumerate(aligned.feature_names)}
+    labels = [aligned.demos[d].demo.label for d, _ in block.instances]
+    phases = {"pre": precondition_phase(block.length, n_p), "post": postcondition_phase(block.length, n_p)}
+    result = []
+    for phase, ranges in (("pre", conditions.pre), ("post", conditions.post)):
+        window = phases[phase]
+        for feature, (low, high) in ranges.items():
+            result.append(ConditionSeries(conditions.action, phase, feature, block.values[:, :, index[feature]] * MM,
+                                          labels, (low * MM, high * MM), (window.start, window.stop)))
+    return result
+
+
+def plot_conditions(aligned: AlignedDemonstrations, conditions: ActionConditions, n_p: int, path: Path | str,
+                    title: str = "") -> list[ConditionSeries]:
+    """A PNG of every condition of one action over the aligned demonstrations (see the module doc).
+
+    Args:
+        aligned: the demonstrations on the per-action stretched axis.
+        conditions: the action's conditions (ranges in metres).
+        n_p: phase length N_p, stretched samples (the shaded phases).
+        path: the PNG to write.
+        title: the figure's title (default: the action and how many conditions).
+
+    Returns:
+        The data of each panel, in the order drawn.
+    """
+    panels = condition_series(aligned, conditions, n_p)
+    block = aligned.aligned[conditions.action]
+    columns = 4 if len(panels) > 4 else max(1, len(panels))
+    rows = max(1, math.ceil(len(panels) / columns))
+    height = 1.9 * rows + 1.6
+    fig, axes = plt.subplots(rows, columns, figsize=(3.6 * columns, height), squeeze=False, sharex=True)
+    x = np.arange(block.length)
+    pre, post = precondition_phase(block.length, n_p), postcondition_phase(block.length, n_p)
+    colours = plt.get_cmap("tab10")
+    handles: list = []
+    for ax, panel in zip(axes.flat, panels):
+        ax.axvspan(pre.start - 0.5, pre.stop - 0.5, color=_PHASE_COLOUR["pre"], alpha=0.10, lw=0)
+        ax.axvspan(post.start - 0.5, post.stop - 0.5, color=_PHASE_COLOUR["post"], alpha=0.10, lw=0)
+        ax.axhspan(*panel.range_mm, color=_PHASE_COLOUR[panel.phase], alpha=0.30, lw=0)
+        for k, (row, label) in enumerate(zip(panel.series_mm, panel.instances)):
+            ax.plot(x, row, color=colours(k % 10), lw=1.0, label=label)
+        ax.set_title(f"{panel.phase} {panel.feature}  [{panel.range_mm[0]:.1f}, {panel.range_mm[1]:.1f}] mm",
+                     fontsize=8, color=_PHASE_COLOUR[panel.phase])
+        ax.locator_params(axis="y", nbins=4)
+        ax.tick_params(labelsize=7)
+        if not handles:
+            handles = ax.get_lines()
+    for ax in list(axes.flat)[len(panels):]:
+        ax.axis("off")
+    if not panels:
+        axes.flat[0].text(0.5, 0.5, "no conditions", ha="center", va="center", transform=axes.flat[0].transAxes)
+    legend = [Patch(color=_PHASE_COLOUR["pre"], alpha=0.3, label="learned range of a pre-condition"),
+              Patch(color=_PHASE_COLOUR["post"], alpha=0.3, label="learned range of a post-condition"),
+              Patch(color=_PHASE_COLOUR["pre"], alpha=0.1,
+                    label=f"pre-condition phase ({pre.stop - pre.start} samples)"),
+              Patch(color=_PHASE_COLOUR["post"], alpha=0.1,
+                    label=f"post-condition phase ({post.stop - post.start} samples)"), *handles]
+    fig.legend(handles=legend, loc="upper center", ncol=min(4, len(legend)), fontsize=8,
+               bbox_to_anchor=(0.5, 1.0 - 0.45 / height))
+    fig.suptitle(title or f"{conditions.action}: {len(conditions.pre)} pre- and {len(conditions.post)} "
+                 f"post-conditions over {len(block.instances)} demonstrations", fontsize=12, y=1.0 - 0.1 / height,
+                 va="top")
+    fig.supxlabel(f"sample of the action, stretched to its longest demonstration ({block.length} samples); "
+                  "feature values in mm", fontsize=9)
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.55 / height, top=1.0 - 1.25 / height, hspace=0.45,
+                        wspace=0.25)
+    fig.savefig(path, dpi=72)
+    plt.close(fig)
+    return panels
+
+
+# ---------------------------------------------------------------------------------------------
+# Selection criteria.
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class CriterionValues:
+    """Every candidate's criterion in one phase of one action, as the selector compares it.
+
+    Attributes:
+        action, phase: which (``pre`` or ``post``).
+        selector: ``vad`` | ``ssd`` | ``vca``.
+        threshold: the threshold M that was used, m^2.
+        features: the candidates.
+        values: shape (n_features,), m^2: VAD -- the largest VAD over the phase (selected iff below
+            M, eq. 3/4); SSD -- the smallest SSD(K), K = 1..K_max (selected iff below M, eq. 5); VCA --
+            the smallest VWD - VAD over the phase (selected iff above M, eq. 8).
+        passes: whether each value passes the threshold (the selector's verdict).
+        conditions: whether each feature is a condition in the conditions file (after corrections).
+    """
+
+    action: str
+    phase: str
+    selector: str
+    threshold: float
+    features: list[str]
+    values: np.ndarray
+    passes: np.ndarray
+    conditions: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+
+
+def criterion_values(aligned: AlignedDemonstrations, action: str, phase: str, features: Sequence[str],
+                     selector: str, threshold: float | None = None, n_p: int = 5,
+                     window: int = 10) -> CriterionValues:
+    """The criterion of ``selector`` for every feature of ``features`` (see :class:`CriterionValues`).
+
+    Raises:
+        CorrectionError: ``selector`` is not ``vad``, ``ssd`` or ``vca`` (the baseline has no criterion).
+    """
+    if selector not in DEFAULT_THRESHOLDS:
+        raise CorrectionError(f"selector {selector!r} has no criterion to plot (expected vad, ssd or vca)")
+    threshold = DEFAULT_THRESHOLDS[selector] if threshold is None else float(threshold)
+    block = aligned.aligned[action]
+    columns = [aligned.feature_names.index(f) for f in features]
+    values = block.values[:, :, columns]
+    span = precondition_phase(block.length, n_p) if phase == "pre" else postcondition_phase(block.length, n_p)
+    if selector == "vad":
+        crit = vad(values[:, span]).max(axis=0)
+        passes = crit < threshold
+    elif selector == "ssd":
+        points = values[:, span].reshape(-1, len(columns))
+        n = points.shape[0]
+        k_max = max_clusters(n)
+        ssd = kmeans_1d_wcss_by_k(points, k_max) / (np.arange(1, k_max + 1)[:, None] * n)
+        crit = ssd.min(axis=0)
+        passes = crit < threshold
+    else:
+        crit = (vwd(values.mean(axis=0), window)[span] - vad(values[:, span])).min(axis=0)
+        passes = crit > threshold
+    return CriterionValues(action, phase, selector, threshold, list(features), crit, passes)
+
+
+def plot_criteria(pre: CriterionValues, post: CriterionValues, path: Path | str) -> tuple[CriterionValues, ...]:
+    """A PNG of the criterion of every candidate in the pre- and post-condition phase of one action,
+    in mm^2, with the threshold as a line and the features that are conditions marked."""
+    n = len(pre.features)
+    fig, axes = plt.subplots(2, 1, figsize=(max(8.0, 0.16 * n + 2.0), 9.0), sharex=True)
+    x = np.arange(n)
+    for ax, data in zip(axes, (pre, post)):
+        values = data.values * MM * MM
+        threshold = data.threshold * MM * MM
+        chosen = data.conditions if data.conditions.size == n else data.passes
+        if data.selector == "vca":
+            ax.set_yscale("symlog", linthresh=max(abs(threshold) / 10.0, 1e-6))
+        else:
+            ax.set_yscale("log")
+            values = np.maximum(values, 1e-6)
+        ax.scatter(x[~chosen], values[~chosen], s=14, color="#969696", label="not a condition", zorder=2)
+        ax.scatter(x[chosen], values[chosen], s=30, color=_PHASE_COLOUR[data.phase], marker="D",
+                   label=f"{data.phase}-condition (in conditions.json)", zorder=3)
+        overruled = chosen != data.passes
+        if overruled.any():
+            ax.scatter(x[overruled], values[overruled], s=90, facecolors="none", edgecolors="#d7191c",
+                       label="edited: criterion says otherwise", zorder=4)
+        side = "above" if data.selector == "vca" else "below"
+        ax.axhline(threshold, color="#d7191c", ls="--", lw=1.2,
+                   label=f"threshold M = {data.threshold:g} m² = {threshold:g} mm² (selected {side})")
+        ax.set_ylabel({"vad": "max VAD over the phase (mm²)", "ssd": "min SSD(K) over K (mm²)",
+                       "vca": "min VWD - VAD over the phase (mm²)"}[data.selector], fontsize=9)
+        ax.set_title(f"{data.action}, {data.phase}-condition phase: {data.selector.upper()} of {n} candidate features "
+                     f"({int(chosen.sum())} conditions)", fontsize=10)
+        ax.grid(axis="y", alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+    axes[-1].set_xticks(x)
+    axes[-1].set_xticklabels(pre.features, rotation=90, fontsize=7)
+    axes[-1].set_xlabel("candidate feature", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=72)
+    plt.close(fig)
+    return pre, post
+
+
+# ---------------------------------------------------------------------------------------------
+# A learned folder.
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class WrittenPlots:
+    """What :func:`write_plots` wrote: the PNG files, and per action the data behind them."""
+
+    files: list[Path] = field(default_factory=list)
+    conditions: dict[str, list[ConditionSeries]] = field(default_factory=dict)
+    criteria: dict[str, tuple[CriterionValues, CriterionValues]] = field(default_factory=dict)
+    tree: list[DrawnNode] = field(default_factory=list)
+
+
+def _aligned(demos: Sequence[Demonstration],
+             config: LearnConfig) -> tuple[AlignedDemonstrations, AlignedDemonstrations]:
+    """The demonstrations as shown (without augmentation) and as the selector saw them (with it)."""
+    shown = align_actions(list(demos))
+    if not config.jitter_copies:
+        return shown, shown
+    return shown, align_actions(jitter(list(demos), config.jitter_copies, config.jitter_sigma, config.seed))
+
+
+def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target: Path | str | None = None,
+                demonstrations: Sequence[Demonstration] | None = None,
+                actions: Sequence[str] | None = None) -> WrittenPlots:
+    """All pictures of a learned folder (``conditions.json``, ``report.json``, ``tree.xml``).
+
+    Writes ``conditions_<action>.png`` and (for VAD, SSD, VCA) ``criteria_<action>.png`` for every
+    action, and ``tree.png`` when there is a tree, into ``target`` (default ``out_dir``).
+
+    Args:
+        out_dir: the folder.
+        demos_dir: the demonstrations (default: the files ``report.json`` lists).
+        target: where to write.
+        demonstrations: the demonstrations themselves (instead of reading them).
+        actions: draw only these actions' pictures (default all); the tree is drawn either way.
+
+    Raises:
+        CorrectionError: a missing or malformed file, demonstrations that are not there, an unknown
+            action.
+    """
+    out = Path(out_dir)
+    target = Path(target) if target is not None else out
+    target.mkdir(parents=True, exist_ok=True)
+    report_path = out / REPORT_FILE
+    try:
+        report = json.loads(report_path.read_text())
+        data = json.loads((out / CONDITIONS_FILE).read_text())
+    except FileNotFoundError as err:
+        raise CorrectionError(f"{err.filename}: no such file (plot a folder written by bt-learn learn)") from None
+    except json.JSONDecodeError as err:
+        raise CorrectionError(f"{out}: not valid JSON: {err}") from None
+    config = config_from_report(report, str(report_path))
+    demos = list(demonstrations) if demonstrations is not None else report_demonstrations(
+        report, out, Path(demos_dir) if demos_dir else None, str(report_path))
+    shown, seen = _aligned(demos, config)
+    conditions = parse_conditions(data, str(out / CONDITIONS_FILE), shown.actions, shown.feature_names)
+    written = WrittenPlots()
+    candidates = [f for f in report.get("features_preselected") or shown.feature_names if f in shown.feature_names]
+    used = report.get("threshold")  # the threshold the selector used (chosen from the data by default)
+    used = float(used) if isinstance(used, (int, float)) else config.threshold
+    method = f"{config.selector.upper()}" + (f", M = {used:g} m²" if config.selector != "baseline" and used is not None
+                                             else "")
+    unknown = [a for a in actions or [] if a not in shown.actions]
+    if unknown:
+        raise CorrectionError(f"{out}: unknown action {unknown[0]!r}; the actions are {', '.join(shown.actions)}")
+    for action in shown.actions:
+        if actions and action not in actions:
+            continue
+        c = conditions[action]
+        path = target / f"conditions_{_safe(action)}.png"
+        written.conditions[action] = plot_conditions(
+            shown, c, config.n_p, path, title=f"{action}: {len(c.pre)} pre- and {len(c.post)} post-conditions "
+            f"over {len(shown.aligned[action].instances)} demonstrations ({method})")
+        written.files.append(path)
+        if config.selector in DEFAULT_THRESHOLDS:
+            pair = []
+            for phase in ("pre", "post"):
+                values = criterion_values(seen, action, phase, candidates, config.selector, used,
+                                          config.n_p, config.window)
+                chosen = getattr(c, phase)
+                values.conditions = np.array([f in chosen for f in values.features], bool)
+                pair.append(values)
+            path = target / f"criteria_{_safe(action)}.png"
+            written.criteria[action] = plot_criteria(pair[0], pair[1], path)  # type: ignore[assignment]
+            written.files.append(path)
+    if (out / "tree.xml").is_file():
+        path = target / "tree.png"
+        tree = from_xml((out / "tree.xml").read_text())
+        written.tree = plot_tree(tree, path, title=f"Behavior Tree of {out.name} ({method})")
+        written.files.append(path)
+    return written
+
+
+__all__ = [
+    "ConditionSeries", "CriterionValues", "WrittenPlots", "condition_series", "criterion_values", "plot_conditions",
+    "plot_criteria", "write_plots",
+]
