@@ -152,7 +152,7 @@ def order_dependent(aligned: AlignedDemonstrations, condition: Condition,
     leaves behind. Only judged when the demonstrated orders differ (False otherwise)."""
     if not aligned.orders_differ:
         return False
-    makers = {made_true_by(aligned, d, i, condition) for d, i in where_needed} - {None, ""}
+    makers = {made_true_by(aligned, d, i, condition) for d, i in where_needed} - {None}
     return len(makers) > 1
 
 
@@ -167,9 +167,9 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
     at the last labelled sample of every demonstration -- the conditions common to the end of every
     demonstration -- and not :func:`order_dependent` (a relation between the two objects' heights is made
     true by whichever is put away last: an artefact of the order, which the tree would try to restore
-    with the wrong action). A last action none
-    of whose contributions holds at the end of some demonstration means the demonstrations do not end in
-    a common state: an error naming both.
+    with the wrong action). An effect of a last action (a contribution that did not hold when it started)
+    that does not hold at the end of some demonstration means the demonstrations do not end in a common
+    state: an error naming both.
 
     With an ``actor`` (the hand), the goal is the state of the world the task leaves behind: the
     post-conditions on the actor's relations are left out -- where exactly the demonstrator's hand went
@@ -193,15 +193,18 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
             kept.extend(proposed)
             continue
         common = [c for c in proposed if all(c.holds(float(v[index[c.feature]])) for v in finals)]
-        if proposed and not common:
-            c = proposed[0]
+        block = aligned.aligned[action].values
+        effects = [c for c in proposed if not c.holds(float(block[:, 0, index[c.feature]].mean()))]
+        missing = [c for c in effects if c not in common]
+        if missing:
+            c = missing[0]
             d = next(k for k, v in enumerate(finals) if not c.holds(float(v[index[c.feature]])))
             owner = next(x for x in demos if x.sequence[-1] == action)
             raise LearningError(
                 f"{where(demos[d].demo)}: the demonstrations do not end in a common goal: "
-                f"{demos[d].demo.label} ends with {demos[d].sequence[-1]}, and none of the post-conditions "
-                f"of {action} (the last action of {owner.demo.label}) holds at its end, e.g. {c.feature} in "
-                f"[{c.min:.4g}, {c.max:.4g}] is {float(finals[d][index[c.feature]]):.4g}"
+                f"{demos[d].demo.label} ends with {demos[d].sequence[-1]}, without the effect of {action} "
+                f"(the last action of {owner.demo.label}): {c.feature} in [{c.min:.4g}, {c.max:.4g}] "
+                f"is {float(finals[d][index[c.feature]]):.4g} at its end"
             )
         ends = [(k, d.segments[-1].stop - 1) for k, d in enumerate(demos)]
         kept.extend(c for c in common if c not in kept and not order_dependent(aligned, c, ends))

@@ -17,7 +17,7 @@ from bt_learner_ros.learning.config import LearnConfig
 from bt_learner_ros.learning.pipeline import learn
 from bt_learner_ros.learning.preprocessing import align_actions, demonstrated_order, prepare
 
-NAMES = ["a", "b", "noise"]
+NAMES = ["a", "b", "noise", "lift"]
 STEPS = 20
 
 
@@ -28,12 +28,13 @@ def _demo(name: str, order: list[str], rng: np.random.Generator, start: dict[str
     for action in order:
         feature = action[-1].lower()
         ramp = np.linspace(state[feature], 1.0, STEPS)
-        for value in ramp:
+        for k, value in enumerate(ramp):
             state[feature] = float(value)
-            rows.append([state["a"], state["b"], rng.uniform(0.0, 1.0)])
+            lift = 0.5 * np.sin(np.pi * k / (STEPS - 1))  # 0 between actions, up while either runs
+            rows.append([state["a"], state["b"], rng.uniform(0.0, 1.0), lift])
             labels.append(action)
     values = np.asarray(rows)
-    values[:, :2] += rng.normal(0.0, noise, (len(rows), 2))
+    values[:, [0, 1, 3]] += rng.normal(0.0, noise, (len(rows), 3))
     t = np.arange(len(rows)) * 0.1
     return Demonstration("p01", name, t, np.asarray(labels, dtype=object), list(NAMES), values)
 
@@ -48,7 +49,7 @@ class SwitchWorld:
     """Two switches; a running ``Set-X`` moves ``x`` up by 0.25 per step to 1 (SkillRunner protocol)."""
 
     def __init__(self, a: float = 0.0, b: float = 0.0) -> None:
-        self.state = {"a": a, "b": b, "noise": 0.5}
+        self.state = {"a": a, "b": b, "noise": 0.5, "lift": 0.0}
         self.running: str | None = None
         self.history: list[str] = []
 
@@ -91,7 +92,7 @@ def test_mixed_orders_learn_a_tree_that_reaches_the_goal_from_any_start():
     assert result.built, result.reason
     assert result.actions == ["Set-A", "Set-B"]  # the first demonstration's order
     # each action's conditions from all its instances: its own switch, not the other one (0 or 1)
-    assert list(result.conditions["Set-A"].post) == ["a"] and list(result.conditions["Set-B"].post) == ["b"]
+    assert "a" in result.conditions["Set-A"].post and "b" in result.conditions["Set-B"].post
     assert "b" not in result.conditions["Set-A"].pre and "a" not in result.conditions["Set-B"].pre
     # the goal: what holds at the end of every demonstration, whichever action ended it
     goal = {g.feature: (g.min, g.max) for g in result.goal}
@@ -146,4 +147,21 @@ def test_demonstrations_without_a_common_goal_name_the_demonstration_and_the_act
     message = str(err.value)
     assert "\n" not in message
     assert message.startswith("p01/demo5: the demonstrations do not end in a common goal: p01/demo5 ends with Set-A")
-    assert "post-conditions of Set-B (the last action of p01/demo1)" in message and "b in [" in message
+    assert "without the effect of Set-B (the last action of p01/demo1): b in [" in message
+
+
+def test_a_condition_made_true_by_whichever_action_came_last_is_left_out():
+    """``lift`` is back at 0 after either action (like two resting objects' height difference): a
+    post-condition of both, but at the end of a demonstration it was made true by the last action, Set-A
+    or Set-B depending on the order -- an artefact of the order, neither goal nor pre-condition."""
+    result = learn(_mixed(), LearnConfig(preselect="none"))
+    assert result.built, result.reason
+    assert "lift" in result.conditions["Set-A"].post and "lift" in result.conditions["Set-B"].post
+    assert "lift" in result.conditions["Set-B"].pre
+    assert "lift" not in {g.feature for g in result.goal}
+    assert "lift" in result.order_dependent["Set-B"]
+    assert ("Set-B", "pre", "lift") not in result.in_tree
+    # in one order it is a plain condition: Set-A makes it true before Set-B, and the goal has it
+    rng = np.random.default_rng(7)
+    fixed = learn([_demo(f"d{i}", ["Set-A", "Set-B"], rng) for i in range(6)], LearnConfig(preselect="none"))
+    assert "lift" in {g.feature for g in fixed.goal} and fixed.order_dependent["Set-B"] == []
