@@ -352,7 +352,8 @@ class World:
 
         ``drop``: the held object is knocked out of the hand and lands at a random free spot of its
         start region. ``move``: an object that is not held is put back at a random free spot (trash:
-        the trash, even out of the trashcan; stacking: the top cube of the stack, or the next cube to
+        the trash, even out of the trashcan; tidy: the last object put away, or the paper when none is;
+        stacking: the top cube of the stack, or the next cube to
         be picked when none is stacked yet). ``target``: where the held object is being taken (else the
         support of the first goal relation that does not hold yet) is shifted on the table by
         :data:`TARGET_SHIFT`, with everything resting on or in it. ``distractor``: one of the task's

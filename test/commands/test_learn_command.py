@@ -87,8 +87,9 @@ def _rewrite(path: Path, edit) -> None:
      "demo2.csv: no sample carries an action label"),
     (lambda lines: [lines[0], *(",".join(line.split(",")[:-1] + [""]) for line in lines[1:])],
      "p01/demo2.csv: feature(s) dz_table_lamp never observed"),
-    (lambda lines: [lines[0], *(line.replace(",Carry,", ",Lift,") for line in lines[1:])],
-     "p01/demo2.csv: action sequences differ and cannot be aligned per action: p01/demo2 lacks Carry"),
+    (lambda lines: [lines[0], *(line.replace(",Release,", ",,") for line in lines[1:])],
+     "p01/demo2.csv: the demonstrations do not end in a common goal: p01/demo2 ends with Place, "
+     "without the effect of Release"),
 ])
 def test_bad_input_exits_2_naming_file_and_problem(demos_dir, tmp_path, capsys, edit, expected):
     _rewrite(demos_dir / "demo2.csv", edit)
