@@ -3,20 +3,25 @@
 - :func:`action_models` -- per action, its pre-conditions (stable or transient: does the feature stay
   in range while the action runs?, and in which order they became true), its post-conditions and
   effects, and the mean feature values at its start and end (:class:`~bt_learner_ros.learning.backchain.ActionModel`);
-- :func:`goal_conditions` -- the goal: the last action's post-conditions (they hold at the end of every
-  demonstration), ordered by when they became true for good;
+- :func:`goal_conditions` -- the goal: the post-conditions of the demonstrations' last actions that hold
+  at the end of every demonstration (one last action's, when all end alike), ordered by when they
+  became true for good;
+- :func:`order_dependent` -- with demonstrations in different orders: is a condition made true by different
+  actions in different demonstrations (an artefact of the order)?
 - :func:`in_range_since` -- the first sample of the run of in-range samples that ends at a given sample.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Sequence
 
 import numpy as np
 
 from bt_learner_ros.bt.tree import Condition
 from bt_learner_ros.learning.backchain import ActionModel, GoalCondition, PreCondition
-from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase
+from bt_learner_ros.errors import LearningError
+from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, where
 from bt_learner_ros.learning.ranges import ActionConditions
 from bt_learner_ros.learning.relevance import feature_objects
 
@@ -38,7 +43,7 @@ def in_range_since(series: np.ndarray, index: int, low: np.ndarray, high: np.nda
 
 
 def action_models(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
-                  n_p: int, invariant_share: float | None = None) -> list[ActionModel]:
+                  n_p: int, invariant_share: float | None = None, actor: str = "") -> list[ActionModel]:
     """Backchaining's view of each action: ordered, stable/transient pre-conditions, effects, starts.
 
     A pre-condition is *stable* (re-checked every tick while the action runs) when its feature stays in
@@ -48,16 +53,20 @@ def action_models(aligned: AlignedDemonstrations, conditions: dict[str, ActionCo
     range's width from its value at the action's start -- an invariant of the action (the carried object
     stays in the hand), not a feature the person's motion happened to keep in range (the hand's height
     over the table during a carry, which a robot's higher arc leaves; re-checking it halts the carry
-    half-way, every time). Not in the paper.
+    half-way, every time). Not in the paper. When the demonstrations show the actions in different orders,
+    a pre-condition between two objects (not the ``actor``'s: how far the hand is from the cup also says
+    it is empty) that different actions make true in different demonstrations (:func:`order_dependent`)
+    is left out of the model (``ActionModel.order_dependent``): the orders show the action does not need it.
 
     Args:
         aligned: the demonstrations on the per-action stretched axis.
         conditions: action -> its learned conditions (:func:`~bt_learner_ros.learning.ranges.condition_ranges`).
         n_p: phase length N_p, stretched samples.
         invariant_share: see above; None = in range is enough.
+        actor: the hand (its relations are never judged order-dependent); "" = judge every relation.
 
     Returns:
-        One model per action, in demonstrated order.
+        One model per action, in :attr:`~.preprocessing.AlignedDemonstrations.actions` order.
     """
     index = {n: i for i, n in enumerate(aligned.feature_names)}
     used = sorted({f for c in conditions.values() for f in (*c.pre, *c.post)}, key=index.__getitem__)
@@ -84,17 +93,83 @@ def action_models(aligned: AlignedDemonstrations, conditions: dict[str, ActionCo
             ], axis=0)
             pres = [PreCondition(Condition(f, float(lo), float(hi)), bool(st), float(o))
                     for f, lo, hi, st, o in zip(names, low, high, stable, since)]
+            starts = [(d, seg.start) for d, seg in block.instances]
+            dependent = [p.condition for p in pres if actor not in (feature_objects(p.condition.feature) or ())
+                         and order_dependent(aligned, p.condition, starts)]
+            pres = [p for p in pres if p.condition not in dependent]
         phase = postcondition_phase(block.length, n_p)
         effects = {f: float(block.values[:, phase, index[f]].mean()) for f in learned.post}
         start = {f: float(block.values[:, 0, index[f]].mean()) for f in used}
         end = {f: float(block.values[:, phase, index[f]].mean()) for f in used}
-        models.append(ActionModel(action, pres, dict(learned.post), effects, start, end))
+        models.append(ActionModel(action, pres, dict(learned.post), effects, start, end,
+                                  [c.feature for c in dependent] if names else []))
     return models
+
+
+def _last_action_goal(aligned: AlignedDemonstrations, action: str, learned: ActionConditions,
+                      actor: str) -> list[Condition]:
+    """The goal one last action contributes: its post-conditions, with the rules for the actor's
+    relations of :func:`goal_conditions`."""
+    index = {n: i for i, n in enumerate(aligned.feature_names)}
+    names = list(learned.post)
+    open_ended: set[str] = set()
+    if actor:
+        world = [n for n in names if actor not in (feature_objects(n) or ())]
+        if world:
+            block = aligned.aligned[action]
+            start = block.values[:, 0, [index[f] for f in world]].mean(axis=0)
+            changes = any(not learned.post[f][0] <= v <= learned.post[f][1] for f, v in zip(world, start))
+            if not changes:
+                open_ended = {n for n in names if n not in world and n.startswith("d_")}
+            names = [n for n in names if n in world or n in open_ended]
+    return [Condition(f, float(learned.post[f][0]), math.inf if f in open_ended else float(learned.post[f][1]))
+            for f in names]
+
+
+def made_true_by(aligned: AlignedDemonstrations, demo: int, index: int, condition: Condition) -> str | None:
+    """Which action made ``condition`` true before sample ``index`` of demonstration ``demo``: the action
+    of the last segment that starts before the run of in-range samples ending at ``index`` does.
+
+    Returns ``""`` when it held from the demonstration's first labelled sample on and the demonstration
+    shows every action (the scene gave it), ``None`` when it held from the start of a demonstration of a
+    subset (a step may have been done before: it says nothing).
+    """
+    prepared = aligned.demos[demo]
+    column = aligned.feature_names.index(condition.feature)
+    since = int(in_range_since(prepared.values[:, [column]], index, np.array([condition.min]),
+                               np.array([condition.max]))[0])
+    if since <= prepared.segments[0].start:
+        return "" if set(prepared.sequence) >= set(aligned.actions) else None
+    return [s.action for s in prepared.segments if s.start < since][-1]
+
+
+def order_dependent(aligned: AlignedDemonstrations, condition: Condition,
+                    where_needed: Sequence[tuple[int, int]]) -> bool:
+    """Whether different actions make ``condition`` true in different demonstrations (:func:`made_true_by`
+    at each ``(demonstration, sample)`` of ``where_needed``): when the demonstrations show the actions in
+    different orders, such a condition is an artefact of the order -- the hand happens to be as far from
+    the cup after dropping the paper as at its rest pose -- not something an action needs or the task
+    leaves behind. Only judged when the demonstrated orders differ (False otherwise)."""
+    if not aligned.orders_differ:
+        return False
+    makers = {made_true_by(aligned, d, i, condition) for d, i in where_needed} - {None}
+    return len(makers) > 1
 
 
 def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
                     actor: str = "") -> list[GoalCondition]:
-    """The last action's post-conditions, ordered by when they became true for good.
+    """The goal: the post-conditions of the demonstrations' last actions that hold at the end of every
+    demonstration, ordered by when they became true for good.
+
+    Each demonstration's last action contributes its post-conditions. When all demonstrations end with
+    the same action that is the paper's goal; when they end with different ones (the actions shown in
+    different orders: the last object put away is either one), a contribution is kept where it holds
+    at the last labelled sample of every demonstration -- the conditions common to the end of every
+    demonstration -- and not :func:`order_dependent` (a relation between the two objects' heights is made
+    true by whichever is put away last: an artefact of the order, which the tree would try to restore
+    with the wrong action). An effect of a last action (a contribution that did not hold when it started)
+    that does not hold at the end of some demonstration means the demonstrations do not end in a common
+    state: an error naming both.
 
     With an ``actor`` (the hand), the goal is the state of the world the task leaves behind: the
     post-conditions on the actor's relations are left out -- where exactly the demonstrator's hand went
@@ -103,28 +178,51 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
     withdraws the hand): then its effect is kept as the actor's distances ``d_<actor>_<x>`` as "at least"
     conditions (``[min, inf]``: the hand has let go and is away), or backchaining would leave the last
     action out. Not in the paper, whose goal is every post-condition of the last action.
+
+    Raises:
+        LearningError: a demonstration does not end in the state another one's last action leaves.
     """
     index = {n: i for i, n in enumerate(aligned.feature_names)}
-    last = conditions[aligned.actions[-1]] if aligned.actions else ActionConditions("")
-    goal = []
-    names = list(last.post)
-    open_ended: set[str] = set()
-    if actor:
-        world = [n for n in names if actor not in (feature_objects(n) or ())]
-        if world:
-            block = aligned.aligned[aligned.actions[-1]]
-            start = block.values[:, 0, [index[f] for f in world]].mean(axis=0)
-            changes = any(not last.post[f][0] <= v <= last.post[f][1] for f, v in zip(world, start))
-            if not changes:
-                open_ended = {n for n in names if n not in world and n.startswith("d_")}
-            names = [n for n in names if n in world or n in open_ended]
-    if not names:
+    demos = aligned.demos
+    finals = [d.values[d.segments[-1].stop - 1] for d in demos]
+    lasts = list(dict.fromkeys(d.sequence[-1] for d in demos if d.segments))
+    kept: list[Condition] = []
+    for action in lasts:
+        proposed = _last_action_goal(aligned, action, conditions[action], actor)
+        if len(lasts) == 1:
+            kept.extend(proposed)
+            continue
+        common = [c for c in proposed if all(c.holds(float(v[index[c.feature]])) for v in finals)]
+        block = aligned.aligned[action].values
+        effects = [c for c in proposed if not c.holds(float(block[:, 0, index[c.feature]].mean()))]
+        missing = [c for c in effects if c not in common]
+        if missing:
+            c = missing[0]
+            d = next(k for k, v in enumerate(finals) if not c.holds(float(v[index[c.feature]])))
+            owner = next(x for x in demos if x.sequence[-1] == action)
+            raise LearningError(
+                f"{where(demos[d].demo)}: the demonstrations do not end in a common goal: "
+                f"{demos[d].demo.label} ends with {demos[d].sequence[-1]}, without the effect of {action} "
+                f"(the last action of {owner.demo.label}): {c.feature} in [{c.min:.4g}, {c.max:.4g}] "
+                f"is {float(finals[d][index[c.feature]]):.4g} at its end"
+            )
+        ends = [(k, d.segments[-1].stop - 1) for k, d in enumerate(demos)]
+        kept.extend(c for c in common if c not in kept and not order_dependent(aligned, c, ends))
+    if not kept:
         return []
-    columns = [index[f] for f in names]
-    low = np.array([last.post[f][0] for f in names])
-    high = np.array([math.inf if f in open_ended else last.post[f][1] for f in names])
+    columns = [index[c.feature] for c in kept]
+    low = np.array([c.min for c in kept])
+    high = np.array([c.max for c in kept])
     since = np.mean([in_range_since(d.values[:, columns], d.segments[-1].stop - 1, low, high) / d.values.shape[0]
-                     for d in aligned.demos], axis=0)
-    for feature, lo, hi, order in zip(names, low, high, since):
-        goal.append(GoalCondition(Condition(feature, float(lo), float(hi)), float(order)))
-    return goal
+                     for d in demos], axis=0)
+    if not aligned.orders_differ:
+        return [GoalCondition(c, float(order)) for c, order in zip(kept, since)]
+    # several orders: the mean time mixes them; order by the action that makes each condition true for good
+    # (in the order of ``aligned.actions``), so that what one action achieves is checked together
+    position = {a: i for i, a in enumerate(aligned.actions)}
+    ends = [(k, d.segments[-1].stop - 1) for k, d in enumerate(demos)]
+    ranked = []
+    for c, order in zip(kept, since):
+        makers = sorted({made_true_by(aligned, d, i, c) or "" for d, i in ends}, key=lambda a: position.get(a, -1))
+        ranked.append((position.get(makers[-1], -1), float(order), c))
+    return [GoalCondition(c, float(rank) + order) for rank, order, c in sorted(ranked, key=lambda r: r[:2])]
