@@ -106,6 +106,21 @@ def main() -> int:
             lines += [f"py_trees and BehaviorTree.CPP: the same outcome in {agree} of {runs} runs executed in both.",
                       ""]
             sections.append("\n".join(lines))
+        # the tidy-up task (not in the paper): the order varies; the default only, mixed vs one order
+        from bt_learner_ros.evaluation.methods import default_method
+        from bt_learner_ros.simulation.demonstrations import simulate_dataset
+
+        tidy_rows = []
+        t0 = time.perf_counter()
+        for label, fixed in (("mixed orders", False), ("one order", True)):
+            folder = Path(tmp) / f"tidy-{'fixed' if fixed else 'mixed'}"
+            simulate_dataset("tidy", folder, seed=args.seed, fixed_order=fixed)
+            tidy = evaluate(read_dataset(folder), [default_method()], seed=args.seed, progress=False)
+            m = tidy.methods[0]
+            tidy_rows.append(f"| {label} | {m.n_cs:.2f} | {m.n_sbb:.2f} | {m.n_nbt:.0f} | {m.n_cs_tree:.2f} | "
+                             f"{m.distractors:.2f} | {m.exec_success:.2f} | {m.exec_success_perturbed:.2f} |")
+        timing.append(f"tidy: {time.perf_counter() - t0:.0f} s")
+        tidy_definition = get_task("tidy")
     chosen = "\n".join(
         f"| {s.upper()} | {THRESHOLDS[s][0]:g} | {THRESHOLDS[s][1]:g} | {PAPER_THRESHOLDS[s][0]:g} | "
         f"{PAPER_THRESHOLDS[s][1]:g} |" for s in ("vad", "ssd", "vca"))
@@ -152,6 +167,27 @@ jittered copies; pre-selection and ranges from the recorded demonstrations; back
 subtrees never merge a condition checked once with one re-checked every tick).
 
 {chr(10).join(sections)}
+## Tidy-up: the order varies (not in the paper)
+
+A paper ball goes into the trashcan and a cup into a bin, in either order: each pair of a participant's
+demonstrations shows both orders ({tidy_definition.participants} participants x {tidy_definition.demos}
+demonstrations, {len(tidy_definition.feature_names)} features, {len(tidy_definition.necessary_conditions)}
+necessary conditions). Each action's conditions are learned from all its instances, the goal is the
+last actions' post-conditions that hold at the end of every demonstration, and backchaining orders the
+actions from their conditions. The default learner, {N_SCENES} new scenes per participant
+(`bt-learn simulate --task tidy [--fixed-order]`, then `bt-learn evaluate DATASET --selector vad`):
+
+| demonstrations | N_cs | N_sbb | N_nbt | N_cs tree | distractors | exec | exec+p |
+|---|---:|---:|---:|---:|---:|---:|---:|
+{chr(10).join(tidy_rows)}
+
+Trees from mixed orders are smaller and execute less often than trees from one order: relations that
+hold in both orders by coincidence (the hand's distance to the other object before a drop, one
+object's height relative to the other's container) are learned as pre-conditions, re-checked during a
+carry, and stop it. A condition that different actions make true in different demonstrations (the
+height difference of the two resting objects) is recognised as an artefact of the order and left out
+(`report.json: order_dependent_preconditions`).
+
 ## What moves, and why
 
 - **Distractors.** Variance-based selectors take every feature that is consistent across
