@@ -89,7 +89,8 @@ MIN_DEMONSTRATIONS = 2
 
 
 PAPER_STEPS: dict[str, object] = {"relative_margin": 0.0, "tolerance_interval": False, "actor": "",
-                                  "invariant_share": None, "recovery_budget": 1.0}
+                                  "invariant_share": None, "recovery_budget": 1.0,
+                                  "scope_conditions": False}
 """The :class:`LearnConfig` values that turn our additions off, for the paper's methods."""
 
 
@@ -127,6 +128,9 @@ class LearnConfig:
         actor: the object that acts (the hand): the goal leaves out the last action's post-conditions on
             its relations -- where a person's hand retreats to is not part of the task (``""`` keeps them).
         contact_radius: metres of contact for the ``task`` pre-selection.
+        scope_conditions: with the ``task`` pre-selection, keep each action's conditions to the objects it
+            interacts with (post-conditions: also those of the actions that follow it), and the goal to the
+            pairs that touch during the task (default; the paper's columns: off).
         dt_max_depth: depth limit of the decision-tree pre-selection (``None`` = grow until pure).
         split_transient: check pre-conditions that the action itself invalidates only once before it
             starts (default); ``False`` re-checks all every tick (naive layout, for comparison).
@@ -155,6 +159,7 @@ class LearnConfig:
     invariant_share: float | None = DEFAULT_INVARIANT_SHARE
     actor: str = DEFAULT_ACTOR
     contact_radius: float = DEFAULT_CONTACT_RADIUS
+    scope_conditions: bool = True
     dt_max_depth: int | None = None
     split_transient: bool = True
     reactive_fallback: bool = False

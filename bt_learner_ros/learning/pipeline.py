@@ -46,7 +46,7 @@ from bt_learner_ros.learning.preprocessing import (
 )
 from bt_learner_ros.learning.preselection import CorrelationPreselector, DecisionTreePreselector
 from bt_learner_ros.learning.ranges import ActionConditions, condition_ranges
-from bt_learner_ros.learning.relevance import TaskRelevancePreselector
+from bt_learner_ros.learning.relevance import TaskRelevancePreselector, feature_objects
 from bt_learner_ros.learning.selection import make_selector
 
 
@@ -172,6 +172,40 @@ def _task_relevance(aligned: AlignedDemonstrations, config: LearnConfig) -> Task
         [(d.demo.values, d.demo.actions) for d in aligned.demos], aligned.feature_names)
 
 
+def _scope(selector: object, recorded: AlignedDemonstrations, relevance: TaskRelevancePreselector) -> None:
+    """Keep each action's selected conditions to the objects it interacts with -- for post-conditions also
+    those the actions that follow it in some demonstration interact with (the carry brings the trash over
+    the trashcan the drop puts it in). The post-conditions of an action that ends a demonstration are
+    the goal: they keep the relations of the pairs that touch during the task (the paper in the trashcan,
+    the cup in the bin; not the paper's offset to the bin). A feature whose objects' distances are not
+    tracked stays."""
+    followers: dict[str, set[str]] = {}
+    last: set[str] = set()
+    for demo in recorded.demos:
+        sequence = [segment.action for segment in demo.segments]
+        for current, following in zip(sequence, sequence[1:]):
+            followers.setdefault(current, set()).add(following)
+        last.add(sequence[-1])
+    touching = {frozenset(pair) for pairs in relevance.contacts_.values() for pair in pairs}
+
+    judged = set(relevance.task_objects_) | set(relevance.scenery_)
+    for kind, chosen in (("pre", selector.pre_), ("post", selector.post_)):  # type: ignore[attr-defined]
+        for action in chosen:
+            objects = relevance.action_objects(action)
+            if objects is None:
+                continue
+            if kind == "post" and action in last:  # the goal: the end state, as the contacts the task made
+                chosen[action] = [f for f in chosen[action] if feature_objects(f) is None
+                                  or frozenset(feature_objects(f)) in touching
+                                  or not set(feature_objects(f)) <= judged]
+                continue
+            if kind == "post":
+                for following in followers.get(action, ()):
+                    objects |= relevance.action_objects(following) or set()
+            chosen[action] = [f for f in chosen[action]
+                              if all(o in objects or o not in judged for o in feature_objects(f) or ())]
+
+
 def _preselect(aligned: AlignedDemonstrations, config: LearnConfig) -> list[str]:
     """F-hat, from the demonstrations as recorded (``aligned`` holds no jittered copies: pre-selection
     separates actions or groups features, and noisy copies of the same samples only make a decision tree
@@ -245,6 +279,8 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
     selector = make_selector(config.selector, config.threshold, config.n_p, config.window, config.baseline_features,
                              n_sources=len(demos))
     selector.fit(aligned, candidates)
+    if config.preselect == "task" and config.scope_conditions and config.selector != "baseline":
+        _scope(selector, recorded, _task_relevance(recorded, config))
     # ranges from the demonstrations as recorded: jittered copies only widen them by their own noise
     conditions = condition_ranges(recorded, selector.pre_, selector.post_, config.n_p, config.margin,
                                   config.relative_margin, config.tolerance_interval)

@@ -70,6 +70,7 @@ class TaskRelevancePreselector:
         task_objects_: the objects of the interacting pairs, in order of first appearance in the names.
         scenery_: the objects judged not to take part in the task (tracked, no interaction).
         interactions_: the interacting pairs, with the action and the distance of their contact.
+        contacts_: action -> the moving pairs in contact during it in every demonstration that shows it.
         moving_pairs_: the pairs whose distance changes in every demonstration.
     """
 
@@ -100,6 +101,7 @@ class TaskRelevancePreselector:
             if objects is not None:
                 pairs.setdefault(objects, []).append(index[name])
         self.interactions_: list[Interaction] = []
+        self.contacts_: dict[str, list[tuple[str, str]]] = {}
         self.moving_pairs_: list[tuple[str, str]] = []
         judged: set[str] = set()
         for (a, b) in pairs:
@@ -116,6 +118,8 @@ class TaskRelevancePreselector:
             if not all(self._moves(d) for d, _ in distances):
                 continue
             self.moving_pairs_.append((a, b))
+            for action in self._contacts(distances):
+                self.contacts_.setdefault(action, []).append((a, b))
             contact = self._contact(distances)
             if contact is not None:
                 self.interactions_.append(Interaction(a, b, *contact))
@@ -146,6 +150,26 @@ class TaskRelevancePreselector:
             return False
         low, high = np.percentile(seen, [5, 95])
         return bool(high - low > self.min_motion)
+
+    def _contacts(self, distances: list[tuple[np.ndarray, np.ndarray]]) -> list[str]:
+        """Every action during which the pair comes within the contact radius in every demonstration that
+        shows the action."""
+        found = []
+        actions = dict.fromkeys(label for _, labels in distances for label in labels.tolist() if label)
+        for action in actions:
+            closest = [float(d[(labels == action) & np.isfinite(d)].min()) for d, labels in distances
+                       if np.any((labels == action) & np.isfinite(d))]
+            if closest and max(closest) <= self.contact_radius:
+                found.append(action)
+        return found
+
+    def action_objects(self, action: str, following: str | None = None) -> set[str] | None:
+        """The objects ``action`` interacts with (in contact during it), and those ``following`` does, if
+        given; None when nothing is known about it (no interaction at all)."""
+        if not self.task_objects_:
+            return None
+        pairs = self.contacts_.get(action, []) + (self.contacts_.get(following, []) if following else [])
+        return {o for pair in pairs for o in pair}
 
     def _contact(self, distances: list[tuple[np.ndarray, np.ndarray]]) -> tuple[str, float] | None:
         """The first action (in the first demonstration's order) during which the pair comes within the

@@ -63,3 +63,28 @@ def test_names_and_bad_input() -> None:
         TaskRelevancePreselector().fit([(np.zeros((3, 2)), np.array(["A"] * 3))], NAMES)
     with pytest.raises(LearningError, match="contact_radius > 0"):
         TaskRelevancePreselector(contact_radius=0).fit([_demo(0.0)], NAMES)
+
+
+def test_each_action_has_the_objects_it_touches() -> None:
+    fitted = TaskRelevancePreselector().fit([_demo(0.0), _demo(0.05), _demo(-0.04)], NAMES)
+    assert fitted.contacts_ == {"Reach": [("hand", "cup")],
+                                "Carry": [("hand", "cup"), ("hand", "tray"), ("cup", "tray")]}
+    assert fitted.action_objects("Reach") == {"hand", "cup"}
+    assert fitted.action_objects("Reach", following="Carry") == {"hand", "cup", "tray"}
+    assert fitted.action_objects("Fly") == set()
+    assert TaskRelevancePreselector(contact_radius=0.001).fit([_demo(0.0)], NAMES).action_objects("Reach") is None
+
+
+def test_the_default_keeps_an_actions_conditions_to_the_objects_it_touches() -> None:
+    from bt_learner_ros.data.dataset import Demonstration
+    from bt_learner_ros.learning.config import LearnConfig
+    from bt_learner_ros.learning.pipeline import learn
+
+    demos = [Demonstration("p", f"d{i}", np.arange(40) * 0.1, labels, NAMES, values)
+             for i, (values, labels) in enumerate(_demo(o) for o in (0.0, 0.05, -0.04))]
+    scoped = learn(demos, LearnConfig(threshold=5e-3))
+    unscoped = learn(demos, LearnConfig(threshold=5e-3, scope_conditions=False))
+    # before Reach the hand's distance to the tray is the same in every demonstration, but Reach touches only
+    # the cup; its post-conditions may be about the tray too, which the Carry after it touches
+    assert "d_hand_tray" in unscoped.conditions["Reach"].pre and "d_hand_tray" not in scoped.conditions["Reach"].pre
+    assert "d_hand_cup" in scoped.conditions["Reach"].pre and "d_hand_tray" in scoped.conditions["Reach"].post
