@@ -1,11 +1,15 @@
 """The end-to-end demonstration (``make demo``): teach the simulated robot a task by showing it.
 
-Four nodes run as separate processes over DDS, as a user would start them with ``ros2 run``:
-``sim_world_node`` (the world: simulated human demonstrations, then the robot's skills),
-``recorder_node``, ``learner_node`` and ``executor_node``. This script is the person at the
-keyboard: it asks the world to replay a participant's demonstrations (recorded by the recorder),
-asks the learner to learn, lets the executor run the learned tree on the simulated robot, moves an
-object back mid-task, and reports whether the goal was reached.
+Five nodes run as separate processes over DDS, as a user would start them with ``ros2 run``:
+``sim_world_node`` (the world and its webcam: simulated human demonstrations, then the robot's
+skills), ``perception_node`` (the webcam's images -> features), ``recorder_node``, ``learner_node``
+and ``executor_node``. This script is the person at the keyboard: it asks the world to replay a
+participant's demonstrations in front of the camera (recorded by the recorder from the perceived
+features), asks the learner to learn, lets the executor run the learned tree on the simulated robot
+-- its conditions tick on what perception makes of the camera's images while the robot's hand moves,
+a closed loop through the camera -- knocks the carried object out of the hand mid-task, and reports
+whether the goal was reached and what perception cost. ``--features-only`` leaves the camera and
+perception out: the world publishes its exact features (faster).
 """
 
 from __future__ import annotations
@@ -26,7 +30,8 @@ from pathlib import Path
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import CameraInfo
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
@@ -34,6 +39,7 @@ from bt_learner_msgs.msg import ExecutorStatus, FeatureFrame
 from bt_learner_msgs.srv import Learn, Replay
 from bt_learner_ros.learn import LearnConfig
 from bt_learner_ros.metrics import missing_from, score_from
+from bt_learner_ros.nodes.conversions import stamp_to_seconds
 from bt_learner_ros.nodes.services import call_service
 from bt_learner_ros.simulation.tasks import get_task
 from bt_learner_ros.tree import from_xml, render_ascii
@@ -88,17 +94,64 @@ class Processes:
                 child.wait()
 
 
+class PerceptionCost:
+    """What perception costs, from the operator's side: frames in (the world's ``camera_info``, one per
+    image), features out (perception's ``features``, stamped with their image's stamp), and the latency
+    image -> features (a feature frame's arrival minus its image's stamp: rendering is done, so this is
+    image transport + detection + feature transport), counted while :attr:`measuring`."""
+
+    def __init__(self) -> None:
+        self.measuring = False
+        self.frames: set[int] = set()
+        self.features: set[int] = set()
+        self.latencies: list[float] = []
+        self.lock = threading.Lock()
+
+    def on_frame(self, msg: CameraInfo) -> None:
+        if self.measuring:
+            with self.lock:
+                self.frames.add(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+
+    def on_features(self, msg: FeatureFrame, arrival: float) -> None:
+        if self.measuring:
+            with self.lock:
+                self.features.add(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+                self.latencies.append(arrival - stamp_to_seconds(msg.header.stamp))
+
+    def summary(self) -> str:
+        """One line: frames in, features out, dropped frames, latency p50/p99 (ms)."""
+        import numpy as np
+
+        with self.lock:
+            frames, matched = len(self.frames), len(self.frames & self.features)
+            latencies = np.asarray(self.latencies) * 1000.0
+        dropped = frames - matched
+        share = 100.0 * dropped / frames if frames else 0.0
+        if latencies.size:
+            p50, p99 = np.percentile(latencies, [50, 99])
+            timing = f"latency image -> features p50 {p50:.1f} ms, p99 {p99:.1f} ms"
+        else:
+            timing = "no latency measured"
+        return f"{frames} frames in, {matched} feature frames out, {dropped} dropped ({share:.1f} %), {timing}"
+
+
 class Operator(Node):
     """The person at the keyboard: calls the nodes' services and watches their status topics."""
 
-    def __init__(self) -> None:
+    def __init__(self, camera: bool = False) -> None:
         super().__init__("demo_operator")
         self.status: ExecutorStatus | None = None
         self.goal_reached = False
         self.actions_started: list[str] = []
         self.features: dict[str, float] = {}
+        self.cost = PerceptionCost()
         self.create_subscription(ExecutorStatus, "/executor/status", self._on_status, 10)
-        self.create_subscription(FeatureFrame, "/features", self._on_features, 10)
+        # the perturbation is timed on the world's exact features (with the camera: its ground truth)
+        self.create_subscription(FeatureFrame, "/sim_world/true_features" if camera else "/features",
+                                 self._on_features, 10)
+        if camera:
+            self.create_subscription(CameraInfo, "/camera_info", self.cost.on_frame, qos_profile_sensor_data)
+            self.create_subscription(FeatureFrame, "/features", self._on_perceived, 100)
         self.create_subscription(Bool, "/sim_world/goal_reached", self._on_goal, LATCHED)
         self.replay = self.create_client(Replay, "/sim_world/replay")
         self.perturb = self.create_client(Trigger, "/sim_world/perturb")
@@ -111,6 +164,9 @@ class Operator(Node):
 
     def _on_features(self, msg: FeatureFrame) -> None:
         self.features = dict(zip(msg.names, msg.values))
+
+    def _on_perceived(self, msg: FeatureFrame) -> None:
+        self.cost.on_features(msg, time.time())
 
     def _on_goal(self, msg: Bool) -> None:
         self.goal_reached = bool(msg.data)
@@ -148,16 +204,23 @@ def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     processes = Processes(out / "logs")
     rclpy.init()
-    operator = Operator()
+    camera = not args.features_only
+    operator = Operator(camera=camera)
     executor = SingleThreadedExecutor()
     executor.add_node(operator)
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
+    replay_speed = args.replay_speed if args.replay_speed is not None else (1.0 if camera else 4.0)
     try:
         print(f"== 1. starting the nodes (logs in {out / 'logs'})")
-        processes.start("sim_world_node", "-p", f"task:={args.task}", "-p", f"seed:={args.seed}",
-                        "-p", f"participant:={args.participant}",
-                        "-p", f"replay_speed:={args.replay_speed}")
+        world_args = ["-p", f"task:={args.task}", "-p", f"seed:={args.seed}", "-p", f"participant:={args.participant}",
+                      "-p", f"replay_speed:={replay_speed}"]
+        if camera:
+            markers_file = str(Path(args.markers_file or _share_config(f"sim_markers_{args.task}.yaml")).resolve())
+            world_args += ["-p", "camera:=true", "-p", f"markers_file:={markers_file}",
+                           "-p", f"image_encoding:={args.image_encoding}"]
+            processes.start("perception_node", "-p", f"markers_file:={markers_file}")
+        processes.start("sim_world_node", *world_args)
         processes.start("recorder_node", "-p", f"output_dir:={demos_dir}")
         learner_args = ["-p", f"demonstrations_dir:={demos_dir}", "-p", f"output_dir:={learned_dir}",
                         "-p", f"selector:={config.selector}", "-p", f"preselect:={config.preselect}",
@@ -169,11 +232,14 @@ def run(args: argparse.Namespace) -> int:
             learner_args += ["-p", f"jitter_copies:={jitter}"]
         processes.start("learner_node", *learner_args)
         processes.start("executor_node", "-r", "tree:=/learner/tree", "-p", f"tick_rate_hz:={args.tick_rate_hz}")
+        if camera:
+            print("   the world is seen through a simulated 640x480 webcam; perception_node makes the features")
 
-        print(f"== 2. a person demonstrates the {args.task} task {args.demos or task.demos} times (replayed at "
-              f"{args.replay_speed}x; recorded by recorder_node)")
+        seen = "in front of the camera, " if camera else ""
+        print(f"== 2. a person demonstrates the {args.task} task {args.demos or task.demos} times ({seen}replayed at "
+              f"{replay_speed}x; recorded by recorder_node)")
         replay = call_service(operator.replay, Replay.Request(participant=args.participant,
-                                                               demonstrations=args.demos, speed=args.replay_speed),
+                                                               demonstrations=args.demos, speed=replay_speed),
                                timeout=600)
         if not replay.success:
             raise RuntimeError(f"replay failed: {replay.message}")
@@ -198,7 +264,9 @@ def run(args: argparse.Namespace) -> int:
               f"learned in {learned.learning_seconds * 1000:.0f} ms from {len(learned.demonstrations)} demonstrations")
         print(f"   selector {report['selector']}, threshold {report['threshold']}, pre-selection {report['preselect']}")
 
-        print("== 4. the robot runs the learned tree (executor_node -> ExecuteSkill -> sim_world_node)")
+        through = " on the perceived features" if camera else ""
+        print(f"== 4. the robot runs the learned tree{through} (executor_node -> ExecuteSkill -> sim_world_node)")
+        operator.cost.measuring = camera
         # the perturbation: while the robot carries the object, just before it reaches its target
         # (its horizontal distance to the target below a third of where it started), the object
         # slips out of the hand and lands back in its start region
@@ -222,7 +290,10 @@ def run(args: argparse.Namespace) -> int:
             if perturbed and operator.goal_reached:
                 break
             time.sleep(0.01)
+        operator.cost.measuring = False
         print(f"   actions run: {' -> '.join(operator.actions_started)}")
+        if camera:
+            print(f"   perception while the robot ran: {operator.cost.summary()}")
         picture = render_picture(learned.xml, learned_dir)
         print("== artifacts")
         print(f"   tree XML:        {learned_dir / 'tree.xml'}")
@@ -245,6 +316,13 @@ def run(args: argparse.Namespace) -> int:
         rclpy.try_shutdown()
 
 
+def _share_config(name: str) -> str:
+    """A parameter file of the installed package (``share/bt_learner_ros/config/<name>``)."""
+    from ament_index_python.packages import get_package_share_directory
+
+    return str(Path(get_package_share_directory("bt_learner_ros")) / "config" / name)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="trash", choices=["trash", "stacking"])
@@ -256,7 +334,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--preselect", default="dt", choices=["none", "dt", "corr"])
     parser.add_argument("--jitter-copies", type=int, default=None, help="default: the task's (trash: as the paper)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--replay-speed", type=float, default=4.0)
+    parser.add_argument("--replay-speed", type=float, default=None,
+                        help="playback speed of the demonstrations (default: 1 through the camera, 4 features-only)")
+    parser.add_argument("--features-only", action="store_true",
+                        help="no camera and no perception node: the world publishes its exact features (faster)")
+    parser.add_argument("--markers-file", default="", help="markers YAML of the simulated objects "
+                        "(default: the package's config/sim_markers_<task>.yaml)")
+    parser.add_argument("--image-encoding", default="mono8", choices=["mono8", "bgr8"],
+                        help="what the simulated webcam publishes")
     parser.add_argument("--tick-rate-hz", type=float, default=20.0)
     parser.add_argument("--time-limit", type=float, default=120.0, help="seconds for the robot to reach the goal")
     return run(parser.parse_args(argv))

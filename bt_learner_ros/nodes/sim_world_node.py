@@ -5,30 +5,53 @@ from __future__ import annotations
 
 import threading
 import time
+from pathlib import Path
 
+import numpy as np
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Bool, String
-from std_srvs.srv import Trigger
+from std_srvs.srv import SetBool, Trigger
 
 from bt_learner_msgs.action import ExecuteSkill
 from bt_learner_msgs.msg import FeatureFrame
 from bt_learner_msgs.srv import Replay, StartDemonstration, StopDemonstration
 from bt_learner_ros.errors import BtLearnerError
-from bt_learner_ros.nodes.conversions import feature_frame, seconds_to_stamp, stamp_to_seconds
+from bt_learner_ros.nodes.conversions import (
+    array_to_image,
+    camera_to_camera_info,
+    feature_frame,
+    seconds_to_stamp,
+    stamp_to_seconds,
+)
 from bt_learner_ros.nodes.services import call_service
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
+from bt_learner_ros.perception.config import load_camera, load_markers
 from bt_learner_ros.pytrees import SkillState
+from bt_learner_ros.simulation.camera import ImageQuality, SimulatedCamera, replayed_scenes
 from bt_learner_ros.simulation.demonstrations import demonstrated_scene, simulate_demonstration
 from bt_learner_ros.simulation.tasks import get_task
 from bt_learner_ros.simulation.world import World, skill_geometry
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: The image frame's name (``header.frame_id`` of ``image`` and ``camera_info``).
+CAMERA_FRAME = "sim_camera"
+
+
+def _config_file(name: str) -> str:
+    """A file of the package's ``config/`` (installed share directory, else the source tree)."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        return str(Path(get_package_share_directory("bt_learner_ros")) / "config" / name)
+    except (ImportError, LookupError, ValueError):
+        return str(Path(__file__).resolve().parents[2] / "config" / name)
 
 
 class SimWorldNode(Node):
@@ -42,10 +65,25 @@ class SimWorldNode(Node):
         rate_hz (double): simulation step and feature publishing rate.
         replay_speed (double): default playback speed factor of ``~/replay``.
         recorder (string): namespace of the recorder's services (``<recorder>/start``, ``<recorder>/stop``).
+        camera (bool, false): be seen through a webcam instead of publishing features: publish ``image``
+            and ``camera_info`` at ``camera_rate_hz`` (the replayed demonstrations rendered frame by
+            frame while a replay runs); the perception node then makes the features.
+        camera_file (string): the webcam's intrinsics, camera_info YAML (default: ``config/sim_camera.yaml``).
+        markers_file (string): the markers the objects wear, the perception markers YAML (default:
+            ``config/sim_markers_<task>.yaml``; give the perception node the same file).
+        camera_rate_hz (double, 30): frames per second of the robot's world.
+        image_encoding (string, ``mono8``): ``mono8`` (a monochrome webcam, 300 kB a frame) or ``bgr8``
+            (colour, 900 kB: beyond Fast DDS's default shared-memory segment, see docs/nodes.md).
+        blur_sigma (double, pixels), noise_sigma (double, grey levels), jpeg_quality (int, 0 = none),
+            occlusion_rate (double, per second): what the webcam adds (``simulation.camera.ImageQuality``).
 
     Publishes:
         ``features`` (bt_learner_msgs/FeatureFrame): the world's features at ``rate_hz`` (the replayed
-            demonstration's while a replay runs), stamped with the current time.
+            demonstration's while a replay runs), stamped with the current time. Not with ``camera``.
+        ``~/true_features`` (bt_learner_msgs/FeatureFrame): with ``camera``, the world's exact features at
+            ``rate_hz`` (what a motion-capture system would say; for monitoring, not for the robot).
+        ``image`` (sensor_msgs/Image), ``camera_info`` (sensor_msgs/CameraInfo): with ``camera``, sensor-data
+            QoS, the same stamp on both.
         ``action_label`` (std_msgs/String): during a replay, the demonstrated action of each sample.
         ``~/goal_reached`` (std_msgs/Bool, transient-local): whether the task's goal holds, on change.
 
@@ -57,6 +95,8 @@ class SimWorldNode(Node):
         ``~/replay`` (bt_learner_msgs/Replay): replay simulated human demonstrations through the recorder.
         ``~/perturb`` (std_srvs/Trigger): change the world under the robot (e.g. move an object back).
         ``~/reset`` (std_srvs/Trigger): start the task again from its initial state.
+        ``~/camera_connected`` (std_srvs/SetBool): with ``camera``, unplug (false) or plug in (true) the
+            webcam: no frames are published while it is unplugged.
     """
 
     def __init__(self) -> None:
@@ -79,7 +119,16 @@ class SimWorldNode(Node):
         self._skill_owner: object | None = None
         self._last_step = time.monotonic()
 
-        self.features_pub = self.create_publisher(FeatureFrame, "features", 10)
+        self.camera: SimulatedCamera | None = self._make_camera() if self._declare_camera() else None
+        self.camera_connected = True
+        self.frames_published = 0
+        self.features_pub = self.create_publisher(FeatureFrame, "~/true_features" if self.camera else "features", 10)
+        if self.camera is not None:
+            self.image_pub = self.create_publisher(Image, "image", qos_profile_sensor_data)
+            self.info_pub = self.create_publisher(CameraInfo, "camera_info", qos_profile_sensor_data)
+            self.create_timer(1.0 / self.camera_rate_hz, self._on_camera_frame, MutuallyExclusiveCallbackGroup())
+            self.create_service(SetBool, "~/camera_connected", self._on_camera_connected,
+                                callback_group=MutuallyExclusiveCallbackGroup())
         self.label_pub = self.create_publisher(String, "action_label", 10)
         self.goal_pub = self.create_publisher(Bool, "~/goal_reached", LATCHED)
         reentrant = ReentrantCallbackGroup()
@@ -92,7 +141,65 @@ class SimWorldNode(Node):
         self.create_service(Trigger, "~/reset", self._on_reset, callback_group=reentrant)
         self.start_client = self.create_client(StartDemonstration, f"{recorder}/start", callback_group=reentrant)
         self.stop_client = self.create_client(StopDemonstration, f"{recorder}/stop", callback_group=reentrant)
-        self.get_logger().info(f"simulated {self.task_name} world with {len(self.world.feature_names)} features")
+        seen = (f"; seen through a {self.camera.camera.width}x{self.camera.camera.height} webcam at "
+                f"{self.camera_rate_hz:g} frames/s ({self.markers_file})" if self.camera else "")
+        self.get_logger().info(f"simulated {self.task_name} world with {len(self.world.feature_names)} features{seen}")
+
+    # --- the webcam ----------------------------------------------------------------------------------
+
+    def _declare_camera(self) -> bool:
+        def declare(name: str, default: object, description: str) -> object:
+            return self.declare_parameter(name, default, ParameterDescriptor(description=description,
+                                                                             read_only=True)).value
+
+        enabled = bool(declare("camera", False, "publish webcam images instead of features"))
+        self.camera_file = str(declare("camera_file", _config_file("sim_camera.yaml"), "webcam camera_info YAML"))
+        self.markers_file = str(declare("markers_file", _config_file(f"sim_markers_{self.task_name}.yaml"),
+                                        "markers YAML the objects wear"))
+        self.camera_rate_hz = float(declare("camera_rate_hz", 30.0, "webcam frames per second"))
+        self.image_encoding = str(declare("image_encoding", "mono8", "mono8 or bgr8"))
+        defaults = ImageQuality()
+        self.image_quality = ImageQuality(
+            blur_sigma=float(declare("blur_sigma", defaults.blur_sigma, "Gaussian blur, pixels")),
+            noise_sigma=float(declare("noise_sigma", defaults.noise_sigma, "pixel noise, grey levels")),
+            jpeg_quality=int(declare("jpeg_quality", defaults.jpeg_quality, "JPEG quality, 0 = none")),
+            occlusion_rate=float(declare("occlusion_rate", defaults.occlusion_rate, "extra occlusions per second")))
+        if self.image_encoding not in ("bgr8", "mono8"):
+            raise BtLearnerError(f"parameter 'image_encoding': expected bgr8 or mono8, got {self.image_encoding!r}")
+        if enabled and self.camera_rate_hz <= 0:
+            raise BtLearnerError(f"parameter 'camera_rate_hz': expected > 0, got {self.camera_rate_hz}")
+        return enabled
+
+    def _make_camera(self) -> SimulatedCamera:
+        return SimulatedCamera(load_camera(self.camera_file), load_markers(self.markers_file), self.task.object_names,
+                               quality=self.image_quality, seed=self.seed)
+
+    def _publish_image(self, positions: np.ndarray, stamp_seconds: float) -> None:
+        """Render ``positions`` (n_objects, 3) and publish the image and camera_info stamped ``stamp_seconds``."""
+        camera = self.camera
+        if camera is None or not self.camera_connected:
+            return
+        image = camera.render(positions, stamp_seconds)
+        if self.image_encoding == "mono8":
+            image = np.ascontiguousarray(image[:, :, 0])
+        stamp = seconds_to_stamp(stamp_seconds)
+        self.image_pub.publish(array_to_image(image, self.image_encoding, stamp, CAMERA_FRAME))
+        self.info_pub.publish(camera_to_camera_info(camera.camera, stamp, CAMERA_FRAME))
+        self.frames_published += 1
+
+    def _on_camera_frame(self) -> None:
+        with self._lock:
+            if self._replaying:
+                return
+            positions = self.world.positions.copy()
+        self._publish_image(positions, stamp_to_seconds(self.get_clock().now().to_msg()))
+
+    def _on_camera_connected(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        self.camera_connected = bool(request.data)
+        response.success = True
+        response.message = "camera plugged in" if self.camera_connected else "camera unplugged"
+        self.get_logger().info(response.message)
+        return response
 
     # --- the robot's world -------------------------------------------------------------------------
 
@@ -182,11 +289,12 @@ class SimWorldNode(Node):
         try:
             for index in range(count):
                 demo = simulate_demonstration(self.task, int(request.participant), index, seed=self.seed)
+                scenes = replayed_scenes(self.task, int(request.participant), index, self.seed) if self.camera else None
                 start = call_service(self.start_client, StartDemonstration.Request(
                     participant=demo.participant, demonstration=demo.name), timeout=10.0)
                 if not start.success:
                     raise RuntimeError(f"recorder refused to start {demo.label}: {start.message}")
-                self._play(demo, speed)
+                self._play(demo, speed, scenes)
                 stop = call_service(self.stop_client, StopDemonstration.Request(discard=False), timeout=10.0)
                 if not stop.success:
                     raise RuntimeError(f"recorder could not finish {demo.label}: {stop.message}")
@@ -206,11 +314,17 @@ class SimWorldNode(Node):
         response.recorded = recorded
         return response
 
-    def _play(self, demo, speed: float) -> None:  # noqa: ANN001 - a Demonstration
+    def _play(self, demo, speed: float, scenes=None) -> None:  # noqa: ANN001 - a Demonstration, ReplayedScenes
+        """Publish the demonstration's samples at ``speed`` times its pace: its features, or (with the
+        camera) each sample's scene rendered as an image -- at most ``camera_rate_hz`` images per second
+        of wall time, as a real camera would see a person moving ``speed`` times faster (samples in
+        between are not seen)."""
         base = stamp_to_seconds(self.get_clock().now().to_msg())
         wall_start = time.monotonic()
         label = None
-        for t, action, values in zip(demo.t, demo.actions, demo.values):
+        last_frame = -float("inf")
+        frame_period = 0.95 / self.camera_rate_hz
+        for index, (t, action, values) in enumerate(zip(demo.t, demo.actions, demo.values)):
             delay = wall_start + (t - demo.t[0]) / speed - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
@@ -218,8 +332,13 @@ class SimWorldNode(Node):
                 label = action
                 self.label_pub.publish(String(data=str(action)))
                 time.sleep(0.005)  # the label travels on its own topic: let it arrive before its first frame
-            self.features_pub.publish(feature_frame(demo.feature_names, values, seconds_to_stamp(base + t - demo.t[0])))
-        time.sleep(0.2)  # let the last frames arrive before the recorder is told to stop
+            stamp = base + t - demo.t[0]  # the demonstration's own time, whatever the playback speed
+            if scenes is None:
+                self.features_pub.publish(feature_frame(demo.feature_names, values, seconds_to_stamp(stamp)))
+            elif time.monotonic() - last_frame >= frame_period or index == len(demo.t) - 1:
+                last_frame = time.monotonic()
+                self._publish_image(scenes.positions[index], stamp)
+        time.sleep(0.2 if scenes is None else 0.5)  # let the last frames arrive before the recorder is told to stop
 
 
 def main(args: list[str] | None = None) -> None:

@@ -183,6 +183,65 @@ class MarkerRenderer:
         return cv2.cvtColor(gray, cv2.COLOR_GRAY2BGR)
 
 
+class RegionRenderer(MarkerRenderer):
+    """A :class:`MarkerRenderer` that supersamples only around the markers, for live camera rates.
+
+    Each marker is warped at ``supersample`` times the resolution into a canvas just covering it, averaged
+    down (``INTER_AREA``) and composited over the full-resolution background (far markers first), so the
+    cost grows with the markers' image area, not with the image. The result equals
+    :meth:`MarkerRenderer.render`'s wherever the background is locally flat (compositing after instead
+    of before averaging); the lens distortion, blur and noise are applied the same way.
+    """
+
+    def __init__(self, camera: CameraModel, dictionary: str = "DICT_4X4_50", quiet_zone_bits: float = 1.0,
+                 supersample: int = 2, black: int = 30, white: int = 225, background: int = 120) -> None:
+        super().__init__(camera, dictionary, quiet_zone_bits, supersample, black, white, background)
+        # fixed-point maps (1/32 pixel): remap several times faster than with float maps
+        self._fixed_maps = cv2.convertMaps(*self._maps, cv2.CV_16SC2) if self._maps is not None else None
+
+    def render_over(self, poses: Iterable[MarkerPose], background: np.ndarray, blur_sigma: float = 0.0) -> np.ndarray:
+        """The markers over ``background`` (float32 grey levels, shape (height, width)), through the lens and
+        blurred (standard deviation in pixels); float32 grey levels, shape (height, width)."""
+        canvas = np.array(background, dtype=np.float32, copy=True)
+        for pose in sorted(poses, key=lambda p: -float(p.translation[2])):
+            self._composite_region(canvas, pose)
+        if self._fixed_maps is not None:
+            canvas = cv2.remap(canvas, *self._fixed_maps, interpolation=cv2.INTER_LINEAR,
+                               borderMode=cv2.BORDER_REPLICATE)
+        if blur_sigma > 0:
+            canvas = cv2.GaussianBlur(canvas, (0, 0), blur_sigma)
+        return canvas
+
+    def _composite_region(self, canvas: np.ndarray, pose: MarkerPose) -> None:
+        corners3d = marker_object_points(self._outer_side(pose)) @ pose.rotation.T + pose.translation
+        if np.any(corners3d[:, 2] <= 1e-3):
+            return
+        s = self.supersample
+        projected = corners3d @ self._matrix.T
+        dst = projected[:, :2] / projected[:, 2:3]  # supersampled pixels
+        height, width = canvas.shape
+        x0, y0 = np.floor(dst.min(axis=0) / s).astype(int) - 1
+        x1, y1 = np.ceil(dst.max(axis=0) / s).astype(int) + 2
+        x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, width), min(y1, height)
+        if x1 <= x0 or y1 <= y0:
+            return
+        image = self.marker_image(pose.marker_id)
+        n = image.shape[0]
+        src = np.array([[-0.5, -0.5], [n - 0.5, -0.5], [n - 0.5, n - 0.5], [-0.5, n - 0.5]], dtype=np.float32)
+        homography = cv2.getPerspectiveTransform(src, (dst - [x0 * s, y0 * s]).astype(np.float32))
+        size = ((x1 - x0) * s, (y1 - y0) * s)
+        warped = cv2.warpPerspective(image, homography, size, flags=cv2.INTER_LINEAR,
+                                     borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        alpha = cv2.warpPerspective(np.ones_like(image), homography, size, flags=cv2.INTER_LINEAR,
+                                    borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        if s > 1:
+            warped = cv2.resize(warped, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA)
+            alpha = cv2.resize(alpha, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA)
+        region = canvas[y0:y1, x0:x1]
+        region *= 1.0 - alpha
+        region += warped
+
+
 def distortion_maps(camera: CameraModel) -> tuple[np.ndarray, np.ndarray]:
     """For every pixel of the image the lens forms (distorted), where it lies in the pinhole image.
 

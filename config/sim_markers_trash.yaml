@@ -1,0 +1,94 @@
+# ArUco markers of the simulated trash world (sim_world_node renders them, perception_node
+# tracks them; both read this file). Every object wears a marker flat on its top; the table's
+# marker is the reference, at the table frame's origin. The objects are in the task's order and
+# `features` is the task's layout (67 features), so the perceived features
+# have the names and columns of the simulated demonstrations (docs/perception.md: every key).
+dictionary: DICT_4X4_50
+marker_length: 0.06          # metres: hand and task objects
+markers:
+  0: hand
+  1: table
+  2: trash
+  3: trashcan
+  4: mug
+  5: box
+  6: book
+  7: lamp
+marker_lengths:               # the table's reference marker and the distractors: larger
+  1: 0.12
+  4: 0.08
+  5: 0.08
+  6: 0.08
+  7: 0.08
+reference: 1
+hold_time: 0.5               # seconds an occluded object keeps its last position
+reference_hold_time: 5.0
+corner_refinement: lines
+features:
+  - d_hand_table
+  - dx_hand_table
+  - dy_hand_table
+  - dz_hand_table
+  - d_hand_trash
+  - dx_hand_trash
+  - dy_hand_trash
+  - dz_hand_trash
+  - d_hand_trashcan
+  - dx_hand_trashcan
+  - dy_hand_trashcan
+  - dz_hand_trashcan
+  - d_hand_mug
+  - dx_hand_mug
+  - dy_hand_mug
+  - dz_hand_mug
+  - d_hand_box
+  - dx_hand_box
+  - dy_hand_box
+  - dz_hand_box
+  - d_hand_book
+  - dx_hand_book
+  - dy_hand_book
+  - dz_hand_book
+  - d_hand_lamp
+  - dx_hand_lamp
+  - dy_hand_lamp
+  - dz_hand_lamp
+  - d_table_trash
+  - dx_table_trash
+  - dy_table_trash
+  - dz_table_trash
+  - d_table_trashcan
+  - d_table_mug
+  - d_table_box
+  - d_table_book
+  - d_table_lamp
+  - d_trash_trashcan
+  - dx_trash_trashcan
+  - dy_trash_trashcan
+  - dz_trash_trashcan
+  - d_trash_mug
+  - dx_trash_mug
+  - dy_trash_mug
+  - dz_trash_mug
+  - d_trash_box
+  - dx_trash_box
+  - dy_trash_box
+  - dz_trash_box
+  - d_trash_book
+  - dx_trash_book
+  - dy_trash_book
+  - dz_trash_book
+  - d_trash_lamp
+  - dx_trash_lamp
+  - dy_trash_lamp
+  - dz_trash_lamp
+  - d_trashcan_mug
+  - d_trashcan_box
+  - d_trashcan_book
+  - d_trashcan_lamp
+  - d_mug_box
+  - d_mug_book
+  - d_mug_lamp
+  - d_box_book
+  - d_box_lamp
+  - d_book_lamp
