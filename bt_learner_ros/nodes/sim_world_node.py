@@ -194,6 +194,16 @@ class SimWorldNode(Node):
             positions = self.world.positions.copy()
         self._publish_image(positions, stamp_to_seconds(self.get_clock().now().to_msg()))
 
+    def _wait_for_next_frame(self, timeout: float = 0.2) -> None:
+        """With the camera: return once an image of the current state is out (at most ``timeout`` s), so that
+        a skill's result does not overtake the image that shows its effect (perception takes a frame's time)."""
+        if self.camera is None or not self.camera_connected:
+            return
+        published = self.frames_published
+        deadline = time.monotonic() + timeout
+        while self.frames_published == published and time.monotonic() < deadline:
+            time.sleep(0.002)
+
     def _on_camera_connected(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         self.camera_connected = bool(request.data)
         response.success = True
@@ -251,6 +261,7 @@ class SimWorldNode(Node):
                 goal_handle.abort()
                 return ExecuteSkill.Result(success=False, message="preempted by a newer goal")
             if state is SkillState.SUCCEEDED:
+                self._wait_for_next_frame()
                 goal_handle.succeed()
                 self.get_logger().info(f"skill {action} succeeded")
                 return ExecuteSkill.Result(success=True, message="")

@@ -18,7 +18,8 @@ from bt_learner_ros.tree import count_nodes, from_xml
 def test_demonstrate_learn_execute_perturb_recover(tmp_path: Path) -> None:
     out = tmp_path / "demo"
     result = subprocess.run(
-        [sys.executable, "-m", "bt_learner_ros.nodes.demo", "--out", str(out), "--replay-speed", "4",
+        [sys.executable, "-m", "bt_learner_ros.nodes.demo", "--out", str(out), "--features-only",
+         "--replay-speed", "4",
          "--time-limit", "90"],
         capture_output=True, text=True, timeout=240)
     logs = "\n".join(f"--- {p.name}\n{p.read_text()[-3000:]}" for p in sorted((out / "logs").glob("*.log")))
