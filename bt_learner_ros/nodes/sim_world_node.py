@@ -171,7 +171,7 @@ class SimWorldNode(Node):
         return enabled
 
     def _make_camera(self) -> SimulatedCamera:
-        return SimulatedCamera(load_camera(self.camera_file), load_markers(self.markers_file), self.task.object_names,
+        return SimulatedCamera(load_camera(self.camera_file), load_markers(self.markers_file), self.task,
                                quality=self.image_quality, seed=self.seed)
 
     def _publish_image(self, positions: np.ndarray, stamp_seconds: float) -> None:

@@ -44,11 +44,12 @@ from bt_learner_ros.simulation.tasks import TaskDefinition
 #: the table beside the can (at its bottom the trash hides it); the table's reference marker lies in a
 #: free corner of the table, where no object is put down. What the camera measures is these markers, so
 #: through the camera the features of these objects are offset by these constants -- in the
-#: demonstrations and in execution alike.
-MARKER_MOUNTS: dict[str, tuple[float, float, float]] = {
-    "hand": (-0.02, 0.0, 0.06),
-    "trashcan": (0.15, -0.02, 0.0),
-    "table": (0.30, -0.22, 0.0),
+#: demonstrations and in execution alike. (Stacking: a cube's marker on its top is covered once another
+#: cube stands on it -- what a camera would see, and why stacking through the camera loses the lower
+#: cubes while they are stacked.)
+MARKER_MOUNTS: dict[str, dict[str, tuple[float, float, float]]] = {
+    "trash": {"hand": (-0.02, 0.0, 0.06), "trashcan": (0.15, -0.02, 0.0), "table": (0.30, -0.22, 0.0)},
+    "stacking": {"hand": (-0.02, 0.0, 0.06), "table": (-0.45, -0.28, 0.0)},
 }
 
 
@@ -123,24 +124,26 @@ class SimulatedCamera:
     Args:
         camera: the camera's intrinsics and lens distortion (what its ``camera_info`` says).
         markers: the perception markers configuration: which id each object wears, and the sizes.
-        objects: the task's object names, in the order of the rows of the positions to render.
+        task: the simulated task; the positions to render have one row per object, in its order.
         placement: the camera's pose over the table.
         quality: blur, noise, compression, extra occlusions.
         seed: seed of the noise and of the extra occlusions.
         mounts: where each object's marker is fixed relative to the object's position, by object name,
-            shape (3,), table frame, metres (default :data:`MARKER_MOUNTS`; others: at the position).
+            shape (3,), table frame, metres (default: the task's :data:`MARKER_MOUNTS`; others: at the
+            position).
 
     Raises:
         ConfigError: an object of ``markers`` that the task does not have, or a reference marker that is
             not the ``table`` object's (the table frame's origin).
     """
 
-    def __init__(self, camera: CameraModel, markers: MarkerConfig, objects: Sequence[str],
+    def __init__(self, camera: CameraModel, markers: MarkerConfig, task: TaskDefinition,
                  placement: CameraPlacement | None = None, quality: ImageQuality | None = None,
                  seed: int = 0, mounts: dict[str, Sequence[float]] | None = None) -> None:
         self.camera = camera
         self.markers = markers
-        self.objects = list(objects)
+        self.task = task
+        self.objects = list(task.object_names)
         self.placement = placement or CameraPlacement()
         self.quality = quality or ImageQuality()
         unknown = [name for name in markers.objects if name not in self.objects]
@@ -149,7 +152,7 @@ class SimulatedCamera:
         if markers.reference is not None and markers.markers.get(markers.reference) != "table":
             raise ConfigError(f"markers: the reference marker {markers.reference} must be the 'table' object's "
                               "(the simulated table frame's origin)")
-        mounts = MARKER_MOUNTS if mounts is None else mounts
+        mounts = MARKER_MOUNTS.get(task.name, {}) if mounts is None else mounts
         #: (row in the positions, marker id, side length in metres, mount offset (3,)) of every marker
         self._drawn = [(self.objects.index(name), marker_id, markers.length_of(marker_id),
                         np.asarray(mounts.get(name, (0.0, 0.0, 0.0)), dtype=float).reshape(3))
