@@ -144,7 +144,7 @@ def transport(encodings: list[str], seconds: float) -> None:
 
 def chain(encoding: str) -> None:
     out = Path(f"/tmp/bench_camera_demo_{os.getpid()}")
-    command = [sys.executable, "-m", "bt_learner_ros.nodes.demo", "--out", str(out), "--replay-speed", "4",
+    command = [sys.executable, "-m", "bt_learner_ros.demo", "--out", str(out), "--replay-speed", "4",
                "--image-encoding", encoding]
     start = time.monotonic()
     result = subprocess.run(command, capture_output=True, text=True, timeout=400)

@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
@@ -22,6 +22,7 @@ from std_srvs.srv import SetBool, Trigger
 from bt_learner_msgs.action import ExecuteSkill
 from bt_learner_msgs.msg import FeatureFrame
 from bt_learner_msgs.srv import Replay, StartDemonstration, StopDemonstration
+from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.errors import BtLearnerError
 from bt_learner_ros.nodes.conversions import (
     array_to_image,
@@ -30,13 +31,13 @@ from bt_learner_ros.nodes.conversions import (
     seconds_to_stamp,
     stamp_to_seconds,
 )
+from bt_learner_ros.nodes.params import declare, parameter
 from bt_learner_ros.nodes.services import call_service
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
 from bt_learner_ros.perception.config import load_camera, load_markers
-from bt_learner_ros.pytrees import SkillState
 from bt_learner_ros.simulation.camera import ImageQuality, SimulatedCamera, replayed_scenes
 from bt_learner_ros.simulation.demonstrations import demonstrated_scene, simulate_demonstration
-from bt_learner_ros.simulation.tasks import get_task
+from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task
 from bt_learner_ros.simulation.world import World, skill_geometry
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -52,6 +53,32 @@ def _config_file(name: str) -> str:
         return str(Path(get_package_share_directory("bt_learner_ros")) / "config" / name)
     except (ImportError, LookupError, ValueError):
         return str(Path(__file__).resolve().parents[2] / "config" / name)
+
+
+@dataclass(frozen=True)
+class SimWorldConfig:
+    """The world's parameters (see :class:`SimWorldNode`)."""
+
+    task: str = parameter("trash", f"simulated task: {', '.join(TASK_NAMES)}")
+    seed: int = parameter(0, "world and demonstration seed")
+    rate_hz: float = parameter(30.0, "simulation step and feature publishing rate, Hz", low=0.1, high=10000.0)
+    replay_speed: float = parameter(1.0, "default playback speed factor of ~/replay", low=0.01, high=1000.0)
+    recorder: str = parameter("/recorder", "namespace of the recorder's services")
+    participant: int = parameter(0, "whose scene and skill geometry the robot's world has", low=0, high=100000)
+    camera: bool = parameter(False, "publish webcam images (image, camera_info) instead of features", read_only=True)
+    camera_file: str = parameter("", "webcam intrinsics, camera_info YAML (empty: config/sim_camera.yaml)",
+                                 read_only=True)
+    markers_file: str = parameter("", "markers YAML the objects wear (empty: config/sim_markers_<task>.yaml)",
+                                  read_only=True)
+    camera_rate_hz: float = parameter(30.0, "webcam frames per second", low=0.1, high=1000.0, read_only=True)
+    image_encoding: str = parameter("mono8", "mono8 or bgr8", read_only=True)
+    blur_sigma: float = parameter(ImageQuality.blur_sigma, "webcam blur, pixels", low=0.0, high=20.0, read_only=True)
+    noise_sigma: float = parameter(ImageQuality.noise_sigma, "webcam pixel noise, grey levels", low=0.0, high=100.0,
+                                   read_only=True)
+    jpeg_quality: int = parameter(ImageQuality.jpeg_quality, "JPEG quality of the webcam's frames, 0 = none",
+                                  low=0, high=100, read_only=True)
+    occlusion_rate: float = parameter(ImageQuality.occlusion_rate, "extra random occlusions per second",
+                                      low=0.0, high=100.0, read_only=True)
 
 
 class SimWorldNode(Node):
@@ -101,16 +128,10 @@ class SimWorldNode(Node):
 
     def __init__(self) -> None:
         super().__init__("sim_world")
-        describe = ParameterDescriptor
-        self.task_name = self.declare_parameter("task", "trash", describe(description="trash or stacking")).value
-        self.seed = int(self.declare_parameter("seed", 0, describe(description="world and demonstration seed")).value)
-        self.rate_hz = float(self.declare_parameter("rate_hz", 30.0, describe(description="step/publish rate")).value)
-        self.replay_speed = float(self.declare_parameter(
-            "replay_speed", 1.0, describe(description="default playback speed factor of ~/replay")).value)
-        recorder = str(self.declare_parameter(
-            "recorder", "/recorder", describe(description="namespace of the recorder's services")).value)
-        self.participant = int(self.declare_parameter(
-            "participant", 0, describe(description="whose scene and skill geometry the robot's world has")).value)
+        self.config = declare(self, SimWorldConfig)
+        self.task_name, self.seed, self.participant = self.config.task, self.config.seed, self.config.participant
+        self.rate_hz, self.replay_speed = self.config.rate_hz, self.config.replay_speed
+        recorder = self.config.recorder
         self.task = get_task(self.task_name)
         self._lock = threading.RLock()
         self.world = self._make_world(self.participant)
@@ -119,7 +140,7 @@ class SimWorldNode(Node):
         self._skill_owner: object | None = None
         self._last_step = time.monotonic()
 
-        self.camera: SimulatedCamera | None = self._make_camera() if self._declare_camera() else None
+        self.camera: SimulatedCamera | None = self._make_camera() if self._camera_settings() else None
         self.camera_connected = True
         self.frames_published = 0
         self.features_pub = self.create_publisher(FeatureFrame, "~/true_features" if self.camera else "features", 10)
@@ -147,28 +168,18 @@ class SimWorldNode(Node):
 
     # --- the webcam ----------------------------------------------------------------------------------
 
-    def _declare_camera(self) -> bool:
-        def declare(name: str, default: object, description: str) -> object:
-            return self.declare_parameter(name, default, ParameterDescriptor(description=description,
-                                                                             read_only=True)).value
-
-        enabled = bool(declare("camera", False, "publish webcam images instead of features"))
-        self.camera_file = str(declare("camera_file", _config_file("sim_camera.yaml"), "webcam camera_info YAML"))
-        self.markers_file = str(declare("markers_file", _config_file(f"sim_markers_{self.task_name}.yaml"),
-                                        "markers YAML the objects wear"))
-        self.camera_rate_hz = float(declare("camera_rate_hz", 30.0, "webcam frames per second"))
-        self.image_encoding = str(declare("image_encoding", "mono8", "mono8 or bgr8"))
-        defaults = ImageQuality()
-        self.image_quality = ImageQuality(
-            blur_sigma=float(declare("blur_sigma", defaults.blur_sigma, "Gaussian blur, pixels")),
-            noise_sigma=float(declare("noise_sigma", defaults.noise_sigma, "pixel noise, grey levels")),
-            jpeg_quality=int(declare("jpeg_quality", defaults.jpeg_quality, "JPEG quality, 0 = none")),
-            occlusion_rate=float(declare("occlusion_rate", defaults.occlusion_rate, "extra occlusions per second")))
+    def _camera_settings(self) -> bool:
+        """Read the webcam's parameters; whether the world is seen through it."""
+        config = self.config
+        self.camera_file = config.camera_file or _config_file("sim_camera.yaml")
+        self.markers_file = config.markers_file or _config_file(f"sim_markers_{self.task_name}.yaml")
+        self.camera_rate_hz = config.camera_rate_hz
+        self.image_encoding = config.image_encoding
+        self.image_quality = ImageQuality(blur_sigma=config.blur_sigma, noise_sigma=config.noise_sigma,
+                                          jpeg_quality=config.jpeg_quality, occlusion_rate=config.occlusion_rate)
         if self.image_encoding not in ("bgr8", "mono8"):
-            raise BtLearnerError(f"parameter 'image_encoding': expected bgr8 or mono8, got {self.image_encoding!r}")
-        if enabled and self.camera_rate_hz <= 0:
-            raise BtLearnerError(f"parameter 'camera_rate_hz': expected > 0, got {self.camera_rate_hz}")
-        return enabled
+            raise BtLearnerError(f"parameter 'image_encoding': expected mono8 or bgr8, got {self.image_encoding!r}")
+        return config.camera
 
     def _make_camera(self) -> SimulatedCamera:
         return SimulatedCamera(load_camera(self.camera_file), load_markers(self.markers_file), self.task,

@@ -15,10 +15,10 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool
 
 from bt_learner_msgs.msg import ExecutorStatus, FeatureFrame, LearnedTree
-from bt_learner_ros.dataset import read_dataset
+from bt_learner_ros.bt.tree import Action, Control, to_xml
+from bt_learner_ros.bt.tree import Condition as TreeCondition
+from bt_learner_ros.data.dataset import read_dataset
 from bt_learner_ros.nodes.services import call_service
-from bt_learner_ros.tree import Action, Control, to_xml
-from bt_learner_ros.tree import Condition as TreeCondition
 from ros_helpers import REPO, RosPeer, executable, spawn, wait_until
 
 SKILL_PEER = str(Path(__file__).with_name("skill_server_peer.py"))
@@ -88,7 +88,7 @@ def test_unplugged_camera_stops_the_skill_and_the_tree_resumes_when_frames_come_
 @pytest.mark.timeout(300)
 def test_demo_through_the_camera_reaches_the_goal_and_reports_what_perception_cost(tmp_path: Path) -> None:
     out = tmp_path / "demo"
-    result = subprocess.run([sys.executable, "-m", "bt_learner_ros.nodes.demo", "--out", str(out),
+    result = subprocess.run([sys.executable, "-m", "bt_learner_ros.demo", "--out", str(out),
                              "--replay-speed", "4", "--time-limit", "90"],
                             capture_output=True, text=True, timeout=270)
     logs = "\n".join(f"--- {p.name}\n{p.read_text()[-3000:]}" for p in sorted((out / "logs").glob("*.log")))

@@ -11,7 +11,7 @@ from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.perception.config import load_camera, load_markers
 from bt_learner_ros.perception.pipeline import PerceptionPipeline
 from bt_learner_ros.perception.render import MarkerRenderer, RegionRenderer, facing_pose
-from bt_learner_ros.pytrees import SkillState
+from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.simulation.camera import (
     MARKER_MOUNTS,
     CameraPlacement,

@@ -4,7 +4,7 @@ A demonstration set is a folder with one CSV file per demonstration, in sub-fold
 ``DATASET/<participant>/<demo>.csv``. Columns: ``t`` (seconds, strictly increasing), ``action`` (the
 label active at that sample; empty = none), then one column per feature (float; empty or ``nan`` =
 not observed). An optional ``DATASET/task.yaml`` names the goal and the manually defined necessary
-conditions used for the N_cs metric.
+conditions used for the N_cs metric (:mod:`bt_learner_ros.data.task`).
 """
 
 from __future__ import annotations
@@ -12,20 +12,21 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
-import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Literal, Sequence
+from typing import Iterable, Iterator, Sequence
 
 import numpy as np
-import yaml
 
-from bt_learner_ros.errors import ConfigError, DatasetError
+from bt_learner_ros.data.files import atomic_write_text
+from bt_learner_ros.data.task import TASK_FILE, TaskSpec, read_task
+from bt_learner_ros.errors import DatasetError
 
 TIME_COLUMN = "t"
 ACTION_COLUMN = "action"
-TASK_FILE = "task.yaml"
+MAX_ABS_FEATURE = 1e6
+"""The largest magnitude of a feature value, metres (1000 km): larger values (``1e308``, ``inf``) are not
+measurements, and their squares overflow the variances of the method. ``t`` must only be finite."""
 
 
 @dataclass
@@ -76,25 +77,6 @@ class Demonstration:
             raise DatasetError(f"{self.label}: no feature {name!r}") from err
 
 
-@dataclass(frozen=True)
-class NecessaryCondition:
-    """A manually defined condition the task needs: ``feature`` is a ``kind`` condition of ``action``."""
-
-    action: str
-    kind: Literal["pre", "post"]
-    feature: str
-
-
-@dataclass
-class TaskSpec:
-    """What ``task.yaml`` says about a task: its name, goal description, necessary conditions."""
-
-    name: str = ""
-    goal: str = ""
-    necessary_conditions: list[NecessaryCondition] = field(default_factory=list)
-    extra: dict = field(default_factory=dict)
-
-
 @dataclass
 class DemonstrationSet:
     """All demonstrations found under a folder, with the task description when there is one."""
@@ -111,19 +93,35 @@ class DemonstrationSet:
         return [d for d in self.demonstrations if d.participant == participant]
 
 
-def _parse_float(cell: str, path: Path, row: int, column: str) -> float:
+def _parse_float(cell: str, path: Path, row: int, column: str, limit: float = math.inf) -> float:
+    """A cell as a float: empty or ``nan`` is NaN; anything else must be a number of magnitude <= ``limit``."""
     text = cell.strip()
     if text == "" or text.lower() == "nan":
         return math.nan
     try:
-        return float(text)
+        value = float(text)
     except ValueError as err:
         raise DatasetError(f"{path}: row {row}, column {column!r}: expected a number, got {cell!r}") from err
+    if not abs(value) <= limit or math.isinf(value):
+        bound = "a finite number" if math.isinf(limit) else f"a finite number of metres, at most {limit:g} in magnitude"
+        raise DatasetError(f"{path}: row {row}, column {column!r}: expected {bound}, got {cell!r}")
+    return value
 
 
 def parse_demonstration(text: str, path: Path, participant: str = "", name: str = "") -> Demonstration:
-    """Parse the CSV text of one demonstration; errors name ``path`` and the problem."""
-    reader = csv.reader(io.StringIO(text))
+    """Parse the CSV text of one demonstration; errors name ``path`` and the problem.
+
+    Raises:
+        DatasetError: the text is not a demonstration of the contract (and nothing else, whatever the text).
+    """
+    reader = csv.reader(io.StringIO(text, newline=""))
+    try:
+        return _parse_rows(reader, path, participant, name)
+    except csv.Error as err:
+        raise DatasetError(f"{path}: line {reader.line_num}: not valid CSV ({err})") from err
+
+
+def _parse_rows(reader: Iterator[list[str]], path: Path, participant: str, name: str) -> Demonstration:
     try:
         header = next(reader)
     except StopIteration as err:
@@ -151,7 +149,7 @@ def parse_demonstration(text: str, path: Path, participant: str = "", name: str 
             raise DatasetError(f"{path}: row {row_number}: column 't' is empty")
         times.append(t)
         actions.append(row[a_index].strip())
-        rows.append([_parse_float(row[i], path, row_number, header[i]) for i in feature_indices])
+        rows.append([_parse_float(row[i], path, row_number, header[i], MAX_ABS_FEATURE) for i in feature_indices])
     if not times:
         raise DatasetError(f"{path}: no samples")
     t_array = np.asarray(times)
@@ -174,13 +172,17 @@ def read_demonstration(path: str | Path, participant: str | None = None) -> Demo
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as err:
+        raise DatasetError(f"{path}: not a UTF-8 text file (byte 0x{err.object[err.start]:02x} at offset "
+                           f"{err.start}); expected a demonstration CSV") from err
     except OSError as err:
         raise DatasetError(f"{path}: cannot read ({err.strerror})") from err
     return parse_demonstration(text, path, participant if participant is not None else path.parent.name,
                                path.stem)
 
 
-def _format_value(value: float) -> str:
+def format_value(value: float) -> str:
+    """A feature cell of the contract's CSV: ``repr`` of the float (round-trips exactly), ``""`` for NaN."""
     return "" if math.isnan(value) else repr(float(value))
 
 
@@ -190,33 +192,8 @@ def demonstration_csv(demo: Demonstration) -> str:
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow([TIME_COLUMN, ACTION_COLUMN, *demo.feature_names])
     for t, action, row in zip(demo.t, demo.actions, demo.values):
-        writer.writerow([repr(float(t)), action, *(_format_value(v) for v in row)])
+        writer.writerow([repr(float(t)), action, *(format_value(v) for v in row)])
     return buffer.getvalue()
-
-
-def atomic_write_text(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` so that a crash leaves either the old file or the whole new one.
-
-    The text goes to a temporary file in the same folder, is flushed and fsynced, then renamed over
-    ``path``; the folder is fsynced so the rename itself survives a power cut.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
-    dir_fd = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(dir_fd)
-    finally:
-        os.close(dir_fd)
 
 
 def write_demonstration(demo: Demonstration, path: str | Path) -> Path:
@@ -254,42 +231,6 @@ def read_dataset(root: str | Path) -> DemonstrationSet:
             task = read_task(candidate)
             break
     return DemonstrationSet(root, demos, task)
-
-
-def read_task(path: str | Path) -> TaskSpec:
-    """Read ``task.yaml``; raise :class:`ConfigError` naming the file and the problem."""
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
-    except (OSError, yaml.YAMLError) as err:
-        raise ConfigError(f"{path}: cannot read task file ({err})") from err
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping at top level, got {type(data).__name__}")
-    conditions = []
-    for index, entry in enumerate(data.get("necessary_conditions") or []):
-        if not isinstance(entry, dict) or not {"action", "kind", "feature"} <= set(entry):
-            raise ConfigError(f"{path}: necessary_conditions[{index}] needs action, kind and feature; got {entry!r}")
-        if entry["kind"] not in ("pre", "post"):
-            raise ConfigError(f"{path}: necessary_conditions[{index}].kind must be pre or post, got {entry['kind']!r}")
-        conditions.append(NecessaryCondition(str(entry["action"]), entry["kind"], str(entry["feature"])))
-    extra = {k: v for k, v in data.items() if k not in ("name", "goal", "necessary_conditions")}
-    return TaskSpec(str(data.get("name", "")), str(data.get("goal", "")), conditions, extra)
-
-
-def write_task(task: TaskSpec, path: str | Path) -> Path:
-    """Write ``task.yaml`` atomically."""
-    data: dict = {}
-    if task.name:
-        data["name"] = task.name
-    if task.goal:
-        data["goal"] = task.goal
-    data.update(task.extra)
-    data["necessary_conditions"] = [
-        {"action": c.action, "kind": c.kind, "feature": c.feature} for c in task.necessary_conditions
-    ]
-    path = Path(path)
-    atomic_write_text(path, yaml.safe_dump(data, sort_keys=False))
-    return path
 
 
 def action_sequence(actions: Sequence[str] | np.ndarray) -> list[str]:
