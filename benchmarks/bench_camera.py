@@ -14,8 +14,14 @@ Three parts, each printing its figures:
    its webcam, perception, recorder, learner, executor); while the robot runs the learned tree, the
    demo counts frames in (camera_info), feature frames out and the latency image -> features.
 
+Part 4 (not run by default; ROS-free, about half a minute per participant): the learned trees through
+the camera against exact features, participant by participant -- each learns from its demonstrations
+as perceived through the webcam (every frame rendered and perceived) and runs the tree in the world
+with perceived features, perturbed while carrying (``run_tree``, 20 Hz ticks); the same with the
+exact simulated features, for comparison.
+
     scripts/with_env.sh python benchmarks/bench_camera.py [--parts 1,2,3] [--seconds 8]
-        [--encodings mono8,bgr8] [--chain-encoding mono8]
+        [--encodings mono8,bgr8] [--chain-encoding mono8] [--participants 0,1,2,3,4,5]
 """
 
 from __future__ import annotations
@@ -163,6 +169,64 @@ def chain(encoding: str) -> None:
         print(result.stdout[-2000:], result.stderr[-2000:])
 
 
+def through_the_camera(participants: list[int]) -> None:
+    from bt_learner_ros.data.dataset import Demonstration
+    from bt_learner_ros.learning.config import LearnConfig
+    from bt_learner_ros.learning.pipeline import learn
+    from bt_learner_ros.perception.config import load_camera, load_markers
+    from bt_learner_ros.perception.pipeline import PerceptionPipeline
+    from bt_learner_ros.simulation.camera import SimulatedCamera, replayed_scenes
+    from bt_learner_ros.simulation.demonstrations import demonstrated_scene, simulate_demonstration
+    from bt_learner_ros.simulation.tasks import get_task
+    from bt_learner_ros.simulation.world import World, run_tree, skill_geometry
+
+    task = get_task("trash")
+    camera = load_camera(REPO / "config" / "sim_camera.yaml")
+    markers = load_markers(REPO / "config" / "sim_markers_trash.yaml")
+    config = LearnConfig(selector="vad", preselect="dt", jitter_copies=task.jitter_copies)
+    print("4. trash, vad + dt: learned from perceived demonstrations and run on perceived features, "
+          "against exact features")
+    wins = {"camera": 0, "exact": 0}
+    for participant in participants:
+        webcam = SimulatedCamera(camera, markers, task, seed=participant)
+        perceived = []
+        for demo in range(task.demos):
+            scenes = replayed_scenes(task, participant, demo)
+            pipeline = PerceptionPipeline(markers, camera)
+            values = np.array([pipeline.process(webcam.render(p, float(t)), "bgr8", float(t)).values
+                               for p, t in zip(scenes.positions, scenes.t)])
+            perceived.append(Demonstration(scenes.participant, scenes.name, scenes.t, scenes.labels,
+                                           task.feature_names, values))
+        exact = [simulate_demonstration(task, participant, d) for d in range(task.demos)]
+        outcome = {}
+        for name, demos in (("camera", perceived), ("exact", exact)):
+            result = learn(demos, config)
+            if not result.built:
+                outcome[name] = f"not built ({result.reason[:60]})"
+                continue
+            world = World(task, positions=demonstrated_scene(task, participant, 0),
+                          geometry=skill_geometry(task, exact))
+            if name == "camera":
+                pipeline = PerceptionPipeline(markers, camera)
+                cache: dict[float, np.ndarray] = {}
+
+                def features(world: World = world, pipeline: PerceptionPipeline = pipeline,
+                             cache: dict[float, np.ndarray] = cache, webcam: SimulatedCamera = webcam) -> np.ndarray:
+                    if world.time not in cache:
+                        cache.clear()
+                        cache[world.time] = pipeline.process(webcam.render(world.positions, world.time), "bgr8",
+                                                             world.time).values
+                    return cache[world.time]
+
+                world.features = features  # the tree reads the world through the camera
+            run = run_tree(result.tree, world, tick_hz=20.0, perturb_at=4.0)
+            wins[name] += run.success
+            outcome[name] = f"{'goal reached' if run.success else 'NOT reached'} ({len(run.actions)} actions)"
+        print(f"   p{participant + 1:02d}: camera {outcome['camera']:32s} exact {outcome['exact']}")
+    print(f"   goal reached: camera {wins['camera']} of {len(participants)}, exact {wins['exact']} of "
+          f"{len(participants)}")
+
+
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--publisher":
         publish_images(sys.argv[2], float(sys.argv[3]), sys.argv[4])
@@ -172,6 +236,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=8.0, help="part 2: seconds per encoding")
     parser.add_argument("--encodings", default="mono8,bgr8", help="part 2")
     parser.add_argument("--chain-encoding", default="mono8", choices=["mono8", "bgr8"], help="part 3")
+    parser.add_argument("--participants", default="0,1,2,3,4,5", help="part 4")
     args = parser.parse_args()
     parts = {p.strip() for p in args.parts.split(",")}
     print(f"load average before: {os.getloadavg()[0]:.2f} (2 cores)")
@@ -181,6 +246,8 @@ def main() -> None:
         transport([e.strip() for e in args.encodings.split(",")], args.seconds)
     if "3" in parts:
         chain(args.chain_encoding)
+    if "4" in parts:
+        through_the_camera([int(p) for p in args.participants.split(",")])
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 

@@ -115,3 +115,18 @@ def test_demo_through_the_camera_reaches_the_goal_and_reports_what_perception_co
     for demo in dataset.demonstrations:
         assert len(demo.feature_names) == 67 and demo.n_samples > 50
         assert set(demo.actions) >= {"Move-to-Trash", "Grasp-Trash", "Move-to-Trashcan", "Drop-Trash"}
+
+
+@pytest.mark.timeout(60)
+def test_world_with_a_markers_file_of_another_task_exits_2_naming_the_problem(tmp_path: Path) -> None:
+    world = spawn([executable("sim_world_node"), "--ros-args", "-r", "__ns:=/cam3world", "-p", "camera:=true",
+                   "-p", f"markers_file:={REPO / 'config' / 'sim_markers_stacking.yaml'}"], tmp_path, "world")
+    try:
+        assert wait_until(lambda: not world.alive(), 30), world.output()
+        assert world.popen.returncode == 2
+        errors = [line for line in world.output().splitlines() if "error" in line]
+        assert errors == ["sim_world_node: error: markers: objects ['cube1', 'cube2', 'cube3'] are not objects of "
+                          "the simulated task ['hand', 'table', 'trash', 'trashcan', 'mug', 'box', 'book', 'lamp']"], \
+            world.output()
+    finally:
+        world.stop()
