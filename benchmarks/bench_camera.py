@@ -17,7 +17,7 @@ Three parts, each printing its figures:
 Part 4 (not run by default; ROS-free, about half a minute per participant): the learned trees through
 the camera against exact features, participant by participant -- each learns from its demonstrations
 as perceived through the webcam (every frame rendered and perceived) and runs the tree in the world
-with perceived features, perturbed while carrying (``run_tree``, 20 Hz ticks); the same with the
+with perceived features, perturbed while carrying (``run_simulated``, 20 Hz ticks); the same with the
 exact simulated features, for comparison.
 
     scripts/with_env.sh python benchmarks/bench_camera.py [--parts 1,2,3] [--seconds 8]
@@ -53,14 +53,15 @@ def cost_per_frame() -> None:
     from bt_learner_ros.nodes.conversions import array_to_image, image_to_array, seconds_to_stamp
     from bt_learner_ros.perception.config import load_camera, load_markers
     from bt_learner_ros.perception.pipeline import PerceptionPipeline
-    from bt_learner_ros.simulation.camera import SimulatedCamera, replayed_scenes
+    from bt_learner_ros.perception.webcam import SimulatedCamera
+    from bt_learner_ros.simulation.camera import MARKER_MOUNTS, replayed_scenes
     from bt_learner_ros.simulation.tasks import get_task
 
     cv2.setNumThreads(1)  # one core
     task = get_task("trash")
     camera = load_camera(REPO / "config" / "sim_camera.yaml")
     markers = load_markers(REPO / "config" / "sim_markers_trash.yaml")
-    webcam = SimulatedCamera(camera, markers, task)
+    webcam = SimulatedCamera(camera, markers, task.object_names, mounts=MARKER_MOUNTS["trash"])
     pipeline = PerceptionPipeline(markers, camera)
     scenes = replayed_scenes(task, 3, 0)
     times: dict[str, list[float]] = {"render": [], "image message + (de)serialise": [], "perception": []}
@@ -175,10 +176,11 @@ def through_the_camera(participants: list[int]) -> None:
     from bt_learner_ros.learning.pipeline import learn
     from bt_learner_ros.perception.config import load_camera, load_markers
     from bt_learner_ros.perception.pipeline import PerceptionPipeline
-    from bt_learner_ros.simulation.camera import SimulatedCamera, replayed_scenes
+    from bt_learner_ros.perception.webcam import SimulatedCamera
+    from bt_learner_ros.simulation.camera import MARKER_MOUNTS, replayed_scenes
     from bt_learner_ros.simulation.demonstrations import demonstrated_scene, simulate_demonstration
     from bt_learner_ros.simulation.tasks import get_task
-    from bt_learner_ros.simulation.world import World, run_tree, skill_geometry
+    from bt_learner_ros.simulation.world import World, run_simulated, skill_geometry
 
     task = get_task("trash")
     camera = load_camera(REPO / "config" / "sim_camera.yaml")
@@ -188,7 +190,7 @@ def through_the_camera(participants: list[int]) -> None:
           "against exact features")
     wins = {"camera": 0, "exact": 0}
     for participant in participants:
-        webcam = SimulatedCamera(camera, markers, task, seed=participant)
+        webcam = SimulatedCamera(camera, markers, task.object_names, seed=participant, mounts=MARKER_MOUNTS["trash"])
         perceived = []
         for demo in range(task.demos):
             scenes = replayed_scenes(task, participant, demo)
@@ -219,7 +221,7 @@ def through_the_camera(participants: list[int]) -> None:
                     return cache[world.time]
 
                 world.features = features  # the tree reads the world through the camera
-            run = run_tree(result.tree, world, tick_hz=20.0, perturb_at=4.0)
+            run = run_simulated(result.tree, world, tick_hz=20.0, perturb_at=4.0)
             wins[name] += run.success
             outcome[name] = f"{'goal reached' if run.success else 'NOT reached'} ({len(run.actions)} actions)"
         print(f"   p{participant + 1:02d}: camera {outcome['camera']:32s} exact {outcome['exact']}")

@@ -35,7 +35,8 @@ from bt_learner_ros.nodes.params import declare, parameter
 from bt_learner_ros.nodes.services import call_service
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
 from bt_learner_ros.perception.config import load_camera, load_markers
-from bt_learner_ros.simulation.camera import ImageQuality, SimulatedCamera, replayed_scenes
+from bt_learner_ros.perception.webcam import ImageQuality, SimulatedCamera
+from bt_learner_ros.simulation.camera import MARKER_MOUNTS, replayed_scenes
 from bt_learner_ros.simulation.demonstrations import demonstrated_scene, simulate_demonstration
 from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task
 from bt_learner_ros.simulation.world import World, skill_geometry
@@ -102,7 +103,7 @@ class SimWorldNode(Node):
         image_encoding (string, ``mono8``): ``mono8`` (a monochrome webcam, 300 kB a frame) or ``bgr8``
             (colour, 900 kB: beyond Fast DDS's default shared-memory segment, see docs/nodes.md).
         blur_sigma (double, pixels), noise_sigma (double, grey levels), jpeg_quality (int, 0 = none),
-            occlusion_rate (double, per second): what the webcam adds (``simulation.camera.ImageQuality``).
+            occlusion_rate (double, per second): what the webcam adds (``perception.webcam.ImageQuality``).
 
     Publishes:
         ``features`` (bt_learner_msgs/FeatureFrame): the world's features at ``rate_hz`` (the replayed
@@ -182,8 +183,9 @@ class SimWorldNode(Node):
         return config.camera
 
     def _make_camera(self) -> SimulatedCamera:
-        return SimulatedCamera(load_camera(self.camera_file), load_markers(self.markers_file), self.task,
-                               quality=self.image_quality, seed=self.seed)
+        return SimulatedCamera(load_camera(self.camera_file), load_markers(self.markers_file), self.task.object_names,
+                               quality=self.image_quality, seed=self.seed,
+                               mounts=MARKER_MOUNTS.get(self.task_name, {}))
 
     def _publish_image(self, positions: np.ndarray, stamp_seconds: float) -> None:
         """Render ``positions`` (n_objects, 3) and publish the image and camera_info stamped ``stamp_seconds``."""

@@ -1,4 +1,5 @@
-"""The simulated webcam: what it renders, perceived by the real perception pipeline, is the world."""
+"""The simulated tasks before the webcam: what it renders of them, perceived by the real perception pipeline,
+is the world (the webcam of perception/webcam.py, the mounts and replayed scenes of simulation/camera.py)."""
 
 from __future__ import annotations
 
@@ -12,13 +13,8 @@ from bt_learner_ros.perception.config import load_camera, load_markers
 from bt_learner_ros.perception.pipeline import PerceptionPipeline
 from bt_learner_ros.perception.render import MarkerRenderer, RegionRenderer, facing_pose
 from bt_learner_ros.bt.behaviours import SkillState
-from bt_learner_ros.simulation.camera import (
-    MARKER_MOUNTS,
-    CameraPlacement,
-    ImageQuality,
-    SimulatedCamera,
-    replayed_scenes,
-)
+from bt_learner_ros.perception.webcam import CameraPlacement, ImageQuality, SimulatedCamera
+from bt_learner_ros.simulation.camera import MARKER_MOUNTS, replayed_scenes
 from bt_learner_ros.simulation.demonstrations import demonstrated_scene, simulate_demonstration
 from bt_learner_ros.simulation.tasks import get_task
 from bt_learner_ros.simulation.world import World, skill_geometry
@@ -38,6 +34,12 @@ def seen_positions(task_name: str, positions: np.ndarray) -> np.ndarray:
     return positions + mounts
 
 
+def webcam(task_name: str, config=None, **kwargs) -> SimulatedCamera:  # noqa: ANN001 - a MarkerConfig
+    """The simulated task's webcam, its markers mounted as the world mounts them."""
+    return SimulatedCamera(CAMERA, config or markers(task_name), get_task(task_name).object_names,
+                           mounts=MARKER_MOUNTS[task_name], **kwargs)
+
+
 def perceive(camera: SimulatedCamera, pipeline: PerceptionPipeline, positions: np.ndarray, t: float):  # noqa: ANN201
     return pipeline.process(camera.render(positions, t), "bgr8", t)
 
@@ -46,7 +48,7 @@ def perceive(camera: SimulatedCamera, pipeline: PerceptionPipeline, positions: n
 def test_perceived_features_are_the_worlds_to_millimetres(task_name: str) -> None:
     task = get_task(task_name)
     config = markers(task_name)
-    camera = SimulatedCamera(CAMERA, config, task, seed=1)
+    camera = webcam(task_name, config, seed=1)
     pipeline = PerceptionPipeline(config, CAMERA)
     assert pipeline.names == task.feature_names  # the contract: the simulated demonstrations' columns
     positions = demonstrated_scene(task, 2, 0)
@@ -62,7 +64,7 @@ def test_perceived_features_are_the_worlds_to_millimetres(task_name: str) -> Non
 def test_a_carried_object_stays_in_view_and_the_hand_over_it_hides_it_only_briefly() -> None:
     task = get_task("trash")
     config = markers("trash")
-    camera = SimulatedCamera(CAMERA, config, task)
+    camera = webcam("trash", config)
     pipeline = PerceptionPipeline(dataclasses.replace(config, hold_time=0.0), CAMERA)
     demos = [simulate_demonstration(task, 3, d) for d in range(task.demos)]
     world = World(task, positions=demonstrated_scene(task, 3, 0), geometry=skill_geometry(task, demos))
@@ -83,13 +85,12 @@ def test_a_carried_object_stays_in_view_and_the_hand_over_it_hides_it_only_brief
 def test_same_seed_same_images_and_the_webcam_adds_noise_blur_and_compression() -> None:
     task = get_task("trash")
     positions = demonstrated_scene(task, 0, 0)
-    a = SimulatedCamera(CAMERA, markers("trash"), task, seed=3).render(positions, 0.0)
-    b = SimulatedCamera(CAMERA, markers("trash"), task, seed=3).render(positions, 0.0)
-    c = SimulatedCamera(CAMERA, markers("trash"), task, seed=4).render(positions, 0.0)
+    a = webcam("trash", seed=3).render(positions, 0.0)
+    b = webcam("trash", seed=3).render(positions, 0.0)
+    c = webcam("trash", seed=4).render(positions, 0.0)
     assert a.shape == (480, 640, 3) and a.dtype == np.uint8
     assert np.array_equal(a, b) and not np.array_equal(a, c)
-    clean = SimulatedCamera(CAMERA, markers("trash"), task,
-                            quality=ImageQuality(blur_sigma=0.0, noise_sigma=0.0, jpeg_quality=0)).render(positions)
+    clean = webcam("trash", quality=ImageQuality(blur_sigma=0.0, noise_sigma=0.0, jpeg_quality=0)).render(positions)
     difference = a.astype(float) - clean.astype(float)
     # on the flat floor behind the table: the pixel noise (2 grey levels) and the JPEG round trip
     assert 1.0 < np.std(difference[:20, :]) < 4.0
@@ -98,8 +99,7 @@ def test_same_seed_same_images_and_the_webcam_adds_noise_blur_and_compression() 
 def test_extra_occlusions_hide_objects_for_a_while() -> None:
     task = get_task("trash")
     config = dataclasses.replace(markers("trash"), hold_time=0.0)
-    camera = SimulatedCamera(CAMERA, config, task,
-                             quality=ImageQuality(occlusion_rate=3.0, occlusion_seconds=0.3), seed=2)
+    camera = webcam("trash", config, quality=ImageQuality(occlusion_rate=3.0, occlusion_seconds=0.3), seed=2)
     pipeline = PerceptionPipeline(config, CAMERA)
     positions = demonstrated_scene(task, 0, 0)
     hidden = np.array([~perceive(camera, pipeline, positions, k / 30).seen for k in range(90)])
@@ -131,9 +131,9 @@ def test_region_renderer_draws_what_the_full_frame_renderer_draws() -> None:
 def test_bad_configurations_name_the_problem() -> None:
     task = get_task("trash")
     with pytest.raises(ConfigError, match=r"objects \['cube1', 'cube2', 'cube3'\] are not objects of the"):
-        SimulatedCamera(CAMERA, markers("stacking"), task)
+        SimulatedCamera(CAMERA, markers("stacking"), task.object_names)
     with pytest.raises(ConfigError, match="reference marker 2 must be the 'table' object's"):
-        SimulatedCamera(CAMERA, dataclasses.replace(markers("trash"), reference=2), task)
+        SimulatedCamera(CAMERA, dataclasses.replace(markers("trash"), reference=2), task.object_names)
     with pytest.raises(ConfigError, match="coincide"):
         CameraPlacement((0.0, 0.0, 1.0), (0.0, 0.0, 1.0)).extrinsics()
     with pytest.raises(ConfigError, match="jpeg_quality"):
