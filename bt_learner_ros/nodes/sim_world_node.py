@@ -209,7 +209,8 @@ class SimWorldNode(Node):
 
     def _wait_for_next_frame(self, timeout: float = 0.2) -> None:
         """With the camera: return once an image of the current state is out (at most ``timeout`` s), so that
-        a skill's result does not overtake the image that shows its effect (perception takes a frame's time)."""
+        a skill's result (success, or failure: e.g. the object knocked out of the hand) does not overtake the
+        image that shows its effect (perception takes a frame's time)."""
         if self.camera is None or not self.camera_connected:
             return
         published = self.frames_published
@@ -279,6 +280,7 @@ class SimWorldNode(Node):
                 self.get_logger().info(f"skill {action} succeeded")
                 return ExecuteSkill.Result(success=True, message="")
             if state is SkillState.FAILED:
+                self._wait_for_next_frame()
                 goal_handle.abort()
                 self.get_logger().warning(f"skill {action} failed")
                 return ExecuteSkill.Result(success=False, message=f"{action} failed in the world")
