@@ -98,7 +98,10 @@ def publish_images(encoding: str, seconds: float, topic: str) -> None:
     channels = 3 if encoding == "bgr8" else 1
     rng = np.random.default_rng(0)
     image = rng.integers(0, 255, (480, 640, channels), dtype=np.uint8).squeeze()
-    time.sleep(2.0)  # discovery
+    deadline = time.monotonic() + 20.0
+    while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)  # discovery: send once the subscriber is matched
+    time.sleep(0.5)
     end = time.monotonic() + seconds
     next_frame = time.monotonic()
     sent = 0

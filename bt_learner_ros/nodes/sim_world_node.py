@@ -187,15 +187,16 @@ class SimWorldNode(Node):
                                quality=self.image_quality, seed=self.seed,
                                mounts=MARKER_MOUNTS.get(self.task_name, {}))
 
-    def _publish_image(self, positions: np.ndarray, stamp_seconds: float) -> None:
-        """Render ``positions`` (n_objects, 3) and publish the image and camera_info stamped ``stamp_seconds``."""
+    def _publish_image(self, positions: np.ndarray, stamp_seconds: float | None = None) -> None:
+        """Render ``positions`` (n_objects, 3) and publish the image and camera_info, stamped ``stamp_seconds``
+        (None: the time the rendered frame is out -- as a camera driver stamps a frame it has read out)."""
         camera = self.camera
         if camera is None or not self.camera_connected:
             return
-        image = camera.render(positions, stamp_seconds)
+        image = camera.render(positions, stamp_seconds if stamp_seconds is not None else time.time())
         if self.image_encoding == "mono8":
             image = np.ascontiguousarray(image[:, :, 0])
-        stamp = seconds_to_stamp(stamp_seconds)
+        stamp = seconds_to_stamp(stamp_seconds) if stamp_seconds is not None else self.get_clock().now().to_msg()
         self.image_pub.publish(array_to_image(image, self.image_encoding, stamp, CAMERA_FRAME))
         self.info_pub.publish(camera_to_camera_info(camera.camera, stamp, CAMERA_FRAME))
         self.frames_published += 1
@@ -205,7 +206,7 @@ class SimWorldNode(Node):
             if self._replaying:
                 return
             positions = self.world.positions.copy()
-        self._publish_image(positions, stamp_to_seconds(self.get_clock().now().to_msg()))
+        self._publish_image(positions)
 
     def _wait_for_next_frame(self, timeout: float = 0.2) -> None:
         """With the camera: return once an image of the current state is out (at most ``timeout`` s), so that
