@@ -192,7 +192,7 @@ def run(args: argparse.Namespace) -> int:
     executor.add_node(operator)
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
-    replay_speed = args.replay_speed if args.replay_speed is not None else (1.0 if camera else 4.0)
+    replay_speed = args.replay_speed
     try:
         print(f"== 1. starting the nodes (logs in {out / 'logs'})")
         world_args = ["-p", f"task:={args.task}", "-p", f"seed:={args.seed}", "-p", f"participant:={args.participant}",
@@ -319,8 +319,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--preselect", default="dt", choices=PRESELECTORS)
     parser.add_argument("--jitter-copies", type=int, default=None, help="default: the task's (trash: as the paper)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--replay-speed", type=float, default=None,
-                        help="playback speed of the demonstrations (default: 1 through the camera, 4 features-only)")
+    parser.add_argument("--replay-speed", type=float, default=4.0,
+                        help="playback speed of the demonstrations; through the camera they are seen at its 30 "
+                             "frames/s (at 4x: every 4th sample)")
     parser.add_argument("--features-only", action="store_true",
                         help="no camera and no perception node: the world publishes its exact features (faster)")
     parser.add_argument("--markers-file", default="", help="markers YAML of the simulated objects "
