@@ -28,6 +28,8 @@ import time
 from pathlib import Path
 
 import rclpy
+from bt_learner_msgs.msg import ExecutorStatus, FeatureFrame
+from bt_learner_msgs.srv import Learn, Replay
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -35,12 +37,11 @@ from sensor_msgs.msg import CameraInfo
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
-from bt_learner_msgs.msg import ExecutorStatus, FeatureFrame
-from bt_learner_msgs.srv import Learn, Replay
 from bt_learner_ros.bt.pictures import render_picture
-from bt_learner_ros.bt.tree import from_xml, render_ascii
+from bt_learner_ros.bt.tree import Condition, from_xml, iter_nodes, render_ascii
 from bt_learner_ros.evaluation.metrics import missing_from, score_from
 from bt_learner_ros.learning.config import PRESELECTORS, SELECTORS, LearnConfig
+from bt_learner_ros.learning.relevance import feature_objects
 from bt_learner_ros.nodes.conversions import stamp_to_seconds
 from bt_learner_ros.nodes.services import call_service
 from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task
@@ -196,7 +197,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         print(f"== 1. starting the nodes (logs in {out / 'logs'})")
         world_args = ["-p", f"task:={args.task}", "-p", f"seed:={args.seed}", "-p", f"participant:={args.participant}",
-                      "-p", f"replay_speed:={replay_speed}"]
+                      "-p", f"scene:={args.scene}", "-p", f"replay_speed:={replay_speed}"]
         if camera:
             markers_file = str(Path(args.markers_file or _share_config(f"sim_markers_{args.task}.yaml")).resolve())
             world_args += ["-p", "camera:=true", "-p", f"markers_file:={markers_file}",
@@ -244,10 +245,19 @@ def run(args: argparse.Namespace) -> int:
         n_cs = f", N_cs = {score_from(conditions, spec):.2f} ({found} of {needed} necessary conditions)"
         print(f"   N_nbt = {learned.n_nodes} nodes{n_cs}, {len(learned.features_selected)} features in conditions, "
               f"learned in {learned.learning_seconds * 1000:.0f} ms from {len(learned.demonstrations)} demonstrations")
-        print(f"   selector {report['selector']}, threshold {report['threshold']}, pre-selection {report['preselect']}")
+        print(f"   selector {report['selector']}, threshold {report['threshold']:.3g} m^2"
+              f"{' (chosen from the data)' if report.get('threshold_automatic') else ''}, "
+              f"pre-selection {report['preselect']}"
+              + (f" (task objects: {', '.join(report['task_objects'])})" if report.get("task_objects") else ""))
+        on_distractors = [c for c in iter_nodes(tree) if isinstance(c, Condition)
+                          and set(feature_objects(c.feature) or ()) & set(task.distractors)]
+        print(f"   conditions on distractors ({', '.join(task.distractors)}) in the tree: {len(on_distractors)}")
 
-        through = " on the perceived features" if camera else ""
-        print(f"== 4. the robot runs the learned tree{through} (executor_node -> ExecuteSkill -> sim_world_node)")
+        where = ("a table arranged anew: start poses drawn anew, every distractor moved 3-8 cm, the robot's own "
+                 "skills" if args.scene == "new" else "the participant's demonstrated table")
+        through = ", on the perceived features" if camera else ""
+        print(f"== 4. the robot runs the learned tree on {where}{through} (executor_node -> ExecuteSkill -> "
+              "sim_world_node)")
         operator.cost.measuring = camera
         # the perturbation: while the robot carries the object, just before it reaches its target
         # (its horizontal distance to the target below a third of where it started), the object
@@ -314,9 +324,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="out/demo", help="folder for demonstrations, tree and logs")
     parser.add_argument("--participant", type=int, default=3, help="simulated participant (0-based) who demonstrates")
     parser.add_argument("--demos", type=int, default=0, help="demonstrations to record (0 = the task's usual)")
-    parser.add_argument("--selector", default="vad", choices=SELECTORS)
+    parser.add_argument("--selector", default=None, choices=SELECTORS, help="default: the learner's (vad)")
     parser.add_argument("--threshold", type=float, default=None)
-    parser.add_argument("--preselect", default="dt", choices=PRESELECTORS)
+    parser.add_argument("--preselect", default=None, choices=PRESELECTORS, help="default: the learner's (task)")
+    parser.add_argument("--scene", default="new", choices=("new", "demonstrated"),
+                        help="the robot's table: arranged anew, distractors moved (default), or the demonstrated one")
     parser.add_argument("--jitter-copies", type=int, default=None, help="default: the task's (trash: as the paper)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--replay-speed", type=float, default=4.0,

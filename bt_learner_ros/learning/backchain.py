@@ -145,6 +145,10 @@ class BackchainResult:
         reason: why not ("" when built).
         expansions: how many conditions were expanded.
         plan: the actions in the order the final tree runs them in the model, from the initial state.
+        scene_conditions: ``(owner, condition)`` of the learned conditions left out of the tree.
+        in_tree: which learned conditions the tree checks: ``(action, "pre", feature)`` for a
+            pre-condition of ``action`` in its PPA, ``(action, "post", feature)`` for a condition on
+            ``feature`` that the tree achieves by running ``action``, ``("goal", "goal", feature)``.
     """
 
     tree: Node | None
@@ -152,6 +156,7 @@ class BackchainResult:
     expansions: int = 0
     plan: list[str] = field(default_factory=list)
     scene_conditions: list[tuple[str, Condition]] = field(default_factory=list)
+    in_tree: set[tuple[str, str, str]] = field(default_factory=set)
 
     @property
     def built(self) -> bool:
@@ -336,7 +341,7 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
             if recovery_budget > 0:  # may merge goal slots
                 _expand_for_recovery(goal_slots, actions, in_tree, [int(recovery_budget * n_nodes)], split_transient)
             tree = _to_node(goal_slots, _Layout(split_transient, reactive_fallback))
-            return BackchainResult(tree, "", expansions, run.executed, scene)
+            return BackchainResult(tree, "", expansions, run.executed, scene, _checked(goal_slots))
         slot = run.failed
         if slot is None:  # pragma: no cover - a failing tick always fails at a bare condition
             return BackchainResult(None, "the goal does not hold and no condition can be expanded", expansions)
@@ -394,10 +399,12 @@ def _expand_for_recovery(slots: list[_Slot], actions: Sequence[ActionModel], in_
     achiever, depth first. Conditions of one PPA (or of the goal) with the same achiever share one
     subtree: ``Fallback(Sequence(c1, c2), PPA(a))``, so each achieving action appears once per PPA.
     ``budget[0]`` is the number of nodes it may still add; an expansion that does not fit is skipped."""
-    by_action: dict[str, _Slot] = {}
+    # keyed by (achieving action, stable): a condition checked once (transient) must not share the
+    # check of a condition re-checked every tick, or it would be re-checked too
+    by_action: dict[tuple[str, bool], _Slot] = {}
     for slot in slots:
         if slot.expansion is not None and len(slot.expansion) == 1:
-            by_action.setdefault(slot.expansion[0].model.action, slot)
+            by_action.setdefault((slot.expansion[0].model.action, slot.stable), slot)
     merged: list[_Slot] = []
     for slot in list(slots):
         if slot.expansion is not None:
@@ -407,8 +414,8 @@ def _expand_for_recovery(slots: list[_Slot], actions: Sequence[ActionModel], in_
         if not usable:
             continue
         model = usable[0]
-        if model.action in by_action:
-            by_action[model.action].also.append(slot.condition)
+        if (model.action, slot.stable) in by_action:
+            by_action[(model.action, slot.stable)].also.append(slot.condition)
             budget[0] -= 1
             merged.append(slot)
             continue
@@ -419,12 +426,25 @@ def _expand_for_recovery(slots: list[_Slot], actions: Sequence[ActionModel], in_
         pres = sorted((p for p in model.pre if in_tree(p.condition, model.action)), key=lambda p: p.order)
         path = slot.path + (model.action,)
         slot.expansion = [_PPA(model, [_Slot(p.condition, p.stable, model.action, path) for p in pres])]
-        by_action[model.action] = slot
+        by_action[(model.action, slot.stable)] = slot
     for slot in merged:
         slots.remove(slot)
     for slot in slots:
         for ppa in slot.expansion or []:
             _expand_for_recovery(ppa.slots, actions, in_tree, budget, split_transient)
+
+
+def _checked(slots: Sequence[_Slot]) -> set[tuple[str, str, str]]:
+    """:attr:`BackchainResult.in_tree` of the slots and everything below them."""
+    found: set[tuple[str, str, str]] = set()
+    for slot in slots:
+        for condition in (slot.condition, *slot.also):
+            found.add((slot.owner, "pre", condition.feature) if slot.owner else ("goal", "goal", condition.feature))
+            for ppa in slot.expansion or []:
+                found.add((ppa.model.action, "post", condition.feature))
+        for ppa in slot.expansion or []:
+            found |= _checked(ppa.slots)
+    return found
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ the within-demonstration variance by at most 1e-3).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -57,8 +57,9 @@ DEFAULT_THRESHOLDS: dict[str, float] = {
 }
 """The selectors' default thresholds M (m^2), see the module doc."""
 
-PRESELECT_LABELS: dict[str, str] = {"none": "", "dt": "+DT", "corr": "+C"}
-"""The feature pre-selections and their suffix in the paper's table columns (``VAD+DT``)."""
+PRESELECT_LABELS: dict[str, str] = {"none": "", "dt": "+DT", "corr": "+C", "task": "+T"}
+"""The feature pre-selections and their suffix in the table columns (``VAD+DT``); ``task`` (``+T``) is ours
+(:mod:`bt_learner_ros.learning.relevance`), not the paper's."""
 PRESELECTORS: tuple[str, ...] = tuple(PRESELECT_LABELS)
 
 DEFAULT_N_P = 5
@@ -69,8 +70,27 @@ DEFAULT_MARGIN = 0.005
 """Margin added on both sides of every learned range, metres (tolerates sensor noise at run time)."""
 DEFAULT_JITTER_SIGMA = 0.005
 """Jittering noise, metres (standard deviation)."""
+DEFAULT_RELATIVE_MARGIN = 0.25
+"""The default range tolerance's share of a relation's distance (see :func:`~.ranges.condition_ranges`)."""
+DEFAULT_ACTOR = "hand"
+"""The demonstrator's (and robot's) hand: the goal leaves out its relations (see
+:func:`~.action_models.goal_conditions`)."""
+DEFAULT_INVARIANT_SHARE = 0.25
+"""A pre-condition is re-checked while its action runs only if the feature moves by at most this share of
+the range during the action (see :func:`~.action_models.action_models`)."""
+DEFAULT_RECOVERY_BUDGET = 0.5
+"""Recovery expansions add at most this share of the plan's nodes: half as many again recovers as well as
+doubling the tree did, in new scenes of both tasks (trash exec+p 0.87 either way, stacking 0.86), with
+trees a quarter smaller (stacking N_nbt 403 -> 311)."""
+DEFAULT_CONTACT_RADIUS = 0.10
+"""Metres between two markers that count as contact, for the ``task`` pre-selection (:mod:`.relevance`)."""
 MIN_DEMONSTRATIONS = 2
 """VAD, SSD and VCA compare demonstrations: each action needs at least this many instances."""
+
+
+PAPER_STEPS: dict[str, object] = {"relative_margin": 0.0, "tolerance_interval": False, "actor": "",
+                                  "invariant_share": None, "recovery_budget": 1.0}
+"""The :class:`LearnConfig` values that turn our additions off, for the paper's methods."""
 
 
 def thresholds_help() -> str:
@@ -84,22 +104,37 @@ class LearnConfig:
 
     Attributes:
         selector: ``vad`` | ``ssd`` | ``vca`` | ``baseline``.
-        threshold: the selector's M, m^2; ``None`` = its default (:data:`DEFAULT_THRESHOLDS`: VAD 1e-3,
-            SSD 1e-4, VCA -1e-3). Ignored by the baseline.
-        preselect: ``none`` | ``dt`` | ``corr``. Ignored by the baseline (its list is fixed).
+        threshold: the selector's M; ``None`` = chosen from the data
+            (:func:`bt_learner_ros.learning.selection.auto_threshold`; when the data do not split, the
+            fixed default VAD 1e-3 m^2, SSD 1e-4 m^2, VCA -1e-3 m^2). Ignored by the baseline.
+        preselect: ``task`` (default: the objects the demonstrations interact with,
+            :mod:`bt_learner_ros.learning.relevance`) | ``none`` | ``dt`` | ``corr`` (the paper's).
+            Ignored by the baseline (its list is fixed).
         n_p: phase length N_p, stretched samples (default 5).
         window: VCA rolling window omega, stretched samples (default 10).
         baseline_features: the baseline's feature list.
         jitter_copies: jittering augmentation, extra noisy copies per demonstration.
         jitter_sigma: jittering noise standard deviation, metres (default 0.005).
         seed: seed of the jittering noise and of the decision tree.
-        margin: metres added on both sides of every learned range (default 0.005).
+        margin: metres added on both sides of every learned range at least (default 0.005).
+        relative_margin: the range tolerance's share of the relation's distance (default 0.25; 0 = the
+            paper's ranges, min/max plus ``margin``), see :func:`bt_learner_ros.learning.ranges.condition_ranges`.
+        tolerance_interval: widen ranges to the tolerance interval of the demonstrations (default; see
+            :func:`bt_learner_ros.learning.ranges.condition_ranges`).
+        invariant_share: re-check a pre-condition while its action runs only when the feature stays put
+            (moves by at most this share of its range; default 0.25; None = the paper's layout: in range
+            is enough), see :func:`bt_learner_ros.learning.action_models.action_models`.
+        actor: the object that acts (the hand): the goal leaves out the last action's post-conditions on
+            its relations -- where a person's hand retreats to is not part of the task (``""`` keeps them).
+        contact_radius: metres of contact for the ``task`` pre-selection.
         dt_max_depth: depth limit of the decision-tree pre-selection (``None`` = grow until pure).
         split_transient: check pre-conditions that the action itself invalidates only once before it
             starts (default); ``False`` re-checks all every tick (naive layout, for comparison).
         reactive_fallback: expand conditions into ReactiveFallback (achievers halted the moment their
             condition holds) instead of Fallback (achievers run to completion); see
             :mod:`bt_learner_ros.learning.backchain`.
+        recovery_budget: the recovery expansions add at most this many times the plan's nodes (default 0.5;
+            0 = none; the paper's columns keep the earlier 1), see :mod:`bt_learner_ros.learning.backchain`.
         check_scene_conditions: also check, in the tree, the learned conditions that no action achieves
             and that hold in the initial state (default: left out and reported, see
             :mod:`bt_learner_ros.learning.backchain`).
@@ -107,7 +142,7 @@ class LearnConfig:
 
     selector: str = "vad"
     threshold: float | None = None
-    preselect: str = "none"
+    preselect: str = "task"
     n_p: int = DEFAULT_N_P
     window: int = DEFAULT_WINDOW
     baseline_features: list[str] | None = None
@@ -115,10 +150,16 @@ class LearnConfig:
     jitter_sigma: float = DEFAULT_JITTER_SIGMA
     seed: int = 0
     margin: float = DEFAULT_MARGIN
+    relative_margin: float = DEFAULT_RELATIVE_MARGIN
+    tolerance_interval: bool = True
+    invariant_share: float | None = DEFAULT_INVARIANT_SHARE
+    actor: str = DEFAULT_ACTOR
+    contact_radius: float = DEFAULT_CONTACT_RADIUS
     dt_max_depth: int | None = None
     split_transient: bool = True
     reactive_fallback: bool = False
     check_scene_conditions: bool = False
+    recovery_budget: float = DEFAULT_RECOVERY_BUDGET
 
     @classmethod
     def from_options(cls, *, task: TaskSpec | None = None, **options: object) -> LearnConfig:
@@ -145,12 +186,12 @@ class LearnConfig:
             given["baseline_features"] = task.baseline_features()
         return cls(**given)  # type: ignore[arg-type]
 
-    def effective_threshold(self) -> float | None:
-        """The threshold actually used (the default filled in); ``None`` for the baseline."""
-        default = SELECTOR_REGISTRY[self.selector].default_threshold
-        if default is None:
-            return None
-        return default if self.threshold is None else float(self.threshold)
+    def as_in_paper(self) -> LearnConfig:
+        """This configuration with the steps that go beyond the paper switched off (:data:`PAPER_STEPS`):
+        ranges are min/max plus ``margin``, the goal is every post-condition of the last action, a
+        pre-condition in range throughout its action is re-checked. Pre-selection and threshold stay as
+        configured (the paper's are ``none``, ``dt``, ``corr`` and a given M)."""
+        return replace(self, **PAPER_STEPS)
 
     def validate(self) -> None:
         """Raise :class:`LearningError` on an unknown selector / pre-selection or a bad number."""

@@ -27,7 +27,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field, fields
-from datetime import datetime, UTC
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -386,10 +386,10 @@ def rebuild(data: Any, where: str, demos: Sequence[Demonstration], config: Learn
             :func:`parse_conditions`), or no tree can be built from them (the reason).
     """
     demos = list(demos)
-    augmented = jitter(demos, config.jitter_copies, config.jitter_sigma, config.seed) if config.jitter_copies else demos
-    aligned = align_actions(augmented)
+    aligned = align_actions(demos)  # as learn builds: action models from the recorded demonstrations
     conditions = parse_conditions(data, where, aligned.actions, aligned.feature_names)
-    result = build_from_conditions(aligned, conditions, config, sources=[d.source for d in demos])
+    result = build_from_conditions(aligned, conditions, config, sources=[d.source for d in demos],
+                                   n_demonstrations=len(demos) * (1 + config.jitter_copies))
     if not result.built:
         raise CorrectionError(f"{where}: no tree can be built from these conditions: {result.reason}")
     return result

@@ -46,6 +46,7 @@ from bt_learner_ros.learning.preprocessing import (
 )
 from bt_learner_ros.learning.preselection import CorrelationPreselector, DecisionTreePreselector
 from bt_learner_ros.learning.ranges import ActionConditions, condition_ranges
+from bt_learner_ros.learning.relevance import TaskRelevancePreselector
 from bt_learner_ros.learning.selection import make_selector
 
 
@@ -73,6 +74,11 @@ class LearnResult:
             :mod:`bt_learner_ros.learning.backchain`).
         scene_conditions: (action or "goal", feature) of the learned conditions left out of the tree:
             no action achieves them and they hold in the initial state (see :mod:`bt_learner_ros.learning.backchain`).
+        threshold: the selector's threshold M as used (chosen from the data when ``threshold_automatic``);
+            None for the baseline.
+        threshold_automatic: whether M was chosen from the data.
+        task_objects: the objects the ``task`` pre-selection kept (empty for the other pre-selections).
+        in_tree: which learned conditions the tree checks (:attr:`~.backchain.BackchainResult.in_tree`).
         sources: the files the demonstrations were read from (before augmentation; in-memory ones
             are left out), so that plots and rebuilds find the data again.
     """
@@ -94,6 +100,10 @@ class LearnResult:
     plan: list[str] = field(default_factory=list)
     transient: dict[str, list[str]] = field(default_factory=dict)
     scene_conditions: list[tuple[str, str]] = field(default_factory=list)
+    threshold: float | None = None
+    threshold_automatic: bool = False
+    task_objects: list[str] = field(default_factory=list)
+    in_tree: set[tuple[str, str, str]] = field(default_factory=set)
     sources: list[str] = field(default_factory=list)
 
     def conditions_json(self) -> dict:
@@ -114,7 +124,10 @@ class LearnResult:
             "reason": self.reason,
             "n_nodes": self.n_nodes,
             "selector": self.config.selector,
-            "threshold": self.config.effective_threshold(),
+            "threshold": self.threshold,
+            "threshold_automatic": self.threshold_automatic,
+            "task_objects": list(self.task_objects),
+            "conditions_in_tree": [{"action": a, "kind": k, "feature": f} for a, k, f in sorted(self.in_tree)],
             "preselect": self.config.preselect,
             "features_selected": list(self.features_selected),
             "actions": list(self.actions),
@@ -149,12 +162,22 @@ _PRESELECTION_CACHE: "OrderedDict[tuple, list[str]]" = OrderedDict()
 _PRESELECTION_CACHE_SIZE = 64
 
 
+def _task_relevance(aligned: AlignedDemonstrations, config: LearnConfig) -> TaskRelevancePreselector:
+    """The ``task`` pre-selection fitted on the recorded demonstrations."""
+    return TaskRelevancePreselector(config.contact_radius).fit(
+        [(d.demo.values, d.demo.actions) for d in aligned.demos], aligned.feature_names)
+
+
 def _preselect(aligned: AlignedDemonstrations, config: LearnConfig) -> list[str]:
-    """F-hat. Pre-selection depends only on the data and its own parameters, not on the selector or its
-    threshold, so results are cached (keyed by a digest of the data) for threshold sweeps."""
+    """F-hat, from the demonstrations as recorded (``aligned`` holds no jittered copies: pre-selection
+    separates actions or groups features, and noisy copies of the same samples only make a decision tree
+    split on noise). Pre-selection depends only on the data and its own parameters, not on the selector
+    or its threshold, so results are cached (keyed by a digest of the data) for threshold sweeps."""
     names = aligned.feature_names
     if config.preselect == "none" or config.selector == "baseline":
         return list(names)
+    if config.preselect == "task":
+        return list(_task_relevance(aligned, config).selected_)
     if config.preselect == "dt":
         X, y = _labelled_samples(aligned)
         data: tuple = (X, y.astype(str))
@@ -207,39 +230,56 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
             f"selector {config.selector} compares demonstrations and needs at least {MIN_DEMONSTRATIONS}, "
             f"got {len(demos)} ({where(demos[0])})"
         )
-    augmented = jitter(demos, config.jitter_copies, config.jitter_sigma, config.seed) if config.jitter_copies else demos
-    aligned = align_actions(augmented)
-    candidates = _preselect(aligned, config)
-    selector = make_selector(config.selector, config.threshold, config.n_p, config.window, config.baseline_features)
+    recorded = align_actions(demos)
+    if config.jitter_copies:
+        aligned = align_actions(jitter(demos, config.jitter_copies, config.jitter_sigma, config.seed))
+    else:
+        aligned = recorded
+    candidates = _preselect(recorded, config)
+    selector = make_selector(config.selector, config.threshold, config.n_p, config.window, config.baseline_features,
+                             n_sources=len(demos))
     selector.fit(aligned, candidates)
-    conditions = condition_ranges(aligned, selector.pre_, selector.post_, config.n_p, config.margin)
-    return build_from_conditions(aligned, conditions, config, candidates=candidates,
-                                 sources=[d.source for d in demos], started=started)
+    # ranges from the demonstrations as recorded: jittered copies only widen them by their own noise
+    conditions = condition_ranges(recorded, selector.pre_, selector.post_, config.n_p, config.margin,
+                                  config.relative_margin, config.tolerance_interval)
+    task_objects = (list(_task_relevance(recorded, config).task_objects_)
+                    if config.preselect == "task" and config.selector != "baseline" else [])
+    return build_from_conditions(recorded, conditions, config, candidates=candidates,
+                                 sources=[d.source for d in demos], started=started,
+                                 n_demonstrations=len(demos) * (1 + config.jitter_copies),
+                                 threshold=getattr(selector, "threshold_", None),
+                                 threshold_automatic=bool(getattr(selector, "automatic_", False)),
+                                 task_objects=task_objects)
 
 
 def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
                           config: LearnConfig, *, candidates: Sequence[str] | None = None,
-                          sources: Sequence[str] = (), started: float | None = None) -> LearnResult:
+                          sources: Sequence[str] = (), started: float | None = None,
+                          n_demonstrations: int | None = None, threshold: float | None = None,
+                          threshold_automatic: bool = False, task_objects: Sequence[str] = ()) -> LearnResult:
     """The steps after condition selection: action models, goal, backchaining (figure 1, steps 5-6).
 
     Shared by :func:`learn` and by rebuilding a tree from edited conditions
     (:mod:`bt_learner_ros.learning.corrections`).
 
     Args:
-        aligned: the (augmented) demonstrations on the per-action stretched axis.
+        aligned: the recorded demonstrations on the per-action stretched axis.
         conditions: action -> its conditions (ranges in metres), every action of ``aligned``.
-        config: the configuration (``n_p``, layout flags).
+        config: the configuration (``n_p``, layout flags, goal and re-check rules).
         candidates: F-hat, for the report; default all features.
         sources: the files of the demonstrations (before augmentation), for the report.
         started: ``time.perf_counter()`` when learning started (default: now), for ``seconds``.
+        n_demonstrations: demonstrations used, jittered copies included (default: those of ``aligned``).
+        threshold, threshold_automatic, task_objects: what selection found, for the report.
     """
     started = time.perf_counter() if started is None else started
-    models = action_models(aligned, conditions, config.n_p)
-    goal = goal_conditions(aligned, conditions)
+    models = action_models(aligned, conditions, config.n_p, config.invariant_share)
+    goal = goal_conditions(aligned, conditions, config.actor)
     initial = dict(zip(aligned.feature_names, aligned.initial_values().tolist()))
     chained: BackchainResult = backchain(goal, models, initial, split_transient=config.split_transient,
                                          reactive_fallback=config.reactive_fallback,
-                                         check_scene_conditions=config.check_scene_conditions)
+                                         check_scene_conditions=config.check_scene_conditions,
+                                         recovery_budget=config.recovery_budget)
     used = {f for c in conditions.values() for f in (*c.pre, *c.post)}
     seconds = time.perf_counter() - started
     return LearnResult(
@@ -255,12 +295,16 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
         config=config,
         features_preselected=list(aligned.feature_names if candidates is None else candidates),
         n_features=len(aligned.feature_names),
-        n_demonstrations=aligned.n_demonstrations,
+        n_demonstrations=aligned.n_demonstrations if n_demonstrations is None else int(n_demonstrations),
         participants=sorted({d.demo.participant for d in aligned.demos}),
         plan=list(chained.plan),
         transient={m.action: [p.condition.feature for p in m.pre if not p.stable] for m in models},
         scene_conditions=sorted({(owner, c.feature) for owner, c in chained.scene_conditions}),
         sources=[s for s in sources if s],
+        threshold=threshold,
+        threshold_automatic=threshold_automatic,
+        task_objects=list(task_objects),
+        in_tree=set(chained.in_tree),
     )
 
 
