@@ -194,6 +194,8 @@ def run(args: argparse.Namespace) -> int:
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
     replay_speed = args.replay_speed
+    if args.scene is None:
+        args.scene = "demonstrated" if camera else "new"
     try:
         print(f"== 1. starting the nodes (logs in {out / 'logs'})")
         world_args = ["-p", f"task:={args.task}", "-p", f"seed:={args.seed}", "-p", f"participant:={args.participant}",
@@ -327,8 +329,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--selector", default=None, choices=SELECTORS, help="default: the learner's (vad)")
     parser.add_argument("--threshold", type=float, default=None)
     parser.add_argument("--preselect", default=None, choices=PRESELECTORS, help="default: the learner's (task)")
-    parser.add_argument("--scene", default="new", choices=("new", "demonstrated"),
-                        help="the robot's table: arranged anew, distractors moved (default), or the demonstrated one")
+    parser.add_argument("--scene", default=None, choices=("new", "demonstrated"),
+                        help="the robot's table: arranged anew, distractors moved (default with --features-only), "
+                             "or the demonstrated one (default through the camera: see docs/nodes.md)")
     parser.add_argument("--jitter-copies", type=int, default=None, help="default: the task's (trash: as the paper)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--replay-speed", type=float, default=4.0,
