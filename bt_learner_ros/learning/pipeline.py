@@ -10,8 +10,8 @@
 4. condition selection with VAD, SSD or VCA, or the baseline's fixed feature list
    (:mod:`bt_learner_ros.learning.selection`), and the ranges ``[min, max]`` per selected feature
    (:mod:`bt_learner_ros.learning.ranges`);
-5. the action models and the goal: the post-conditions of the last action (they hold at the end of
-   every demonstration) (:mod:`bt_learner_ros.learning.action_models`);
+5. the action models and the goal: the post-conditions of the last actions that hold at the end of
+   every demonstration (:mod:`bt_learner_ros.learning.action_models`);
 6. backchaining (:mod:`bt_learner_ros.learning.backchain`).
 
 :func:`write_outputs` writes ``tree.xml`` (when built), ``conditions.json`` and ``report.json``.
@@ -59,8 +59,8 @@ class LearnResult:
         reason: why not ("" when built).
         tree: the tree (``bt_learner_ros.bt.tree`` model), ``None`` when not built.
         conditions: action -> its learned conditions, in demonstrated order.
-        goal: the goal conditions (the last action's post-conditions).
-        actions: the actions in demonstrated order.
+        goal: the goal conditions (the last actions' post-conditions common to every demonstration's end).
+        actions: the actions in demonstrated order (the first demonstration's when the orders differ).
         features_selected: the features used by at least one condition, in column order.
         n_nodes: N_nbt, nodes of the tree (0 when not built).
         seconds: learning time, seconds.
@@ -81,6 +81,8 @@ class LearnResult:
         in_tree: which learned conditions the tree checks (:attr:`~.backchain.BackchainResult.in_tree`).
         sources: the files the demonstrations were read from (before augmentation; in-memory ones
             are left out), so that plots and rebuilds find the data again.
+        order_dependent: action -> its pre-condition features left out of the tree because different
+            actions made them true in demonstrations of different orders (:mod:`.action_models`).
     """
 
     built: bool
@@ -105,6 +107,7 @@ class LearnResult:
     task_objects: list[str] = field(default_factory=list)
     in_tree: set[tuple[str, str, str]] = field(default_factory=set)
     sources: list[str] = field(default_factory=list)
+    order_dependent: dict[str, list[str]] = field(default_factory=dict)
 
     def conditions_json(self) -> dict:
         """``conditions.json``: ``{action: {"pre": {feature: [min, max]}, "post": {...}}}``."""
@@ -143,6 +146,7 @@ class LearnResult:
             "plan": list(self.plan),
             "transient_preconditions": {a: list(f) for a, f in self.transient.items()},
             "scene_conditions": [{"of": owner, "feature": f} for owner, f in self.scene_conditions],
+            "order_dependent_preconditions": {a: list(f) for a, f in self.order_dependent.items() if f},
             "config": asdict(self.config),
             "demonstrations": list(self.sources),
         }
@@ -208,8 +212,9 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
     """Learn action conditions and a Behavior Tree from demonstrations (one participant's).
 
     Args:
-        demos: the demonstrations; same feature columns, every action in every demonstration, the
-            same last action.
+        demos: the demonstrations; same feature columns; the actions in any order, some possibly
+            showing only a subset; every action at least twice (but for the baseline); ending in a
+            common goal.
         config: how; default :class:`LearnConfig()`.
 
     Returns:
@@ -230,7 +235,8 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
             f"selector {config.selector} compares demonstrations and needs at least {MIN_DEMONSTRATIONS}, "
             f"got {len(demos)} ({where(demos[0])})"
         )
-    recorded = align_actions(demos)
+    least = 1 if config.selector == "baseline" else MIN_DEMONSTRATIONS
+    recorded = align_actions(demos, min_instances=least)
     if config.jitter_copies:
         aligned = align_actions(jitter(demos, config.jitter_copies, config.jitter_sigma, config.seed))
     else:
@@ -273,13 +279,14 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
         threshold, threshold_automatic, task_objects: what selection found, for the report.
     """
     started = time.perf_counter() if started is None else started
-    models = action_models(aligned, conditions, config.n_p, config.invariant_share)
+    models = action_models(aligned, conditions, config.n_p, config.invariant_share, config.actor)
     goal = goal_conditions(aligned, conditions, config.actor)
     initial = dict(zip(aligned.feature_names, aligned.initial_values().tolist()))
     chained: BackchainResult = backchain(goal, models, initial, split_transient=config.split_transient,
                                          reactive_fallback=config.reactive_fallback,
                                          check_scene_conditions=config.check_scene_conditions,
-                                         recovery_budget=config.recovery_budget)
+                                         recovery_budget=config.recovery_budget,
+                                         preceding=aligned.preceding())
     used = {f for c in conditions.values() for f in (*c.pre, *c.post)}
     seconds = time.perf_counter() - started
     return LearnResult(
@@ -305,6 +312,7 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
         threshold_automatic=threshold_automatic,
         task_objects=list(task_objects),
         in_tree=set(chained.in_tree),
+        order_dependent={m.action: list(m.order_dependent) for m in models},
     )
 
 
