@@ -1,0 +1,57 @@
+"""The simulated tasks in front of a webcam: where their objects' markers are mounted, and the scenes of
+a replayed demonstration to render frame by frame.
+
+The webcam itself (rendering, lens, blur, noise, compression, occlusion) is
+:class:`bt_learner_ros.perception.webcam.SimulatedCamera`; sim_world_node gives it a task's objects and
+:data:`MARKER_MOUNTS`. Metres and seconds, in the table frame of :mod:`.tasks`; nothing here imports rclpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bt_learner_ros.simulation.demonstrations import demo_name, participant_name, simulate_trajectory
+from bt_learner_ros.simulation.tasks import TaskDefinition
+
+#: Where the markers of the simulated tasks' objects are fixed, relative to the object's position (table
+#: frame, metres). The hand's marker stands on a short post 6 cm above the back of the hand (at the grip
+#: point it would hide a held object's marker from any camera that sees the hand); the trashcan's is on
+#: the table beside the can (at its bottom the trash hides it); the table's reference marker lies in a
+#: free corner of the table, where no object is put down. What the camera measures is these markers, so
+#: through the camera the features of these objects are offset by these constants -- in the
+#: demonstrations and in execution alike. (Stacking: a cube's marker on its top is covered once another
+#: cube stands on it -- what a camera would see, and why stacking through the camera loses the lower
+#: cubes while they are stacked.)
+MARKER_MOUNTS: dict[str, dict[str, tuple[float, float, float]]] = {
+    "trash": {"hand": (-0.02, 0.0, 0.06), "trashcan": (0.15, -0.02, 0.0), "table": (0.30, -0.22, 0.0)},
+    "stacking": {"hand": (-0.02, 0.0, 0.06), "table": (-0.45, -0.28, 0.0)},
+}
+
+
+@dataclass(frozen=True, eq=False)
+class ReplayedScenes:
+    """What the camera sees of one simulated demonstration: the true marker positions frame by frame.
+
+    Attributes:
+        participant, name: the demonstration's participant folder and file stem (``p04``, ``demo1``).
+        t: sample times from 0, shape (T,), seconds.
+        labels: the annotated action of each sample, shape (T,), ``""`` = none.
+        positions: the objects' true positions, shape (T, n_objects, 3), table frame, metres.
+    """
+
+    participant: str
+    name: str
+    t: np.ndarray
+    labels: np.ndarray
+    positions: np.ndarray
+
+
+def replayed_scenes(task: TaskDefinition, participant: int, demo: int, seed: int = 0) -> ReplayedScenes:
+    """The scenes of demonstration ``demo`` of ``participant`` (both from 0), to render frame by frame: the
+    same motion and labels as :func:`~.demonstrations.simulate_demonstration`, before its marker noise and
+    dropouts (the camera and perception make their own)."""
+    true, _, labels = simulate_trajectory(task, participant, demo, seed)
+    t = np.round(np.arange(len(labels)) / task.sample_rate, 6)
+    return ReplayedScenes(participant_name(participant), demo_name(demo), t, labels, true)
