@@ -195,7 +195,11 @@ def run(args: argparse.Namespace) -> int:
     spinner.start()
     replay_speed = args.replay_speed
     if args.scene is None:
-        args.scene = "demonstrated" if camera else "new"
+        args.scene = "new"
+    if args.contact_radius is None and camera:
+        # the simulated webcam's markers sit off the contact points (the hand's on a 6 cm post, the trashcan's
+        # beside the can): touching objects' markers are 10-15 cm apart, so contact is counted within 20 cm
+        args.contact_radius = CAMERA_CONTACT_RADIUS
     try:
         print(f"== 1. starting the nodes (logs in {out / 'logs'})")
         world_args = ["-p", f"task:={args.task}", "-p", f"seed:={args.seed}", "-p", f"participant:={args.participant}",
@@ -215,6 +219,8 @@ def run(args: argparse.Namespace) -> int:
         jitter = task.jitter_copies if args.jitter_copies is None else args.jitter_copies
         if jitter:
             learner_args += ["-p", f"jitter_copies:={jitter}"]
+        if args.contact_radius is not None:
+            learner_args += ["-p", f"contact_radius:={args.contact_radius}"]
         processes.start("learner_node", *learner_args)
         processes.start("executor_node", "-r", "tree:=/learner/tree", "-p", f"tick_rate_hz:={args.tick_rate_hz}")
         if camera:
@@ -320,6 +326,12 @@ def _share_config(name: str) -> str:
     return str(Path(get_package_share_directory("bt_learner_ros")) / "config" / name)
 
 
+CAMERA_CONTACT_RADIUS = 0.20
+"""The learner's contact radius when the demonstrations are seen through the simulated webcam, metres: its
+marker mounts (``bt_learner_ros.simulation.camera.MARKER_MOUNTS``) put touching objects' markers 10-15 cm
+apart, beyond the default 10 cm."""
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="trash", choices=TASK_NAMES)
@@ -330,13 +342,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--threshold", type=float, default=None)
     parser.add_argument("--preselect", default=None, choices=PRESELECTORS, help="default: the learner's (task)")
     parser.add_argument("--scene", default=None, choices=("new", "demonstrated"),
-                        help="the robot's table: arranged anew, distractors moved (default with --features-only), "
-                             "or the demonstrated one (default through the camera: see docs/nodes.md)")
+                        help="the robot's table: arranged anew, distractors moved (default), "
+                             "or the participant's demonstrated one")
     parser.add_argument("--jitter-copies", type=int, default=None, help="default: the task's (trash: as the paper)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--replay-speed", type=float, default=4.0,
                         help="playback speed of the demonstrations; through the camera they are seen at its 30 "
                              "frames/s (at 4x: every 4th sample)")
+    parser.add_argument("--contact-radius", type=float, default=None,
+                        help="the learner's contact radius, metres (default 0.10, with the camera 0.20: its markers "
+                             "are mounted off the objects' contact points)")
     parser.add_argument("--features-only", action="store_true",
                         help="no camera and no perception node: the world publishes its exact features (faster)")
     parser.add_argument("--markers-file", default="", help="markers YAML of the simulated objects "

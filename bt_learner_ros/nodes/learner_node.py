@@ -38,6 +38,9 @@ class LearnerParameters:
                                         f"(where they do not split: {learning.thresholds_help()})", ros_type=float)
     preselect: str = parameter("task", f"feature pre-selection: {', '.join(learning.PRESELECTORS)} (task: the "
                                "objects the demonstrations interact with)")
+    contact_radius: float = parameter(learning.DEFAULT_CONTACT_RADIUS, "metres between two markers that count as "
+                                      "contact for the task pre-selection (markers mounted off the objects' "
+                                      "centres need more)", low=0.001, high=10.0)
     n_p: int = parameter(learning.DEFAULT_N_P, "pre/post-condition phase length N_p, samples", low=1, high=10000)
     window: int = parameter(learning.DEFAULT_WINDOW, "VCA rolling window, samples", low=1, high=10000)
     baseline_features: list[str] = parameter([], "pre-defined features of the baseline selector "
@@ -105,7 +108,7 @@ class LearnerNode(Node):
         p = self.params
         return LearnConfig.from_options(selector=p.selector, threshold=p.threshold, preselect=p.preselect, n_p=p.n_p,
                                         window=p.window, baseline_features=p.baseline_features,
-                                        jitter_copies=p.jitter_copies)
+                                        jitter_copies=p.jitter_copies, contact_radius=p.contact_radius)
 
     def learn(self, selection: list[str]) -> tuple[LearnedTree, str]:
         """Learn from the selected demonstrations, publish, and write the outputs; returns (msg, error)."""
