@@ -181,12 +181,15 @@ actions from their conditions. The default learner, {N_SCENES} new scenes per pa
 |---|---:|---:|---:|---:|---:|---:|---:|
 {chr(10).join(tidy_rows)}
 
-Trees from mixed orders are smaller and execute less often than trees from one order: relations that
-hold in both orders by coincidence (the hand's distance to the other object before a drop, one
-object's height relative to the other's container) are learned as pre-conditions, re-checked during a
-carry, and stop it. A condition that different actions make true in different demonstrations (the
-height difference of the two resting objects) is recognised as an artefact of the order and left out
-(`report.json: order_dependent_preconditions`).
+Mixed orders teach the task as well as one order does: each action's conditions are kept to the objects
+it touches (`LearnConfig.scope_conditions`), so a relation that holds in both orders by coincidence (the
+hand's distance to the other object before a drop) does not become a pre-condition that halts a carry;
+without that scoping, mixed-order trees executed in 52 % of new scenes against 66 % from one order. A
+condition that different actions make true in different demonstrations (the height difference of the
+two resting objects) is recognised as an artefact of the order and left out
+(`report.json: order_dependent_preconditions`). With one order, one participant's tree is not built:
+a pre-condition of dropping the cup on the cup's offset to the trashcan (the paper's container, which
+the cup's drop follows in that order) leads backchaining into a cycle.
 
 ## What moves, and why
 

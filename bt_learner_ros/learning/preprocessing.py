@@ -230,12 +230,13 @@ class AlignedDemonstrations:
 
     @property
     def orders_differ(self) -> bool:
-        """Whether two demonstrations show their common actions in different orders."""
-        for i, one in enumerate(self.demos):
-            for other in self.demos[i + 1:]:
-                common = set(one.sequence) & set(other.sequence)
-                if [a for a in dict.fromkeys(one.sequence) if a in common] != \
-                        [a for a in dict.fromkeys(other.sequence) if a in common]:
+        """Whether two demonstrations show their common actions in different orders (computed once per
+        distinct pair of sequences: 60 demonstrations of one order cost one comparison)."""
+        sequences = list(dict.fromkeys(tuple(dict.fromkeys(d.sequence)) for d in self.demos))
+        for i, one in enumerate(sequences):
+            for other in sequences[i + 1:]:
+                common = set(one) & set(other)
+                if [a for a in one if a in common] != [a for a in other if a in common]:
                     return True
         return False
 
