@@ -157,6 +157,10 @@ class BackchainResult:
         in_tree: which learned conditions the tree checks: ``(action, "pre", feature)`` for a
             pre-condition of ``action`` in its PPA, ``(action, "post", feature)`` for a condition on
             ``feature`` that the tree achieves by running ``action``, ``("goal", "goal", feature)``.
+        conflicts: ``(action, condition, value)`` where, in the model run of the built tree, ``action`` was
+            run to achieve ``condition`` but leaves its feature at ``value``, outside the range (the
+            post-condition range only overlaps it): found at build time, a place where the robot may
+            repeat the action at run time.
     """
 
     tree: Node | None
@@ -165,6 +169,7 @@ class BackchainResult:
     plan: list[str] = field(default_factory=list)
     scene_conditions: list[tuple[str, Condition]] = field(default_factory=list)
     in_tree: set[tuple[str, str, str]] = field(default_factory=set)
+    conflicts: list[tuple[str, Condition, float]] = field(default_factory=list)
 
     @property
     def built(self) -> bool:
@@ -203,6 +208,7 @@ class _Run:
     setter: dict[str, str] = field(default_factory=dict)
     executed: list[str] = field(default_factory=list)
     failed: _Slot | None = None
+    conflicts: list[tuple[str, Condition, float]] = field(default_factory=list)
 
 
 def _tick_slot(slot: _Slot, run: _Run) -> bool:
@@ -215,7 +221,10 @@ def _tick_slot(slot: _Slot, run: _Run) -> bool:
     for ppa in slot.expansion:
         if _tick_ppa(ppa, run):
             if not _holds(slot.condition, run.state):
+                # a conflict: the achiever leaves the feature outside the range it was chosen for (their ranges
+                # only overlap). The model goes on as if achieved; the conflict is reported with the tree.
                 feature = slot.condition.feature
+                run.conflicts.append((ppa.model.action, slot.condition, float(run.state.get(feature, math.nan))))
                 run.state[feature] = min(max(run.state[feature], slot.condition.min), slot.condition.max)
             return True
     return False
@@ -354,7 +363,8 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
             if recovery_budget > 0:  # may merge goal slots
                 _expand_for_recovery(goal_slots, actions, in_tree, [int(recovery_budget * n_nodes)], split_transient)
             tree = _to_node(goal_slots, _Layout(split_transient, reactive_fallback))
-            return BackchainResult(tree, "", expansions, run.executed, scene, _checked(goal_slots))
+            return BackchainResult(tree, "", expansions, run.executed, scene, _checked(goal_slots),
+                                   list(run.conflicts))
         slot = run.failed
         if slot is None:  # pragma: no cover - a failing tick always fails at a bare condition
             return BackchainResult(None, "the goal does not hold and no condition can be expanded", expansions)

@@ -79,6 +79,8 @@ class LearnResult:
         threshold_automatic: whether M was chosen from the data.
         task_objects: the objects the ``task`` pre-selection kept (empty for the other pre-selections).
         in_tree: which learned conditions the tree checks (:attr:`~.backchain.BackchainResult.in_tree`).
+        conflicts: ``(action, feature, min, max, value)``: achievers that, in the model, leave the feature
+            they were chosen for outside its range (:attr:`~.backchain.BackchainResult.conflicts`).
         sources: the files the demonstrations were read from (before augmentation; in-memory ones
             are left out), so that plots and rebuilds find the data again.
         order_dependent: action -> its pre-condition features left out of the tree because different
@@ -106,6 +108,7 @@ class LearnResult:
     threshold_automatic: bool = False
     task_objects: list[str] = field(default_factory=list)
     in_tree: set[tuple[str, str, str]] = field(default_factory=set)
+    conflicts: list[tuple[str, str, float, float, float]] = field(default_factory=list)
     sources: list[str] = field(default_factory=list)
     order_dependent: dict[str, list[str]] = field(default_factory=dict)
 
@@ -131,6 +134,8 @@ class LearnResult:
             "threshold_automatic": self.threshold_automatic,
             "task_objects": list(self.task_objects),
             "conditions_in_tree": [{"action": a, "kind": k, "feature": f} for a, k, f in sorted(self.in_tree)],
+            "model_conflicts": [{"action": a, "feature": f, "min": lo, "max": hi, "value": v}
+                                for a, f, lo, hi, v in self.conflicts],
             "preselect": self.config.preselect,
             "features_selected": list(self.features_selected),
             "actions": list(self.actions),
@@ -348,6 +353,7 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
         threshold_automatic=threshold_automatic,
         task_objects=list(task_objects),
         in_tree=set(chained.in_tree),
+        conflicts=[(action, c.feature, c.min, c.max, value) for action, c, value in chained.conflicts],
         order_dependent={m.action: list(m.order_dependent) for m in models},
     )
 

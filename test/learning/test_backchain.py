@@ -32,6 +32,21 @@ def test_chain_of_two_actions():
         Control("Fallback", [at_cube, Action("Reach")]), Action("Carry")])])
     assert count_nodes(result.tree) == 7
     assert result.plan == ["Reach", "Carry"] and result.expansions == 2
+    assert result.conflicts == []
+
+
+def test_an_achiever_that_leaves_its_feature_outside_the_needed_range_is_reported_as_a_conflict():
+    # Carry needs the hand within 1 cm of the cube; Reach's post-condition range overlaps that, but Reach leaves
+    # the hand 1.5 cm away: the tree is built, and the conflict is found at build time
+    at_cube = Condition("d_hand_cube", 0.0, 0.01)
+    placed = Condition("d_cube_target", 0.0, 0.01)
+    reach = ActionModel("Reach", post={"d_hand_cube": (0.005, 0.02)}, effects={"d_hand_cube": 0.015},
+                        start={"d_hand_cube": 0.3})
+    carry = ActionModel("Carry", pre=[PreCondition(at_cube)], post={"d_cube_target": (0.0, 0.01)},
+                        effects={"d_cube_target": 0.005}, start={"d_cube_target": 0.4})
+    result = backchain([placed], [reach, carry], {"d_hand_cube": 0.3, "d_cube_target": 0.4})
+    assert result.built
+    assert result.conflicts == [("Reach", at_cube, 0.015)]
 
 
 def test_conditions_that_hold_are_not_expanded_and_scene_conditions_are_left_out():
