@@ -88,8 +88,7 @@ MIN_DEMONSTRATIONS = 2
 """VAD, SSD and VCA compare demonstrations: each action needs at least this many instances."""
 
 
-PAPER_STEPS: dict[str, object] = {"relative_margin": 0.0, "tolerance_interval": False, "keep_apart": False,
-                                  "actor": "",
+PAPER_STEPS: dict[str, object] = {"relative_margin": 0.0, "tolerance_interval": False, "actor": "",
                                   "invariant_share": None, "recovery_budget": 1.0,
                                   "scope_conditions": False}
 """The :class:`LearnConfig` values that turn our additions off, for the paper's methods."""
@@ -126,9 +125,6 @@ class LearnConfig:
         invariant_share: re-check a pre-condition while its action runs only when the feature stays put
             (moves by at most this share of its range; default 0.25; None = the paper's layout: in range
             is enough), see :func:`bt_learner_ros.learning.action_models.action_models`.
-        keep_apart: widened pre-condition ranges of distances that the previous action brings into range
-            stop half-way to where that action started (default), see
-            :func:`bt_learner_ros.learning.ranges.condition_ranges`.
         actor: the object that acts (the hand): the goal leaves out the last action's post-conditions on
             its relations -- where a person's hand retreats to is not part of the task (``""`` keeps them).
         contact_radius: metres of contact for the ``task`` pre-selection.
@@ -160,7 +156,6 @@ class LearnConfig:
     margin: float = DEFAULT_MARGIN
     relative_margin: float = DEFAULT_RELATIVE_MARGIN
     tolerance_interval: bool = True
-    keep_apart: bool = True
     invariant_share: float | None = DEFAULT_INVARIANT_SHARE
     actor: str = DEFAULT_ACTOR
     contact_radius: float = DEFAULT_CONTACT_RADIUS

@@ -288,7 +288,7 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
         _scope(selector, recorded, _task_relevance(recorded, config))
     # ranges from the demonstrations as recorded: jittered copies only widen them by their own noise
     conditions = condition_ranges(recorded, selector.pre_, selector.post_, config.n_p, config.margin,
-                                  config.relative_margin, config.tolerance_interval, config.keep_apart)
+                                  config.relative_margin, config.tolerance_interval)
     task_objects = (list(_task_relevance(recorded, config).task_objects_)
                     if config.preselect == "task" and config.selector != "baseline" else [])
     return build_from_conditions(recorded, conditions, config, candidates=candidates,

@@ -47,8 +47,7 @@ def tolerance_factor(n: int, coverage: float = TOLERANCE_COVERAGE, confidence: f
 
 def condition_ranges(aligned: AlignedDemonstrations, pre: dict[str, list[str]], post: dict[str, list[str]],
                      n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN,
-                     relative_margin: float = 0.0, tolerance_interval: bool = False,
-                     keep_apart: bool = False) -> dict[str, ActionConditions]:
+                     relative_margin: float = 0.0, tolerance_interval: bool = False) -> dict[str, ActionConditions]:
     """The ranges of eq. (1): ``[min - m, max + m]`` of each selected feature over its phase.
 
     ``m = max(margin, relative_margin * s)``: with ``relative_margin = 0`` (the paper's ranges) a fixed
@@ -69,11 +68,6 @@ def condition_ranges(aligned: AlignedDemonstrations, pre: dict[str, list[str]], 
             instances' phase means (:func:`tolerance_factor` of the number of instances): the range a
             few demonstrations support for the outcomes of the action *in general* (the paper's min/max
             of three demonstrations covers those three). Not in the paper.
-        keep_apart: a widened pre-condition range on a distance ``d_<a>_<b>`` that the previous action
-            brings into range (its end value lies in the demonstrated range, its start value outside)
-            stops half-way to that start value: "the trash is held" (the hand 4 cm from it, three grasps
-            a few mm apart widen that to +-4 cm) must not hold with the hand still above the trash at
-            the grasp's start (8.5 cm), or the tree would skip the grasp. Not in the paper.
 
     Returns:
         action -> its conditions, in demonstrated order.
@@ -110,15 +104,6 @@ def condition_ranges(aligned: AlignedDemonstrations, pre: dict[str, list[str]], 
                 spread = tolerance_factor(window.shape[0]) * means.std(axis=0, ddof=1)
                 lows = np.minimum(lows, centre - spread - margin)
                 highs = np.maximum(highs, centre + spread + margin)
-            position = aligned.actions.index(action)
-            if keep_apart and target is conditions.pre and position > 0:
-                raw_low, raw_high = window.min(axis=(0, 1)), window.max(axis=(0, 1))
-                previous = aligned.aligned[aligned.actions[position - 1]].values[:, :, columns]
-                before, after = previous[:, 0].mean(axis=0), previous[:, -1].mean(axis=0)
-                achieved = (after >= raw_low) & (after <= raw_high)  # the previous action brings it into range
-                achieved &= np.array([n.startswith("d_") for n in names])  # distances: "held" vs "above"
-                highs = np.where(achieved & (before > raw_high), np.minimum(highs, 0.5 * (raw_high + before)), highs)
-                lows = np.where(achieved & (before < raw_low), np.maximum(lows, 0.5 * (raw_low + before)), lows)
             for name, low, high in zip(names, lows, highs):
                 target[name] = (float(low), float(high))
         result[action] = conditions

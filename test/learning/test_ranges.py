@@ -51,25 +51,3 @@ def test_relative_margin_grows_with_the_distance_between_the_objects():
     interval = condition_ranges(aligned, {"A": ["d_a_b"]}, {}, n_p=5, margin=0.005, tolerance_interval=True)
     assert interval["A"].pre["d_a_b"] == pytest.approx((0.40 - tolerance_factor(3) * 0.01 - 0.005,
                                                         0.40 + tolerance_factor(3) * 0.01 + 0.005))
-
-
-def test_keep_apart_stops_a_widened_range_half_way_to_where_the_previous_action_started():
-    # Grasp brings the hand from 0.085 m over the cube down to it (0.04); Carry's pre-condition "held" is
-    # d_hand_cube around 0.04. Three grasps 7 mm apart widen it to +-4 cm -- past the 0.085 of the grasp's
-    # start -- unless kept apart: then it stops at the midpoint between 0.085 and the demonstrated values.
-    demos = []
-    for i, held in enumerate((0.033, 0.040, 0.047)):
-        d = np.concatenate([np.linspace(0.3, 0.085, 20), np.linspace(0.085, held, 20), np.full(20, held)])
-        dz = -d  # a component of the same pair: never kept apart
-        labels = np.array(["Reach"] * 20 + ["Grasp"] * 20 + ["Carry"] * 20, dtype=object)
-        demos.append(Demonstration("p", f"d{i}", np.arange(60) * 0.1, labels, ["d_hand_cube", "dz_hand_cube"],
-                                   np.stack([d, dz], axis=1)))
-    aligned = align_actions(demos)
-    wide = condition_ranges(aligned, {"Carry": ["d_hand_cube", "dz_hand_cube"]}, {}, n_p=5, margin=0.005,
-                            relative_margin=0.25, tolerance_interval=True)
-    assert wide["Carry"].pre["d_hand_cube"][1] > 0.085  # "held" would hold with the hand above the cube
-    apart = condition_ranges(aligned, {"Carry": ["d_hand_cube", "dz_hand_cube"]}, {}, n_p=5, margin=0.005,
-                             relative_margin=0.25, tolerance_interval=True, keep_apart=True)
-    assert apart["Carry"].pre["d_hand_cube"][1] == pytest.approx(0.5 * (0.047 + 0.085))
-    assert apart["Carry"].pre["d_hand_cube"][0] == wide["Carry"].pre["d_hand_cube"][0]
-    assert apart["Carry"].pre["dz_hand_cube"] == wide["Carry"].pre["dz_hand_cube"]
