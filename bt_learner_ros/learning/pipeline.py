@@ -211,16 +211,18 @@ def _scope(selector: object, recorded: AlignedDemonstrations, relevance: TaskRel
                               if all(o in objects or o not in judged for o in feature_objects(f) or ())]
 
 
-def _preselect(aligned: AlignedDemonstrations, config: LearnConfig) -> list[str]:
+def _preselect(aligned: AlignedDemonstrations, config: LearnConfig,
+               relevance: TaskRelevancePreselector | None = None) -> list[str]:
     """F-hat, from the demonstrations as recorded (``aligned`` holds no jittered copies: pre-selection
     separates actions or groups features, and noisy copies of the same samples only make a decision tree
     split on noise). Pre-selection depends only on the data and its own parameters, not on the selector
-    or its threshold, so results are cached (keyed by a digest of the data) for threshold sweeps."""
+    or its threshold, so results are cached (keyed by a digest of the data) for threshold sweeps.
+    ``relevance``: the ``task`` pre-selection already fitted on ``aligned``."""
     names = aligned.feature_names
     if config.preselect == "none" or config.selector == "baseline":
         return list(names)
     if config.preselect == "task":
-        return list(_task_relevance(aligned, config).selected_)
+        return list((relevance or _task_relevance(aligned, config)).selected_)
     if config.preselect == "dt":
         X, y = _labelled_samples(aligned)
         data: tuple = (X, y.astype(str))
@@ -280,17 +282,19 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
         aligned = align_actions(jitter(demos, config.jitter_copies, config.jitter_sigma, config.seed))
     else:
         aligned = recorded
-    candidates = _preselect(recorded, config)
+    # the task pre-selection, fitted once: its candidates, its per-action contacts, its task objects
+    relevance = (_task_relevance(recorded, config)
+                 if config.preselect == "task" and config.selector != "baseline" else None)
+    candidates = _preselect(recorded, config, relevance)
     selector = make_selector(config.selector, config.threshold, config.n_p, config.window, config.baseline_features,
                              n_sources=len(demos))
     selector.fit(aligned, candidates)
-    if config.preselect == "task" and config.scope_conditions and config.selector != "baseline":
-        _scope(selector, recorded, _task_relevance(recorded, config))
+    if relevance is not None and config.scope_conditions:
+        _scope(selector, recorded, relevance)
     # ranges from the demonstrations as recorded: jittered copies only widen them by their own noise
     conditions = condition_ranges(recorded, selector.pre_, selector.post_, config.n_p, config.margin,
                                   config.relative_margin, config.tolerance_interval)
-    task_objects = (list(_task_relevance(recorded, config).task_objects_)
-                    if config.preselect == "task" and config.selector != "baseline" else [])
+    task_objects = list(relevance.task_objects_) if relevance is not None else []
     return build_from_conditions(recorded, conditions, config, candidates=candidates,
                                  sources=[d.source for d in demos], started=started,
                                  n_demonstrations=len(demos) * (1 + config.jitter_copies),

@@ -424,6 +424,19 @@ def _static_pair_features(objects: tuple[SceneObject, ...], keep_dz_with: str = 
     return kept
 
 
+_DESK_DISTRACTORS = (
+    SceneObject("mug", "static", (-0.42, 0.18, 0.05), spread=(0.001, 0.001, 0.0), half_height=0.05,
+                footprint=(0.04, 0.04)),
+    SceneObject("box", "static", (0.05, 0.33, 0.04), spread=(0.001, 0.001, 0.0), half_height=0.04,
+                footprint=(0.08, 0.05)),
+    SceneObject("book", "static", (-0.32, -0.22, 0.015), spread=(0.001, 0.001, 0.0), half_height=0.015,
+                footprint=(0.1, 0.07)),
+    SceneObject("lamp", "static", (0.5, 0.33, 0.2), spread=(0.001, 0.001, 0.0), half_height=0.2,
+                footprint=(0.06, 0.06)),
+)
+"""The four static distractors on the desk of the trash and tidy-up tasks (never touched)."""
+
+
 def _trash() -> TaskDefinition:
     objects = (
         SceneObject("hand", "hand", (-0.05, -0.35, 0.12)),
@@ -431,14 +444,7 @@ def _trash() -> TaskDefinition:
         SceneObject("trash", "movable", (-0.1, 0.05, 0.03), half_height=0.03, footprint=(0.03, 0.03)),
         SceneObject("trashcan", "static", (0.35, 0.12, 0.0), spread=(0.004, 0.004, 0.0), footprint=(0.1, 0.1),
                     container_height=0.22),
-        SceneObject("mug", "static", (-0.42, 0.18, 0.05), spread=(0.001, 0.001, 0.0), half_height=0.05,
-                    footprint=(0.04, 0.04)),
-        SceneObject("box", "static", (0.05, 0.33, 0.04), spread=(0.001, 0.001, 0.0), half_height=0.04,
-                    footprint=(0.08, 0.05)),
-        SceneObject("book", "static", (-0.32, -0.22, 0.015), spread=(0.001, 0.001, 0.0), half_height=0.015,
-                    footprint=(0.1, 0.07)),
-        SceneObject("lamp", "static", (0.5, 0.33, 0.2), spread=(0.001, 0.001, 0.0), half_height=0.2,
-                    footprint=(0.06, 0.06)),
+        *_DESK_DISTRACTORS,
     )
     layout = FeatureLayout(tuple(o.name for o in objects), tuple(_static_pair_features(objects)))
     actions = (
@@ -587,14 +593,7 @@ def _tidy() -> TaskDefinition:
         SceneObject("cup", "movable", (0.0, -0.05, 0.03), **piece),
         SceneObject("trashcan", "static", (0.35, 0.12, 0.0), **container),
         SceneObject("bin", "static", (0.38, -0.2, 0.0), **container),
-        SceneObject("mug", "static", (-0.42, 0.18, 0.05), spread=(0.001, 0.001, 0.0), half_height=0.05,
-                    footprint=(0.04, 0.04)),
-        SceneObject("box", "static", (0.05, 0.33, 0.04), spread=(0.001, 0.001, 0.0), half_height=0.04,
-                    footprint=(0.08, 0.05)),
-        SceneObject("book", "static", (-0.32, -0.22, 0.015), spread=(0.001, 0.001, 0.0), half_height=0.015,
-                    footprint=(0.1, 0.07)),
-        SceneObject("lamp", "static", (0.5, 0.33, 0.2), spread=(0.001, 0.001, 0.0), half_height=0.2,
-                    footprint=(0.06, 0.06)),
+        *_DESK_DISTRACTORS,
     )
     layout = FeatureLayout(tuple(o.name for o in objects), tuple(_static_pair_features(objects)))
     paper, necessary_paper, baseline_paper = _into_container("paper", "trashcan")
