@@ -12,7 +12,9 @@
    (:mod:`bt_learner_ros.learning.ranges`);
 5. the action models and the goal: the post-conditions of the last actions that hold at the end of
    every demonstration (:mod:`bt_learner_ros.learning.action_models`);
-6. backchaining (:mod:`bt_learner_ros.learning.backchain`).
+6. backchaining (:mod:`bt_learner_ros.learning.backchain`);
+7. the tree replayed on its own demonstrations (:mod:`bt_learner_ros.learning.replay`): which action it
+   would run at each sample, against the person's labels.
 
 :func:`write_outputs` writes ``tree.xml`` (when built), ``conditions.json`` and ``report.json``.
 """
@@ -47,6 +49,7 @@ from bt_learner_ros.learning.preprocessing import (
 from bt_learner_ros.learning.preselection import CorrelationPreselector, DecisionTreePreselector
 from bt_learner_ros.learning.ranges import ActionConditions, condition_ranges
 from bt_learner_ros.learning.relevance import TaskRelevancePreselector, feature_objects
+from bt_learner_ros.learning.replay import Replay, replay as replay_tree
 from bt_learner_ros.learning.selection import make_selector
 
 
@@ -85,6 +88,12 @@ class LearnResult:
             are left out), so that plots and rebuilds find the data again.
         order_dependent: action -> its pre-condition features left out of the tree because different
             actions made them true in demonstrations of different orders (:mod:`.action_models`).
+        replay: the tree replayed on the demonstrations it was learned from (:mod:`.replay`); None when
+            no tree was built or the replay was not asked for.
+        leave_one_out: each demonstration replayed on the tree learned without it
+            (:func:`.replay.leave_one_out`); None when not computed (it costs a learning per
+            demonstration: ``bt-learn learn``, ``bt-learn check`` and the evaluation compute it, not
+            :func:`learn`) or with fewer than three demonstrations.
     """
 
     built: bool
@@ -111,6 +120,16 @@ class LearnResult:
     conflicts: list[tuple[str, str, float, float, float]] = field(default_factory=list)
     sources: list[str] = field(default_factory=list)
     order_dependent: dict[str, list[str]] = field(default_factory=dict)
+    replay: Replay | None = None
+    leave_one_out: Replay | None = None
+
+    def replay_json(self) -> dict | None:
+        """``report.json``'s ``replay``: per action agreement and skipped actions on the tree's own
+        demonstrations, and the same under ``leave_one_out`` (None when not computed); None without a replay."""
+        if self.replay is None:
+            return None
+        return {**self.replay.summary(),
+                "leave_one_out": self.leave_one_out.summary() if self.leave_one_out is not None else None}
 
     def conditions_json(self) -> dict:
         """``conditions.json``: ``{action: {"pre": {feature: [min, max]}, "post": {...}}}``."""
@@ -154,6 +173,7 @@ class LearnResult:
             "order_dependent_preconditions": {a: list(f) for a, f in self.order_dependent.items() if f},
             "config": asdict(self.config),
             "demonstrations": list(self.sources),
+            "replay": self.replay_json(),
         }
 
 
@@ -249,7 +269,7 @@ def _preselect(aligned: AlignedDemonstrations, config: LearnConfig,
     return list(selected)
 
 
-def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> LearnResult:
+def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None, *, replay: bool = True) -> LearnResult:
     """Learn action conditions and a Behavior Tree from demonstrations (one participant's).
 
     Args:
@@ -257,6 +277,8 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
             showing only a subset; every action at least twice (but for the baseline); ending in a
             common goal.
         config: how; default :class:`LearnConfig()`.
+        replay: replay the tree built on the demonstrations (:attr:`LearnResult.replay`; its time is
+            not in ``seconds``).
 
     Returns:
         The result; ``built=False`` with ``reason`` when backchaining could not build a tree.
@@ -300,15 +322,17 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
                                  n_demonstrations=len(demos) * (1 + config.jitter_copies),
                                  threshold=getattr(selector, "threshold_", None),
                                  threshold_automatic=bool(getattr(selector, "automatic_", False)),
-                                 task_objects=task_objects)
+                                 task_objects=task_objects, replay=replay)
 
 
 def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
                           config: LearnConfig, *, candidates: Sequence[str] | None = None,
                           sources: Sequence[str] = (), started: float | None = None,
                           n_demonstrations: int | None = None, threshold: float | None = None,
-                          threshold_automatic: bool = False, task_objects: Sequence[str] = ()) -> LearnResult:
-    """The steps after condition selection: action models, goal, backchaining (figure 1, steps 5-6).
+                          threshold_automatic: bool = False, task_objects: Sequence[str] = (),
+                          replay: bool = True) -> LearnResult:
+    """The steps after condition selection: action models, goal, backchaining (figure 1, steps 5-6), and
+    the tree replayed on ``aligned``'s demonstrations (step 7, not counted in ``seconds``).
 
     Shared by :func:`learn` and by rebuilding a tree from edited conditions
     (:mod:`bt_learner_ros.learning.corrections`).
@@ -322,6 +346,7 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
         started: ``time.perf_counter()`` when learning started (default: now), for ``seconds``.
         n_demonstrations: demonstrations used, jittered copies included (default: those of ``aligned``).
         threshold, threshold_automatic, task_objects: what selection found, for the report.
+        replay: replay the tree on the demonstrations (:attr:`LearnResult.replay`).
     """
     started = time.perf_counter() if started is None else started
     models = action_models(aligned, conditions, config.n_p, config.invariant_share, config.actor)
@@ -334,7 +359,7 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
                                          preceding=aligned.preceding())
     used = {f for c in conditions.values() for f in (*c.pre, *c.post)}
     seconds = time.perf_counter() - started
-    return LearnResult(
+    result = LearnResult(
         built=chained.built,
         reason=chained.reason,
         tree=chained.tree,
@@ -360,6 +385,9 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
         conflicts=[(action, c.feature, c.min, c.max, value) for action, c, value in chained.conflicts],
         order_dependent={m.action: list(m.order_dependent) for m in models},
     )
+    if replay and chained.tree is not None:
+        result.replay = replay_tree(chained.tree, aligned.demos, aligned.feature_names, result.actions)
+    return result
 
 
 def write_outputs(result: LearnResult, out_dir: Path | str, extra: dict | None = None) -> None:

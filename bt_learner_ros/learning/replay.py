@@ -1,0 +1,455 @@
+"""The tree replayed on its own demonstrations: which action it would run at each recorded sample.
+
+Before any robot moves, a learned tree can be ticked against the features the person produced while
+demonstrating. The person's labels say which action the tree should be running at each sample; the
+tree says which one it would run. Where they differ, a condition does not separate what it is meant to
+separate (DESIGN.md, "contract -- conditions discriminate"): a post-condition that already holds
+before its action makes the tree skip the action, a goal that holds early makes the tree stop.
+
+**How the tree is ticked.** The real tree semantics: the py_trees tree of
+:func:`bt_learner_ros.bt.behaviours.build`, ticked by the executor's own
+:class:`~bt_learner_ros.bt.executor.TreeExecutor` (no re-implementation of the control nodes that could
+disagree with the executor). One tick per recorded sample (30 Hz in the simulated demonstrations,
+the camera's rate on a real recording), against that sample's features after the interpolation of
+missing values that learning uses (:func:`~bt_learner_ros.learning.preprocessing.prepare`): an occluded
+marker is not what this check is about. Ticking every sample rather than at the executor's rate
+(20 Hz by default) costs about 0.1 ms per tick and sample (measured, see :func:`replay`) and gives each
+sample of the person's labels a verdict.
+
+**What a skill does in the replay** (no world, no skills -- the recording is the world):
+
+- a ``RunAction`` the tree starts is RUNNING while the recording goes on, and SUCCEEDED at the first
+  sample after the end of a segment of that action in the recording that ends after the skill was
+  started (the person finished that action; the features from then on show its effect). A skill the
+  tree starts during the person's segment of that action thus succeeds when the person's segment
+  ends; one started before the person begins the action succeeds when the person's next segment of it
+  ends;
+- an action the tree starts that the person does not do afterwards stays RUNNING until the tree halts
+  it (its conditions change as the recording goes on) or the recording ends;
+- nothing ever FAILS: a failing skill is not what a replay can show.
+
+**What is reported**, per demonstration and pooled over demonstrations:
+
+- *agreement* of action ``a``: the share of the samples labelled ``a`` (the person doing it) at which the
+  tree runs ``a`` (its first running ``RunAction``, depth first, as the executor reports it);
+- *skipped* actions: a segment of action ``a`` is skipped when the tree does not run ``a`` at any sample
+  from the start of the segment before it (the tree may start ``a`` a little early) to the start of the
+  next segment of ``a`` (or the recording's end: it may start it late) -- e.g. a tree that goes from
+  the reach straight to the carry skips the grasp;
+- *early success*: labelled samples at which the root returns SUCCESS -- the tree believes the goal
+  reached while the person is still at work.
+
+:func:`leave_one_out` learns on all demonstrations but one (the same :class:`~.config.LearnConfig`) and
+replays the one left out: how the tree does on a demonstration it has not seen.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+import py_trees
+
+from bt_learner_ros.bt.behaviours import RunAction, SkillState, build, halt
+from bt_learner_ros.bt.tree import Condition, Control, Node, iter_nodes
+from bt_learner_ros.data.dataset import Demonstration
+from bt_learner_ros.errors import BtLearnerError
+from bt_learner_ros.learning.config import LearnConfig
+from bt_learner_ros.learning.preprocessing import PreparedDemonstration, Segment, prepare
+
+AGREEMENT_BOUND = 0.90
+"""The least agreement per action that ``bt-learn check`` accepts.
+
+Derivation: the person's labels are themselves uncertain at every boundary. An annotator places a
+boundary a few frames off (the simulation shifts each by up to 3 frames, ``label_jitter``), and the tree
+switches where the features cross a range, a few samples from where the label switches. An action
+of L samples has two boundaries, so up to about 2 x 3 = 6 of its samples can disagree with a tree that is
+right: 10 % of the shortest actions of the simulated tasks (about 2 s at 30 Hz = 60 samples; the
+grasps and drops are 1-2 s). Below 0.90 a tree disagrees with the person over more than the boundary
+blur: inside an action. It is also the target of issue 16 (replay agreement per action, leave one out).
+"""
+LEAVE_ONE_OUT_MIN = 3
+"""Fewest demonstrations for :func:`leave_one_out`: learning needs two of each action
+(:data:`~.config.MIN_DEMONSTRATIONS`), and one is left out."""
+
+_RUNNING = py_trees.common.Status.RUNNING
+
+
+class _RecordedSkills:
+    """The skills of a replay: the recording is the world (see the module doc). ``sample`` is the index
+    of the sample being ticked; the executor's gate (:class:`~bt_learner_ros.bt.executor.GatedSkills`)
+    keeps track of which skills run."""
+
+    def __init__(self, segments: Sequence[Segment]) -> None:
+        self.sample = 0
+        self._ends: dict[str, list[int]] = {}
+        for segment in segments:
+            self._ends.setdefault(segment.action, []).append(segment.stop)
+        self._started: dict[str, int] = {}
+
+    def start(self, action: str) -> None:
+        self._started[action] = self.sample
+
+    def poll(self, action: str) -> SkillState:
+        started = self._started.get(action)
+        if started is None:
+            return SkillState.FAILED
+        if any(started < stop <= self.sample for stop in self._ends.get(action, ())):
+            del self._started[action]
+            return SkillState.SUCCEEDED
+        return SkillState.RUNNING
+
+    def cancel(self, action: str) -> None:
+        self._started.pop(action, None)
+
+
+@dataclass
+class DemonstrationReplay:
+    """The tree ticked against one demonstration (see the module doc).
+
+    Attributes:
+        demonstration: the demonstration's label (``participant/name``).
+        t: sample times, seconds, shape (T,).
+        person: the person's action at each sample, shape (T,), ``""`` = unlabelled.
+        tree: the action the tree runs at each sample, shape (T,), ``""`` = none.
+        root: the root's status after each sample's tick, shape (T,): ``RUNNING``, ``SUCCESS`` or
+            ``FAILURE`` (all ``FAILURE`` when there was no tree).
+        segments: the person's action segments, in order.
+        built: whether there was a tree to replay (leave one out: whether the others built one).
+        reason: why there was none ("" when built).
+    """
+
+    demonstration: str
+    t: np.ndarray
+    person: np.ndarray
+    tree: np.ndarray
+    root: np.ndarray
+    segments: list[Segment]
+    built: bool = True
+    reason: str = ""
+
+    def agreement_counts(self) -> dict[str, tuple[int, int]]:
+        """Action -> (samples where the tree runs the person's action, samples of the person's action)."""
+        counts: dict[str, tuple[int, int]] = {}
+        for segment in self.segments:
+            span = slice(segment.start, segment.stop)
+            agree = int(np.count_nonzero(self.tree[span] == segment.action))
+            old = counts.get(segment.action, (0, 0))
+            counts[segment.action] = (old[0] + agree, old[1] + segment.length)
+        return counts
+
+    def skipped(self) -> list[tuple[str, float]]:
+        """(action, time its segment starts, s) of every skipped segment (see the module doc), in order."""
+        found = []
+        for k, segment in enumerate(self.segments):
+            start = self.segments[k - 1].start if k else 0
+            later = [s.start for s in self.segments[k + 1:] if s.action == segment.action]
+            stop = later[0] if later else len(self.t)
+            if not np.any(self.tree[start:stop] == segment.action):
+                found.append((segment.action, float(self.t[segment.start])))
+        return found
+
+    def early_success(self) -> tuple[int, float | None]:
+        """(labelled samples at which the root returned SUCCESS, the time of the first of them, s)."""
+        labelled = self.person != ""
+        early = np.flatnonzero(labelled & (self.root == "SUCCESS"))
+        return int(early.size), (float(self.t[early[0]]) if early.size else None)
+
+
+@dataclass
+class Replay:
+    """A tree (or, leaving one out, a tree per demonstration) replayed on demonstrations.
+
+    Attributes:
+        actions: the actions, in demonstrated order.
+        demonstrations: one replay per demonstration.
+        seconds: time spent (ticking; leaving one out, learning too), seconds.
+        leave_one_out: whether each demonstration was replayed on the tree learned without it.
+        goal_order_followed: whether the demonstrations show several orders, so that each was replayed
+            with the goal's parts in its own order (:func:`in_demonstrated_order`).
+    """
+
+    actions: list[str]
+    demonstrations: list[DemonstrationReplay]
+    seconds: float = 0.0
+    leave_one_out: bool = False
+    goal_order_followed: bool = False
+
+    def counts(self) -> dict[str, tuple[int, int]]:
+        """Action -> (agreeing samples, samples of the action), pooled over the demonstrations."""
+        pooled: dict[str, list[int]] = {a: [0, 0] for a in self.actions}
+        for replay in self.demonstrations:
+            for action, (agree, total) in replay.agreement_counts().items():
+                pooled.setdefault(action, [0, 0])
+                pooled[action][0] += agree
+                pooled[action][1] += total
+        return {a: (c[0], c[1]) for a, c in pooled.items()}
+
+    def agreement(self) -> dict[str, float]:
+        """Action -> the share of its samples at which the tree runs it (NaN: never demonstrated)."""
+        return {a: (agree / total if total else math.nan) for a, (agree, total) in self.counts().items()}
+
+    def worst_agreement(self) -> float:
+        """The smallest agreement over the demonstrated actions (NaN when there is none)."""
+        values = [v for v in self.agreement().values() if not math.isnan(v)]
+        return min(values) if values else math.nan
+
+    def skipped(self) -> list[tuple[str, str, float]]:
+        """(demonstration, action, time its segment starts, s) of every skipped segment."""
+        return [(r.demonstration, action, at) for r in self.demonstrations for action, at in r.skipped()]
+
+    def early_success(self) -> list[tuple[str, int, float]]:
+        """(demonstration, labelled samples with root SUCCESS, first such time, s) where there are some."""
+        found = []
+        for r in self.demonstrations:
+            n, first = r.early_success()
+            if n:
+                found.append((r.demonstration, n, float(first)))  # type: ignore[arg-type]
+        return found
+
+    def not_built(self) -> list[tuple[str, str]]:
+        """(demonstration, reason) of the replays without a tree (leave one out: the others built none)."""
+        return [(r.demonstration, r.reason) for r in self.demonstrations if not r.built]
+
+    def passes(self, bound: float = AGREEMENT_BOUND) -> bool:
+        """No skipped action, a tree for every demonstration, every action's agreement >= ``bound``."""
+        worst = self.worst_agreement()
+        return not self.skipped() and not self.not_built() and not math.isnan(worst) and worst >= bound
+
+    def summary(self) -> dict:
+        """The JSON form (``report.json``'s ``replay``, and its ``leave_one_out``)."""
+        return {
+            "agreement": {a: (None if math.isnan(v) else round(v, 4)) for a, v in self.agreement().items()},
+            "samples": {a: total for a, (_, total) in self.counts().items()},
+            "skipped": [{"demonstration": d, "action": a, "t": round(at, 3)} for d, a, at in self.skipped()],
+            "early_success": [{"demonstration": d, "samples": n, "t": round(first, 3)}
+                              for d, n, first in self.early_success()],
+            "not_built": [{"demonstration": d, "reason": reason} for d, reason in self.not_built()],
+            "demonstrations": [r.demonstration for r in self.demonstrations],
+            "goal_order_followed": self.goal_order_followed,
+            "seconds": round(self.seconds, 4),
+        }
+
+    def table(self) -> list[str]:
+        """The per-action table as lines of text (what ``bt-learn check`` prints)."""
+        agreement = self.agreement()
+        counts = self.counts()
+        skipped: dict[str, int] = {}
+        for _, action, _ in self.skipped():
+            skipped[action] = skipped.get(action, 0) + 1
+        width = max([len("action"), *map(len, self.actions)])
+        lines = [f"{'action':{width}s}  {'agreement':>9s}  {'samples':>7s}  skipped"]
+        for action in self.actions:
+            value = agreement.get(action, math.nan)
+            shown = "-" if math.isnan(value) else f"{value:.3f}"
+            lines.append(f"{action:{width}s}  {shown:>9s}  {counts.get(action, (0, 0))[1]:7d}  "
+                         f"{skipped.get(action, 0)} of {len(self.demonstrations)} demonstrations")
+        return lines
+
+
+def _tree_features(tree: Node) -> list[str]:
+    return sorted({n.feature for n in iter_nodes(tree) if isinstance(n, Condition)})
+
+
+def orders_differ(sequences: Sequence[Sequence[str]]) -> bool:
+    """Whether two action sequences show their common actions in different orders (an action counts at
+    its first instance)."""
+    firsts = list(dict.fromkeys(tuple(dict.fromkeys(s)) for s in sequences))
+    for i, one in enumerate(firsts):
+        for other in firsts[i + 1:]:
+            common = set(one) & set(other)
+            if [a for a in one if a in common] != [a for a in other if a in common]:
+                return True
+    return False
+
+
+def _goal_head(node: Node) -> list[Condition]:
+    """The goal conditions a child of the root checks: itself, or the first child of its Fallback (a
+    condition, or a sequence of conditions); [] when it is neither."""
+    if isinstance(node, Condition):
+        return [node]
+    if isinstance(node, Control) and node.kind in ("Fallback", "ReactiveFallback") and node.children:
+        head = node.children[0]
+        if isinstance(head, Condition):
+            return [head]
+        if isinstance(head, Control) and all(isinstance(c, Condition) for c in head.children):
+            return list(head.children)  # type: ignore[arg-type]
+    return []
+
+
+def in_demonstrated_order(tree: Node, demo: PreparedDemonstration, feature_names: Sequence[str]) -> Node:
+    """``tree`` with the goal's parts (the children of a root ``ReactiveSequence``) in the order ``demo``
+    achieved them.
+
+    The root of a backchained tree is the conjunction of the goal conditions, each with the subtree
+    that achieves it; a conjunction is the same goal in any order, and backchaining picks one. A
+    person who demonstrated another order (the cup before the paper) is replayed on the same tree
+    with the parts in their order: each part's key is the sample from which its goal conditions hold
+    to the end of the demonstration (parts that do not hold at the end keep their place, after the
+    others). The tree itself is unchanged; only the replay of a task demonstrated in several orders
+    uses this (:func:`replay`).
+    """
+    if not (isinstance(tree, Control) and tree.kind == "ReactiveSequence"):
+        return tree
+    index = {name: i for i, name in enumerate(feature_names)}
+    n = demo.values.shape[0]
+
+    def achieved(child: Node) -> float:
+        head = _goal_head(child)
+        if not head or any(c.feature not in index for c in head):
+            return math.inf
+        values = demo.values[:, [index[c.feature] for c in head]]
+        lows = np.array([c.min for c in head])
+        highs = np.array([c.max for c in head])
+        holds = np.all((values >= lows) & (values <= highs), axis=1)
+        if not holds[-1]:
+            return math.inf
+        failing = np.flatnonzero(~holds)
+        return float(failing[-1] + 1 if failing.size else 0) / max(1, n)
+
+    keys = [achieved(child) for child in tree.children]
+    order = sorted(range(len(tree.children)), key=lambda k: (keys[k], k))
+    if order == list(range(len(tree.children))):
+        return tree
+    return Control(tree.kind, [tree.children[k] for k in order], tree.name)
+
+
+def replay_demonstration(tree: Node | None, demo: PreparedDemonstration, feature_names: Sequence[str],
+                         reason: str = "") -> DemonstrationReplay:
+    """Tick ``tree`` once per sample of ``demo`` (see the module doc).
+
+    Args:
+        tree: the tree; ``None`` when there is none (then it runs nothing, and ``reason`` says why).
+        demo: the demonstration, interpolated and segmented; ``demo.values`` has shape (T, F), metres.
+        feature_names: the F names of ``demo.values``' columns.
+        reason: why there is no tree.
+
+    Returns:
+        What the tree runs at each sample.
+    """
+    source = demo.demo
+    n = source.n_samples
+    person = np.asarray([str(a) if a is not None else "" for a in source.actions], dtype=object)
+    if tree is None:
+        return DemonstrationReplay(source.label, source.t, person, np.full(n, "", dtype=object),
+                                   np.full(n, "FAILURE", dtype=object), list(demo.segments), False,
+                                   reason or "no tree")
+    index = {name: i for i, name in enumerate(feature_names)}
+    used = [(f, index[f]) for f in _tree_features(tree) if f in index]  # a feature it lacks reads unknown
+    names = [f for f, _ in used]
+    rows = demo.values[:, [i for _, i in used]].tolist() if used else [[] for _ in range(n)]
+    values: dict[str, float] = {}
+    skills = _RecordedSkills(demo.segments)
+    root = build(tree, lambda name: values.get(name, math.nan), skills)
+    actions = [b for b in root.iterate() if isinstance(b, RunAction)]  # depth first, as the executor's
+    ran = np.full(n, "", dtype=object)
+    status = np.full(n, "FAILURE", dtype=object)
+    for i in range(n):
+        skills.sample = i
+        values.update(zip(names, rows[i]))
+        root.tick_once()
+        ran[i] = next((b.action.action for b in actions if b.status is _RUNNING), "")
+        status[i] = root.status.name
+    halt(root)
+    return DemonstrationReplay(source.label, source.t, person, ran, status, list(demo.segments))
+
+
+def _replay_all(trees: Sequence[tuple[Node | None, str]], demos: Sequence[PreparedDemonstration],
+                feature_names: Sequence[Sequence[str]], actions: Sequence[str], started: float,
+                leave_one_out: bool = False) -> Replay:
+    """Replay ``trees[k]`` (tree, reason when None) on ``demos[k]`` (values in ``feature_names[k]`` order);
+    with the goal's parts in each demonstration's order when the demonstrations show several orders."""
+    follow = orders_differ([d.sequence for d in demos])
+    replays = []
+    for (tree, reason), demo, names in zip(trees, demos, feature_names):
+        if follow and tree is not None:
+            tree = in_demonstrated_order(tree, demo, names)
+        replays.append(replay_demonstration(tree, demo, names, reason))
+    return Replay(list(actions), replays, time.perf_counter() - started, leave_one_out, follow)
+
+
+def replay(tree: Node | None, demos: Sequence[PreparedDemonstration], feature_names: Sequence[str],
+           actions: Sequence[str], reason: str = "") -> Replay:
+    """Replay ``tree`` on every demonstration of ``demos`` (see :func:`replay_demonstration`); when the
+    demonstrations show the actions in several orders, each with the goal's parts in its own order
+    (:func:`in_demonstrated_order`).
+
+    Cost: one py_trees tick per sample, measured on the simulated stacking task (6 demonstrations, 2744
+    samples, a tree of 279 nodes): 0.17 s, 0.06 ms per sample (``benchmarks/bench_learn.py``, column
+    ``replay``). Ticking through :class:`~bt_learner_ros.bt.executor.TreeExecutor` instead gives the same
+    choices at 0.82 s: its per-tick snapshot of every node's status is most of its cost.
+
+    Args:
+        tree: the tree (``None``: none was built, ``reason`` says why).
+        demos: the demonstrations, interpolated and segmented, values in ``feature_names`` order.
+        feature_names: the columns of their values.
+        actions: the actions, in demonstrated order.
+    """
+    started = time.perf_counter()
+    return _replay_all([(tree, reason)] * len(demos), demos, [feature_names] * len(demos), actions, started)
+
+
+def replay_recorded(tree: Node | None, demos: Sequence[Demonstration], actions: Sequence[str],
+                    reason: str = "") -> Replay:
+    """:func:`replay` on demonstrations as read (each interpolated on its own columns).
+
+    Raises:
+        DatasetError: a demonstration without any label, or with a feature never observed.
+    """
+    started = time.perf_counter()
+    prepared = [prepare([demo])[0] for demo in demos]
+    return _replay_all([(tree, reason)] * len(demos), prepared, [d.feature_names for d in demos], actions,
+                       started)
+
+
+def leave_one_out(demos: Sequence[Demonstration], config: LearnConfig,
+                  actions: Sequence[str] | None = None) -> Replay | None:
+    """Learn on all demonstrations but one, replay the one left out; for each demonstration in turn.
+
+    Estimates how a tree learned with ``config`` does on a demonstration it has not seen. A fold whose
+    learning fails (an action the others show fewer than twice, no tree built) replays no tree: the
+    tree runs nothing, every action of that demonstration is skipped, and the reason is kept. It costs
+    one learning per demonstration, so :func:`~bt_learner_ros.learning.pipeline.learn` does not run it
+    (``bt-learn learn``, ``bt-learn check`` and the evaluation do).
+
+    Args:
+        demos: one participant's demonstrations.
+        config: how to learn (as for the tree of all demonstrations).
+        actions: the actions in demonstrated order (default: those of the first fold's learning).
+
+    Returns:
+        The replays, ``None`` when there are fewer than :data:`LEAVE_ONE_OUT_MIN` demonstrations.
+
+    Raises:
+        DatasetError: a demonstration without any label, or with a feature never observed.
+    """
+    from bt_learner_ros.learning.pipeline import learn  # the pipeline imports this module
+
+    demos = list(demos)
+    if len(demos) < LEAVE_ONE_OUT_MIN:
+        return None
+    started = time.perf_counter()
+    trees: list[tuple[Node | None, str]] = []
+    order: list[str] = list(actions or [])
+    for k in range(len(demos)):
+        try:
+            result = learn(demos[:k] + demos[k + 1:], config, replay=False)
+        except BtLearnerError as err:
+            trees.append((None, str(err)))
+            continue
+        trees.append((result.tree, result.reason))
+        order = order or list(result.actions)
+    prepared = [prepare([demo])[0] for demo in demos]
+    for demo in prepared:  # actions only a left-out demonstration shows
+        order += [a for a in demo.sequence if a not in order]
+    return _replay_all(trees, prepared, [d.feature_names for d in demos], order, started, leave_one_out=True)
+
+
+__all__ = [
+    "AGREEMENT_BOUND", "LEAVE_ONE_OUT_MIN", "DemonstrationReplay", "Replay", "in_demonstrated_order",
+    "leave_one_out", "orders_differ", "replay", "replay_demonstration", "replay_recorded",
+]
