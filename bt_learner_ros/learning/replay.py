@@ -36,8 +36,8 @@ sample of the person's labels a verdict.
   from the start of the segment before it (the tree may start ``a`` a little early) to the start of the
   next segment of ``a`` (or the recording's end: it may start it late) -- e.g. a tree that goes from
   the reach straight to the carry skips the grasp;
-- *early success*: labelled samples at which the root returns SUCCESS -- the tree believes the goal
-  reached while the person is still at work.
+- *early success*: samples before the last action starts at which the root returns SUCCESS -- the tree
+  believes the goal reached while the person still has an action to do.
 
 :func:`leave_one_out` learns on all demonstrations but one (the same :class:`~.config.LearnConfig`) and
 replays the one left out: how the tree does on a demonstration it has not seen.
@@ -154,9 +154,12 @@ class DemonstrationReplay:
         return found
 
     def early_success(self) -> tuple[int, float | None]:
-        """(labelled samples at which the root returned SUCCESS, the time of the first of them, s)."""
-        labelled = self.person != ""
-        early = np.flatnonzero(labelled & (self.root == "SUCCESS"))
+        """(samples before the last action starts at which the root returned SUCCESS, the time of the
+        first of them, s). During the last action the goal comes to hold as the person finishes it
+        (its ranges are learned from the last samples of the action); its agreement counts those samples."""
+        if not self.segments:
+            return 0, None
+        early = np.flatnonzero(self.root[:self.segments[-1].start] == "SUCCESS")
         return int(early.size), (float(self.t[early[0]]) if early.size else None)
 
 
