@@ -16,7 +16,7 @@ from typing import Sequence
 from bt_learner_ros.errors import BtLearnerError
 
 # In the order the help lists them; a sub-command is offered once its module exists.
-SUBCOMMANDS = ("learn", "build", "edit", "plot", "run", "simulate", "evaluate", "perceive", "calibrate")
+SUBCOMMANDS = ("learn", "build", "edit", "check", "plot", "run", "simulate", "evaluate", "perceive", "calibrate")
 EXIT_BAD_INPUT = 2
 
 

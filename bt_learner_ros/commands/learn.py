@@ -6,6 +6,11 @@
 one-line reason on stderr when it could not be (the report is still written), 2 on bad input. With no
 option it runs the default (:class:`~bt_learner_ros.learning.config.LearnConfig`): VAD on the ``task``
 pre-selection with a threshold chosen from the data -- what a user on a new task runs.
+
+When the tree was built it prints, and ``report.json`` records under ``replay``, the tree replayed on
+its demonstrations and, with three demonstrations or more, each demonstration replayed on the tree
+learned without it (:mod:`bt_learner_ros.learning.replay`; ``bt-learn check`` prints the whole table).
+Leaving one out learns once more per demonstration; ``--no-leave-one-out`` skips it.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from bt_learner_ros.learning.config import (
     thresholds_help,
 )
 from bt_learner_ros.learning.pipeline import learn, write_outputs
+from bt_learner_ros.learning.replay import leave_one_out
 
 HELP = "learn action conditions and a Behavior Tree from demonstrations (tree.xml, conditions.json, report.json)"
 EXIT_NOT_BUILT = 1
@@ -58,6 +64,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--jitter-sigma", type=float, default=None,
                         help=f"jittering noise, metres ({DEFAULT_JITTER_SIGMA})")
     parser.add_argument("--seed", type=int, default=None, help="seed of jittering and the decision tree (0)")
+    parser.add_argument("--no-leave-one-out", action="store_true",
+                        help="do not replay each demonstration on the tree learned without it (it learns once "
+                             "more per demonstration)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -73,10 +82,16 @@ def run(args: argparse.Namespace) -> int:
     if args.paper:
         config = config.as_in_paper()
     result = learn(dataset.demonstrations, config)
+    if result.built and not args.no_leave_one_out:
+        result.leave_one_out = leave_one_out(dataset.demonstrations, config, result.actions)
     write_outputs(result, args.out)
     if not result.built:
         print(f"bt-learn learn: tree not built: {result.reason}", file=sys.stderr)
         return EXIT_NOT_BUILT
     print(f"built a tree of {result.n_nodes} nodes from {len(dataset.demonstrations)} demonstrations "
           f"({len(result.features_selected)} features in conditions) in {result.seconds:.3f} s -> {args.out}")
+    if result.replay is not None:
+        print(f"replayed on its demonstrations: {result.replay.describe()}")
+    if result.leave_one_out is not None:
+        print(f"leaving each demonstration out: {result.leave_one_out.describe()} (bt-learn check {args.out})")
     return 0

@@ -237,6 +237,29 @@ class Replay:
             "seconds": round(self.seconds, 4),
         }
 
+    def describe(self) -> str:
+        """One line: the worst agreement and its action, what is skipped, early successes, folds not built."""
+        agreement = self.agreement()
+        known = {a: v for a, v in agreement.items() if not math.isnan(v)}
+        if known:
+            worst = min(known, key=lambda a: known[a])
+            text = f"agreement >= {known[worst]:.2f} ({worst} lowest)"
+        else:
+            text = "no action demonstrated"
+        skipped = self.skipped()
+        if skipped:
+            shown = ", ".join(f"{a} in {d}" for d, a, _ in skipped[:3])
+            text += f"; {len(skipped)} skipped: {shown}" + (", ..." if len(skipped) > 3 else "")
+        else:
+            text += "; no action skipped"
+        early = self.early_success()
+        if early:
+            text += f"; goal believed reached early in {len(early)} of {len(self.demonstrations)} demonstrations"
+        failed = self.not_built()
+        if failed:
+            text += f"; no tree without {', '.join(d for d, _ in failed)}"
+        return text
+
     def table(self) -> list[str]:
         """The per-action table as lines of text (what ``bt-learn check`` prints)."""
         agreement = self.agreement()

@@ -17,8 +17,9 @@ from bt_learner_ros.errors import BtLearnerError
 from bt_learner_ros.learning import config as learning
 from bt_learner_ros.learning.config import LearnConfig
 from bt_learner_ros.learning.corrections import correct
-from bt_learner_ros.learning.from_folder import learn_from_folder
+from bt_learner_ros.learning.from_folder import learn_from_folder, select_demonstrations
 from bt_learner_ros.learning.pipeline import LearnResult, write_outputs
+from bt_learner_ros.learning.replay import Replay, leave_one_out
 from bt_learner_ros.nodes.conversions import condition_set_msg, learned_tree_msg
 from bt_learner_ros.nodes.params import declare, parameter
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
@@ -51,6 +52,8 @@ class LearnerParameters:
     min_demonstrations: int = parameter(2, "fewest demonstrations to learn from automatically", low=1, high=100000)
     write_plots: bool = parameter(False, "also write the condition, criterion and tree pictures (PNG) to output_dir "
                                   "after every tree built")
+    leave_one_out: bool = parameter(True, "after every tree built, also replay each demonstration on the tree "
+                                    "learned without it (learns once more per demonstration)")
 
 
 class LearnerNode(Node):
@@ -70,6 +73,10 @@ class LearnerNode(Node):
         min_demonstrations (int): do not learn automatically from fewer demonstrations than this.
         write_plots (bool): after every tree built (learned or corrected), also draw the pictures of
             ``bt-learn plot`` into ``output_dir`` (conditions, criteria and tree PNGs; takes seconds).
+        leave_one_out (bool): after every tree learned, also replay each demonstration on the tree learned
+            without it (:func:`~bt_learner_ros.learning.replay.leave_one_out`; one more learning per
+            demonstration). The tree replayed on its own demonstrations, and this, are logged, written
+            to ``report.json`` (``replay``) and returned in the ``~/learn`` response's ``message``.
 
     Publishes:
         ``~/tree`` (bt_learner_msgs/LearnedTree, transient-local): the last tree that was built.
@@ -111,7 +118,8 @@ class LearnerNode(Node):
                                         jitter_copies=p.jitter_copies, contact_radius=p.contact_radius)
 
     def learn(self, selection: list[str]) -> tuple[LearnedTree, str]:
-        """Learn from the selected demonstrations, publish, and write the outputs; returns (msg, error)."""
+        """Learn from the selected demonstrations, publish, and write the outputs; returns (msg, why it was not
+        built -- or, when it was, the replay of the tree on its demonstrations in one line)."""
         stamp = self.get_clock().now().to_msg()
         with self._lock:
             started = time.perf_counter()
@@ -125,6 +133,8 @@ class LearnerNode(Node):
                 self.get_logger().error(f"learning failed: {err}")
                 return msg, str(err)
             msg = learned_tree_msg(result, labels, stamp)
+            if result.built and self.params.leave_one_out:
+                result.leave_one_out = self._leave_one_out(selection, result)
             self._write(result)
             if result.built:
                 self._plots()
@@ -136,9 +146,29 @@ class LearnerNode(Node):
                     f"tree built from {len(labels)} demonstrations: {result.n_nodes} nodes, "
                     f"features {', '.join(result.features_selected)}"
                 )
-                return msg, ""
+                replayed = self._replay_text(result)
+                self.get_logger().info(replayed)
+                return msg, replayed
             self.get_logger().warning(f"tree not built ({result.reason}); keeping the previous tree")
             return msg, result.reason
+
+    def _leave_one_out(self, selection: list[str], result: LearnResult) -> Replay | None:
+        """Each demonstration replayed on the tree learned without it; None when that fails or there are
+        fewer than three (the failure is logged: the tree is published anyway)."""
+        try:
+            demos = select_demonstrations(Path(self.params.demonstrations_dir), selection)
+            return leave_one_out(demos, result.config, result.actions)
+        except BtLearnerError as err:
+            self.get_logger().error(f"leaving one demonstration out failed: {err}")
+            return None
+
+    @staticmethod
+    def _replay_text(result: LearnResult) -> str:
+        """``replay: ...; leave one out: ...`` (see :meth:`~bt_learner_ros.learning.replay.Replay.describe`)."""
+        text = f"replay: {result.replay.describe()}" if result.replay is not None else "replay: none"
+        if result.leave_one_out is not None:
+            text += f"; leave one out: {result.leave_one_out.describe()}"
+        return text
 
     def _write(self, result: LearnResult) -> None:
         try:
@@ -190,10 +220,11 @@ class LearnerNode(Node):
         return response
 
     def _on_learn(self, request: Learn.Request, response: Learn.Response) -> Learn.Response:
-        msg, error = self.learn(list(request.demonstrations))
+        msg, text = self.learn(list(request.demonstrations))
         response.success = msg.built
         response.tree = msg
-        response.message = error or f"built a tree of {msg.n_nodes} nodes from {len(msg.demonstrations)} demonstrations"
+        built = f"built a tree of {msg.n_nodes} nodes from {len(msg.demonstrations)} demonstrations"
+        response.message = f"{built}; {text}" if msg.built else text
         return response
 
     def _on_recorder_status(self, status: RecorderStatus) -> None:

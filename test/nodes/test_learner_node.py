@@ -3,6 +3,7 @@ build keeps the previous tree."""
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -50,6 +51,11 @@ def test_learn_service_errors_latched_tree_and_kept_tree(tmp_path: Path) -> None
         assert list(response.tree.demonstrations) == ["p01/demo1", "p01/demo2", "p01/demo3"]
         assert count_nodes(from_xml(response.tree.xml)) == response.tree.n_nodes > 0
         assert (learned / "tree.xml").read_text() == response.tree.xml
+        # the tree replayed on its demonstrations, and leaving each out: in the answer and in report.json
+        assert "; replay: agreement >= " in response.message and "; leave one out: " in response.message
+        replayed = json.loads((learned / "report.json").read_text())["replay"]
+        assert set(replayed["agreement"]) == set(response.tree.actions)
+        assert replayed["leave_one_out"]["demonstrations"] == ["p01/demo1", "p01/demo2", "p01/demo3"]
         trees: list[LearnedTree] = []
         conditions: list[ConditionSet] = []
         peer.node.create_subscription(LearnedTree, "/lt/learner/tree", trees.append, LATCHED)
