@@ -4,9 +4,10 @@
 (or the ``--action`` ones),
 ``conditions_<action>.png`` (each selected pre-/post-condition's feature over the aligned
 demonstrations, mm, the learned range as a band, the phases shaded) and ``criteria_<action>.png``
-(every candidate's VAD/SSD/VCA value against the threshold, the conditions marked), and ``tree.png``
-(the tree, no Graphviz needed). The demonstrations are the files ``report.json`` lists (``--demos``
-overrides). Exit 0, or 2 with one line naming the file and the problem.
+(every candidate's VAD/SSD/VCA value against the threshold, the conditions marked), ``tree.png``
+(the tree, no Graphviz needed) and ``replay_<participant>_<demo>.png`` per demonstration (the person's
+action and the tree's choice over time, as ``bt-learn check`` replays it). The demonstrations are the
+files ``report.json`` lists (``--demos`` overrides). Exit 0, or 2 with one line naming the file and the problem.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-HELP = "draw the learned conditions, the selection criteria and the tree as PNGs (matplotlib)"
+HELP = "draw the learned conditions, the selection criteria, the tree and its replay as PNGs (matplotlib)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -11,6 +11,9 @@ PNG and returns the data it drew, so that tests (and callers) check values, not 
 - :func:`plot_criteria` -- one PNG per action: every candidate feature's criterion value (VAD, SSD or
   VCA, mm^2) in the pre- and the post-condition phase against the threshold that was used; the
   features that are conditions (in ``conditions.json``, so corrections show) are marked.
+- :func:`plot_replay` -- one PNG per demonstration: the person's action and the action the tree would
+  run at each sample when replayed on it (:mod:`bt_learner_ros.learning.replay`), the samples where they
+  differ and where the root returns SUCCESS marked.
 - :func:`write_plots` -- all of them, and the tree (:func:`bt_learner_ros.bt.pictures.plot_tree`), for a
   folder written by ``bt-learn learn`` (``bt-learn plot``).
 """
@@ -52,6 +55,7 @@ from bt_learner_ros.learning.preprocessing import (  # noqa: E402
     precondition_phase,
 )
 from bt_learner_ros.learning.ranges import ActionConditions  # noqa: E402
+from bt_learner_ros.learning.replay import DemonstrationReplay, replay_recorded  # noqa: E402
 
 MM = 1000.0
 """Millimetres per metre (features are stored in metres, plotted in millimetres)."""
@@ -266,6 +270,89 @@ def plot_criteria(pre: CriterionValues, post: CriterionValues, path: Path | str)
 
 
 # ---------------------------------------------------------------------------------------------
+# The tree replayed on a demonstration.
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class ReplaySeries:
+    """What :func:`plot_replay` shows.
+
+    Attributes:
+        demonstration: the demonstration's label.
+        actions: the actions, bottom to top (the y axis; ``none`` below them).
+        t: sample times, s, shape (T,).
+        person: the person's action at each sample as an index into ``actions``, -1 = unlabelled, shape (T,).
+        tree: the tree's action at each sample as an index into ``actions``, -1 = none, shape (T,).
+        success: whether the root returned SUCCESS at each sample, shape (T,).
+        agreement: action -> the share of its samples in this demonstration at which the tree runs it.
+        skipped: (action, time its segment starts, s) of every action the tree would skip.
+    """
+
+    demonstration: str
+    actions: list[str]
+    t: np.ndarray
+    person: np.ndarray
+    tree: np.ndarray
+    success: np.ndarray
+    agreement: dict[str, float]
+    skipped: list[tuple[str, float]]
+
+
+def replay_series(replay: DemonstrationReplay, actions: Sequence[str]) -> ReplaySeries:
+    """The data of :func:`plot_replay` for one replayed demonstration."""
+    order = list(actions) + [a for a in dict.fromkeys(replay.person) if a and a not in actions]
+    index = {a: i for i, a in enumerate(order)}
+    counts = replay.agreement_counts()
+    return ReplaySeries(replay.demonstration, order, np.asarray(replay.t, float),
+                        np.array([index.get(a, -1) for a in replay.person], int),
+                        np.array([index.get(a, -1) for a in replay.tree], int),
+                        np.asarray(replay.root == "SUCCESS", bool),
+                        {a: agree / total for a, (agree, total) in counts.items() if total},
+                        replay.skipped())
+
+
+def plot_replay(replay: DemonstrationReplay, actions: Sequence[str], path: Path | str,
+                title: str = "") -> ReplaySeries:
+    """A PNG of one demonstration replayed: the person's action and the tree's choice over time, s.
+
+    The samples where the tree runs another action than the person (or none while the person acts) are
+    shaded red, those where the root returns SUCCESS green; skipped actions are named in the title.
+    Returns the data drawn.
+    """
+    data = replay_series(replay, actions)
+    height = 1.4 + 0.32 * (len(data.actions) + 1)
+    fig, ax = plt.subplots(figsize=(11.0, height))
+    labelled = data.person >= 0
+    wrong = labelled & (data.tree != data.person)
+    step = float(np.median(np.diff(data.t))) if data.t.size > 1 else 1.0
+    for mask, colour, label in ((wrong, "#d7191c", "the tree runs another action"),
+                                (data.success, "#1a9641", "root returns SUCCESS")):
+        first = True
+        for k in np.flatnonzero(mask):
+            ax.axvspan(data.t[k] - step / 2, data.t[k] + step / 2, color=colour, alpha=0.18, lw=0,
+                       label=label if first else None)
+            first = False
+    ax.step(data.t, np.where(labelled, data.person, np.nan), where="mid", color="#404040", lw=5.0, alpha=0.45,
+            label="the person's action (label)")
+    ax.step(data.t, data.tree, where="mid", color="#2c7bb6", lw=1.6, label="the tree's choice")
+    ax.set_yticks(range(-1, len(data.actions)))
+    ax.set_yticklabels(["none", *data.actions], fontsize=8)
+    ax.set_ylim(-1.6, len(data.actions) - 0.4)
+    ax.set_xlabel("time in the demonstration (s)", fontsize=9)
+    ax.tick_params(axis="x", labelsize=8)
+    ax.grid(axis="x", alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    worst = min(data.agreement.values()) if data.agreement else float("nan")
+    skipped = ", ".join(dict.fromkeys(a for a, _ in data.skipped)) or "none"
+    ax.set_title(title or f"{data.demonstration}: the tree replayed on the demonstration; lowest agreement "
+                 f"{worst:.2f}, skipped: {skipped}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=72)
+    plt.close(fig)
+    return data
+
+
+# ---------------------------------------------------------------------------------------------
 # A learned folder.
 # ---------------------------------------------------------------------------------------------
 
@@ -277,6 +364,7 @@ class WrittenPlots:
     conditions: dict[str, list[ConditionSeries]] = field(default_factory=dict)
     criteria: dict[str, tuple[CriterionValues, CriterionValues]] = field(default_factory=dict)
     tree: list[DrawnNode] = field(default_factory=list)
+    replay: dict[str, ReplaySeries] = field(default_factory=dict)
 
 
 def _aligned(demos: Sequence[Demonstration],
@@ -294,7 +382,8 @@ def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target
     """All pictures of a learned folder (``conditions.json``, ``report.json``, ``tree.xml``).
 
     Writes ``conditions_<action>.png`` and (for VAD, SSD, VCA) ``criteria_<action>.png`` for every
-    action, and ``tree.png`` when there is a tree, into ``target`` (default ``out_dir``).
+    action, and ``tree.png`` and ``replay_<participant>_<demo>.png`` (:func:`plot_replay`, one per
+    demonstration) when there is a tree, into ``target`` (default ``out_dir``).
 
     Args:
         out_dir: the folder.
@@ -357,10 +446,14 @@ def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target
         tree = from_xml((out / "tree.xml").read_text())
         written.tree = plot_tree(tree, path, title=f"Behavior Tree of {out.name} ({method})")
         written.files.append(path)
+        for replayed in replay_recorded(tree, demos, shown.actions).demonstrations:
+            path = target / f"replay_{_safe(replayed.demonstration)}.png"
+            written.replay[replayed.demonstration] = plot_replay(replayed, shown.actions, path)
+            written.files.append(path)
     return written
 
 
 __all__ = [
-    "ConditionSeries", "CriterionValues", "WrittenPlots", "condition_series", "criterion_values", "plot_conditions",
-    "plot_criteria", "write_plots",
+    "ConditionSeries", "CriterionValues", "ReplaySeries", "WrittenPlots", "condition_series", "criterion_values",
+    "plot_conditions", "plot_criteria", "plot_replay", "replay_series", "write_plots",
 ]

@@ -72,7 +72,7 @@ class LearnerNode(Node):
         learn_on_new_demonstration (bool): learn again whenever the recorder reports a new demonstration.
         min_demonstrations (int): do not learn automatically from fewer demonstrations than this.
         write_plots (bool): after every tree built (learned or corrected), also draw the pictures of
-            ``bt-learn plot`` into ``output_dir`` (conditions, criteria and tree PNGs; takes seconds).
+            ``bt-learn plot`` into ``output_dir`` (conditions, criteria, tree and replay PNGs; takes seconds).
         leave_one_out (bool): after every tree learned, also replay each demonstration on the tree learned
             without it (:func:`~bt_learner_ros.learning.replay.leave_one_out`; one more learning per
             demonstration). The tree replayed on its own demonstrations, and this, are logged, written

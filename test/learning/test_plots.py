@@ -13,11 +13,13 @@ from png_files import assert_png
 from tiny_world import demonstrations
 
 from bt_learner_ros import cli
+from bt_learner_ros.bt.tree import Action, Condition, Control
 from bt_learner_ros.data.dataset import Demonstration, write_demonstration
 from bt_learner_ros.learning.config import LearnConfig
 from bt_learner_ros.learning.pipeline import learn
-from bt_learner_ros.learning.plots import criterion_values, write_plots
+from bt_learner_ros.learning.plots import criterion_values, plot_replay, write_plots
 from bt_learner_ros.learning.preprocessing import align_actions
+from bt_learner_ros.learning.replay import replay_recorded
 
 def hand_made(value_a: float, offset_g: float, name: str) -> Demonstration:
     """Actions A then B, 10 samples each. ``d_hand_cube`` stays at ``value_a`` through A and rises
@@ -56,10 +58,13 @@ def test_condition_plots_show_the_learned_ranges_of_a_hand_made_dataset(learned:
     assert panels[("B", "post", "d_hand_cube")].range_mm == pytest.approx((100 + 100 * 5 / 9 - 5, 207.0))
     assert panels[("B", "post", "d_hand_cube")].phase_samples == (5, 10)
     names = sorted(p.name for p in written.files)
-    assert names == ["conditions_A.png", "conditions_B.png", "criteria_A.png", "criteria_B.png", "tree.png"]
+    assert names == ["conditions_A.png", "conditions_B.png", "criteria_A.png", "criteria_B.png",
+                     "replay_p01_demo1.png", "replay_p01_demo2.png", "tree.png"]
     for path in written.files:
         assert path.parent == learned
         assert_png(path)
+    assert list(written.replay) == ["p01/demo1", "p01/demo2"]
+    assert all(list(r.person) == [0] * 10 + [1] * 10 for r in written.replay.values())
 
 
 def test_criterion_plots_show_every_candidate_against_the_threshold(learned: Path) -> None:
@@ -78,6 +83,22 @@ def test_an_edited_condition_shows_as_a_condition_the_criterion_did_not_select(l
     assert list(pre.passes) == [True, False] and list(pre.conditions) == [True, True]
 
 
+def test_the_replay_plot_shows_the_persons_action_and_the_trees_choice(tmp_path: Path) -> None:
+    """A tree that runs B from the start: B is started while the person does A (A skipped), runs until
+    B's goal holds at B's last sample (d_hand_cube reaches 0.2 m there), then the root succeeds."""
+    tree = Control("ReactiveFallback", [Condition("d_hand_cube", 0.19, 0.21), Action("B")])
+    demo = hand_made(0.100, 0.0, "demo1")
+    replayed = replay_recorded(tree, [demo], ["A", "B"]).demonstrations[0]
+    data = plot_replay(replayed, ["A", "B"], tmp_path / "replay.png")
+    assert_png(tmp_path / "replay.png")
+    assert data.demonstration == "p01/demo1" and data.actions == ["A", "B"]
+    assert list(data.person) == [0] * 10 + [1] * 10
+    assert list(data.tree) == [1] * 19 + [-1]
+    assert list(np.flatnonzero(data.success)) == [19]
+    assert data.agreement == {"A": 0.0, "B": 0.9} and data.skipped == [("A", 0.0)]
+    assert data.t == pytest.approx(np.arange(20) / 30.0)
+
+
 @pytest.mark.parametrize("selector", ["vad", "ssd", "vca"])
 def test_the_criterion_plotted_selects_what_the_selector_selected(selector: str) -> None:
     demos = demonstrations(6, seed=0)
@@ -94,9 +115,11 @@ def test_the_criterion_plotted_selects_what_the_selector_selected(selector: str)
 
 def test_plot_command_writes_the_pictures_and_names_a_missing_folder(learned: Path, tmp_path: Path, capsys) -> None:
     assert cli.main(["plot", str(learned)]) == 0
-    assert "wrote 5 pictures" in capsys.readouterr().out
+    assert "wrote 7 pictures" in capsys.readouterr().out
     assert cli.main(["plot", str(learned), "--action", "B", "--to", str(tmp_path / "b")]) == 0
-    assert sorted(p.name for p in (tmp_path / "b").iterdir()) == ["conditions_B.png", "criteria_B.png", "tree.png"]
+    assert sorted(p.name for p in (tmp_path / "b").iterdir()) == ["conditions_B.png", "criteria_B.png",
+                                                                   "replay_p01_demo1.png", "replay_p01_demo2.png",
+                                                                   "tree.png"]
     capsys.readouterr()
     assert cli.main(["plot", str(learned), "--action", "Fly"]) == 2
     assert "unknown action 'Fly'; the actions are A, B" in capsys.readouterr().err
