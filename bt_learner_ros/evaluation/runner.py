@@ -68,6 +68,11 @@ class ParticipantResult:
         engine_runs, engine_agree: runs executed in both py_trees and BehaviorTree.CPP, and how many of
             them had the same outcome.
         demo_success, demo_success_perturbed: the demonstrated-scene protocol's outcomes.
+        replay_counts: our default only (:func:`~bt_learner_ros.learning.replay.leave_one_out`): per action,
+            [samples at which the tree learned without a demonstration runs the person's action in it,
+            samples of the action], summed over the demonstrations left out; empty when not computed.
+        actions_skipped: our default only: segments of the demonstrations left out that the tree learned
+            without them skips (None = not computed).
     """
 
     participant: str
@@ -88,6 +93,8 @@ class ParticipantResult:
     engine_agree: int = 0
     demo_success: bool | None = None
     demo_success_perturbed: bool | None = None
+    replay_counts: dict[str, list[int]] = field(default_factory=dict)
+    actions_skipped: int | None = None
 
 
 @dataclass
@@ -166,6 +173,25 @@ class MethodResult:
     def learn_seconds(self) -> float:
         return float(np.mean([p.learn_seconds for p in self.participants])) if self.participants else 0.0
 
+    @property
+    def replay_agreement(self) -> float:
+        """Leave one out: the lowest, over the actions, of the share of an action's samples (pooled over
+        participants and the demonstrations left out) at which the tree runs it; NaN when not computed."""
+        pooled: dict[str, list[int]] = {}
+        for p in self.participants:
+            for action, (agree, total) in p.replay_counts.items():
+                counts = pooled.setdefault(action, [0, 0])
+                counts[0] += agree
+                counts[1] += total
+        shares = [agree / total for agree, total in pooled.values() if total]
+        return min(shares) if shares else math.nan
+
+    @property
+    def actions_skipped(self) -> float:
+        """Leave one out: skipped action segments over all participants; NaN when not computed."""
+        counted = [p.actions_skipped for p in self.participants if p.actions_skipped is not None]
+        return float(sum(counted)) if counted else math.nan
+
     def summary(self) -> dict:
         """The numbers of one table column (JSON-ready; NaN -> None)."""
         def clean(x: float) -> float | None:
@@ -177,6 +203,8 @@ class MethodResult:
                 "exec": clean(self.exec_success), "exec_perturbed": clean(self.exec_success_perturbed),
                 "exec_demo": clean(self.demo_success), "exec_perturbed_demo": clean(self.demo_success_perturbed),
                 "engine_agreement": clean(self.engine_agreement),
+                "replay_agreement_loo": clean(self.replay_agreement),
+                "actions_skipped_loo": clean(self.actions_skipped),
                 "learn_seconds": round(self.learn_seconds, 4)}
 
 
@@ -249,6 +277,13 @@ def _run_one(method: Method, participant: str) -> ParticipantResult:
     out = ParticipantResult(participant, result.built, result.reason, n_cs, result.n_nodes, n_conditions,
                             result.seconds, threshold=result.threshold)
     out.n_cs_tree = in_tree_score(result, spec) if spec.necessary_conditions else math.nan
+    if method.role == "default" and result.built:  # the tree on demonstrations it has not seen
+        from bt_learner_ros.learning.replay import leave_one_out
+
+        left = leave_one_out(demos, config, result.actions)
+        if left is not None:
+            out.replay_counts = {a: [agree, total] for a, (agree, total) in left.counts().items()}
+            out.actions_skipped = len(left.skipped())
     distractors = spec.extra.get("distractors")
     if distractors:
         out.distractors = distractor_share(result, [str(d) for d in distractors])

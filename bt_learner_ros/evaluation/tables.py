@@ -23,13 +23,17 @@ ROWS: tuple[tuple[str, str, str], ...] = (
     ("N_nbt", "n_nbt", "{:.0f}"),
     ("N_cs tree", "n_cs_tree", "{:.2f}"),
     ("distractors", "distractors", "{:.2f}"),
+    ("replay loo", "replay_agreement", "{:.2f}"),
+    ("skipped loo", "actions_skipped", "{:.0f}"),
     ("exec", "exec_success", "{:.2f}"),
     ("exec+p", "exec_success_perturbed", "{:.2f}"),
     ("exec demo", "demo_success", "{:.2f}"),
     ("exec+p demo", "demo_success_perturbed", "{:.2f}"),
 )
 """Rows of the tables: the paper's three, ours (N_cs of the conditions in the tree, the share of the tree's
-conditions on distractors), and execution -- in new scenes (the headline) and, secondary, in the
+conditions on distractors; for our default, leaving each demonstration out, the lowest agreement per action
+of the tree replayed on it and the action segments it skips: :mod:`bt_learner_ros.learning.replay`), and
+execution -- in new scenes (the headline) and, secondary, in the
 participant's demonstrated scene (the earlier protocol)."""
 EXEC_NOTE = ("exec / exec+p: share of runs in new scenes (start poses drawn anew, distractors displaced, the "
              "robot's nominal skills, marker noise and occlusions) in which the tree returned SUCCESS with the "

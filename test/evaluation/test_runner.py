@@ -9,7 +9,7 @@ import pytest
 
 from bt_learner_ros.data.dataset import read_dataset
 from bt_learner_ros.errors import ConfigError, DatasetError
-from bt_learner_ros.evaluation.methods import THRESHOLDS, Method
+from bt_learner_ros.evaluation.methods import THRESHOLDS, Method, default_method
 from bt_learner_ros.evaluation.runner import evaluate
 from bt_learner_ros.evaluation.tables import format_table, write_evaluation
 
@@ -38,6 +38,22 @@ def test_evaluation_scores_each_participant_and_runs_the_trees(stacking: Path) -
     assert lines[1].split()[0] == "threshold" and [line.split()[0] for line in lines[2:5]] == ["N_cs", "N_sbb",
                                                                                                  "N_nbt"]
     assert "ILBERT" in lines[0] and "multiple" in lines[1]
+
+
+def test_the_default_is_replayed_leaving_each_demonstration_out(stacking: Path) -> None:
+    dataset = read_dataset(stacking)
+    evaluation = evaluate(dataset, [default_method(), Method("vad", THRESHOLDS["vad"][1])], execute=False,
+                          workers=1, progress=False)
+    default, other = evaluation.methods
+    for p in default.participants:
+        assert p.built and p.actions_skipped is not None
+        demos = dataset.of_participant(p.participant)
+        assert set(p.replay_counts) == {a for d in demos for a in d.actions if a}
+        # every sample of an action in one of the 6 demonstrations left out is counted once
+        labelled = sum(int((d.actions != "").sum()) for d in demos)
+        assert sum(total for _, total in p.replay_counts.values()) == labelled
+    assert 0.0 <= default.replay_agreement <= 1.0 and default.actions_skipped >= 0
+    assert all(p.replay_counts == {} and p.actions_skipped is None for p in other.participants)
 
 
 def test_evaluation_files_and_parallel_workers_agree(stacking: Path, tmp_path: Path) -> None:

@@ -44,7 +44,23 @@ def test_summary_numbers_average_over_participants_as_the_paper_does() -> None:
                                 "preselect": "dt", "role": "permissive", "N_cs": 0.5, "N_sbb": 1.0, "N_nbt": 25.5,
                                 "N_cs_tree": None, "distractors": None,
                                 "exec": 1.0, "exec_perturbed": 0.5, "exec_demo": None, "exec_perturbed_demo": None,
-                                "engine_agreement": None, "learn_seconds": 0.01}
+                                "engine_agreement": None, "replay_agreement_loo": None,
+                                "actions_skipped_loo": None, "learn_seconds": 0.01}
+
+
+def test_the_default_shows_the_replay_leaving_one_out_as_two_rows() -> None:
+    """Pooled over participants: A 19 of 20 samples, B 15 of 20 -> the lowest action 0.75; 1 + 2 skipped."""
+    one, two = _p("p01", True, 0.5, 10), _p("p02", True, 0.5, 10)
+    one.replay_counts, one.actions_skipped = {"A": [9, 10], "B": [10, 10]}, 1
+    two.replay_counts, two.actions_skipped = {"A": [10, 10], "B": [5, 10]}, 2
+    default = MethodResult(Method("vad", None, "task", "default"), [one, two])
+    assert default.replay_agreement == 0.75 and default.actions_skipped == 3.0
+    assert default.summary()["replay_agreement_loo"] == 0.75 and default.summary()["actions_skipped_loo"] == 3.0
+    vad = _evaluation().methods[0]
+    rows = {line.split()[0] + " " + line.split()[1]: line.split()[2:]
+            for line in format_table([default, vad]).splitlines()[2:]}
+    assert rows["replay loo"] == ["0.75", "-"] and rows["skipped loo"] == ["3", "-"]
+    assert "replay loo" not in format_table([vad])  # nothing to show without the default
 
 
 def test_text_table_has_the_papers_rows_and_columns() -> None:
