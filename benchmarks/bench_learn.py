@@ -6,8 +6,12 @@ Run: ``scripts/with_env.sh python benchmarks/bench_learn.py [--repeats 3]``
 The data are simulated stacking demonstrations of one participant (97 features; the simulator's
 demonstrations have 400-600 samples each). For every selector and pre-selection it prints the median
 learning time over the repeats (the pre-selection cache is cleared before each run, so every figure
-includes the pre-selection), for 6 and for 60 demonstrations, and the ratio.
-Targets: under 1 s per learn at 6 demonstrations; 60 demonstrations at most 12 times 6.
+includes the pre-selection), for 6 and for 60 demonstrations, and the ratio; at 6 demonstrations also
+without the replay of the tree on its demonstrations (``learn(..., replay=False)``,
+:mod:`bt_learner_ros.learning.replay`), and for the default the time of leaving each demonstration out
+(``bt-learn learn``, ``check`` and ``evaluate`` do that, :func:`learn` does not).
+Targets: under 1 s per learn at 6 demonstrations (the replay included); 60 demonstrations at most 12
+times 6.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import time
 import bt_learner_ros.learning.pipeline as pipeline
 from bt_learner_ros.learning.config import LearnConfig
 from bt_learner_ros.learning.pipeline import learn
+from bt_learner_ros.learning.replay import leave_one_out
 from bt_learner_ros.simulation.demonstrations import simulate_demonstration
 from bt_learner_ros.simulation.tasks import get_task
 
@@ -31,12 +36,12 @@ COMBINATIONS = ([("vad", "task")] + [(s, p) for s in ("vad", "ssd", "vca") for p
 paper's selectors and pre-selections at their default thresholds."""
 
 
-def _time(demos, config: LearnConfig, repeats: int) -> float:
+def _time(demos, config: LearnConfig, repeats: int, replay: bool = True) -> float:
     seconds = []
     for _ in range(repeats):
         pipeline._PRESELECTION_CACHE.clear()
         started = time.perf_counter()
-        learn(demos, config)
+        learn(demos, config, replay=replay)
         seconds.append(time.perf_counter() - started)
     return statistics.median(seconds)
 
@@ -53,7 +58,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"stacking, one participant: {len(small)} demonstrations x {len(small[0].feature_names)} features, "
           f"{samples} samples ({samples // len(small)} per demonstration); 10x: {len(large)} demonstrations")
     learn(small, LearnConfig(preselect="dt"))  # warm-up: imports (sklearn, scipy)
-    print(f"{'selector':9s} {'preselect':9s} {'6 demos [s]':>12s} {'60 demos [s]':>13s} {'ratio':>6s} {'nodes':>6s}")
+    print(f"{'selector':9s} {'preselect':9s} {'6 demos [s]':>12s} {'no replay':>10s} {'60 demos [s]':>13s} "
+          f"{'ratio':>6s} {'nodes':>6s}")
     worst_small, worst_ratio = 0.0, 0.0
     for selector, preselect in COMBINATIONS:
         config = LearnConfig(selector=selector, preselect=preselect, baseline_features=baseline)
@@ -61,10 +67,16 @@ def main(argv: list[str] | None = None) -> int:
             config = replace(config.as_in_paper(), threshold=None if selector == "baseline" else
                              {"vad": 1e-3, "ssd": 1e-4, "vca": -1e-3}[selector])
         t_small = _time(small, config, args.repeats)
+        t_plain = _time(small, config, args.repeats, replay=False)
         t_large = _time(large, config, max(1, args.repeats // 2))
         nodes = learn(small, config).n_nodes
         worst_small, worst_ratio = max(worst_small, t_small), max(worst_ratio, t_large / t_small)
-        print(f"{selector:9s} {preselect:9s} {t_small:12.3f} {t_large:13.3f} {t_large / t_small:6.1f} {nodes:6d}")
+        print(f"{selector:9s} {preselect:9s} {t_small:12.3f} {t_plain:10.3f} {t_large:13.3f} {t_large / t_small:6.1f} "
+              f"{nodes:6d}")
+    started = time.perf_counter()
+    leave_one_out(small, LearnConfig())
+    print(f"leaving each of the 6 demonstrations out (default, not part of learn): "
+          f"{time.perf_counter() - started:.3f} s")
     print(f"slowest learn at 6 demonstrations: {worst_small:.3f} s (target < 1 s); "
           f"largest 60/6 ratio: {worst_ratio:.1f} (target <= 12)")
     return 0 if worst_small < 1.0 and worst_ratio <= 12.0 else 1

@@ -7,14 +7,17 @@ separate (DESIGN.md, "contract -- conditions discriminate"): a post-condition th
 before its action makes the tree skip the action, a goal that holds early makes the tree stop.
 
 **How the tree is ticked.** The real tree semantics: the py_trees tree of
-:func:`bt_learner_ros.bt.behaviours.build`, ticked by the executor's own
-:class:`~bt_learner_ros.bt.executor.TreeExecutor` (no re-implementation of the control nodes that could
-disagree with the executor). One tick per recorded sample (30 Hz in the simulated demonstrations,
-the camera's rate on a real recording), against that sample's features after the interpolation of
-missing values that learning uses (:func:`~bt_learner_ros.learning.preprocessing.prepare`): an occluded
-marker is not what this check is about. Ticking every sample rather than at the executor's rate
-(20 Hz by default) costs about 0.1 ms per tick and sample (measured, see :func:`replay`) and gives each
-sample of the person's labels a verdict.
+:func:`bt_learner_ros.bt.behaviours.build`, ticked with ``tick_once`` as
+:class:`~bt_learner_ros.bt.executor.TreeExecutor` ticks it, and the action it runs read as the executor
+reports it (the first running ``RunAction``, depth first) -- no re-implementation of the control nodes
+that could disagree with the executor. (``TreeExecutor`` itself is not used: its per-tick snapshot of
+every node's status costs four times the tick, measured on the stacking tree below.) One tick per
+recorded sample (30 Hz in the simulated demonstrations, the camera's rate on a real recording), against
+that sample's features after the interpolation of missing values that learning uses
+(:func:`~bt_learner_ros.learning.preprocessing.prepare`): an occluded marker is not what this check is
+about. Every sample gets a verdict; ticking at the executor's 20 Hz instead would save little, since a
+tick whose outcome is known is left out anyway (:func:`replay_demonstration`), and would blur the
+boundaries by a sample.
 
 **What a skill does in the replay** (no world, no skills -- the recording is the world):
 
@@ -344,15 +347,39 @@ def in_demonstrated_order(tree: Node, demo: PreparedDemonstration, feature_names
     return Control(tree.kind, [tree.children[k] for k in order], tree.name)
 
 
+def _condition_flips(tree: Node, values: np.ndarray, index: dict[str, int]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Where the truth of each condition of ``tree`` differs from the sample before: shape (T, K), the
+    first sample always; and feature -> its columns. A feature the values lack is always unknown (fails)."""
+    listed = sorted({(n.feature, n.min, n.max) for n in iter_nodes(tree)
+                     if isinstance(n, Condition) and n.feature in index})
+    flips = np.zeros((values.shape[0], len(listed)), bool)
+    flips[:1] = True
+    columns: dict[str, list[int]] = {}
+    for k, (feature, _, _) in enumerate(listed):
+        columns.setdefault(feature, []).append(k)
+    if listed:
+        series = values[:, [index[f] for f, _, _ in listed]]
+        holds = (series >= np.array([lo for _, lo, _ in listed])) & (series <= np.array([hi for _, _, hi in listed]))
+        flips[1:] = holds[1:] != holds[:-1]
+    return flips, {f: np.array(c) for f, c in columns.items()}
+
+
 def replay_demonstration(tree: Node | None, demo: PreparedDemonstration, feature_names: Sequence[str],
-                         reason: str = "") -> DemonstrationReplay:
+                         reason: str = "", every_sample: bool = False) -> DemonstrationReplay:
     """Tick ``tree`` once per sample of ``demo`` (see the module doc).
+
+    A tick whose outcome is known is left out: when the previous tick left every node's status as the
+    one before it did (a fixed point: the next tick starts from the same state and takes the same path),
+    and nothing that path reads can differ at this sample -- no condition on a feature it read changes
+    truth, no segment of the demonstration ends here (a skill's state) -- the tick would leave
+    everything as it is. ``every_sample`` ticks anyway (the same result; for tests).
 
     Args:
         tree: the tree; ``None`` when there is none (then it runs nothing, and ``reason`` says why).
         demo: the demonstration, interpolated and segmented; ``demo.values`` has shape (T, F), metres.
         feature_names: the F names of ``demo.values``' columns.
         reason: why there is no tree.
+        every_sample: tick at every sample, even where the outcome is known.
 
     Returns:
         What the tree runs at each sample.
@@ -368,18 +395,40 @@ def replay_demonstration(tree: Node | None, demo: PreparedDemonstration, feature
     used = [(f, index[f]) for f in _tree_features(tree) if f in index]  # a feature it lacks reads unknown
     names = [f for f, _ in used]
     rows = demo.values[:, [i for _, i in used]].tolist() if used else [[] for _ in range(n)]
+    flips, columns = _condition_flips(tree, demo.values, index)
+    boundary = np.zeros(n, bool)
+    boundary[:] = every_sample
+    for segment in demo.segments:  # a skill may succeed here
+        boundary[min(segment.stop, n - 1)] = True
     values: dict[str, float] = {}
+    read: set[str] = set()
+
+    def feature(name: str) -> float:
+        read.add(name)
+        return values.get(name, math.nan)
+
     skills = _RecordedSkills(demo.segments)
-    root = build(tree, lambda name: values.get(name, math.nan), skills)
-    actions = [b for b in root.iterate() if isinstance(b, RunAction)]  # depth first, as the executor's
+    root = build(tree, feature, skills)
+    nodes = list(root.iterate())
+    actions = [b for b in nodes if isinstance(b, RunAction)]  # depth first, as the executor reports them
     ran = np.full(n, "", dtype=object)
     status = np.full(n, "FAILURE", dtype=object)
+    before: list = []
+    fixed = False
+    watched = np.zeros(0, int)  # the columns of the conditions on the features the last tick read
     for i in range(n):
+        if fixed and not boundary[i] and not flips[i, watched].any():
+            ran[i], status[i] = ran[i - 1], status[i - 1]
+            continue
         skills.sample = i
         values.update(zip(names, rows[i]))
+        read.clear()
         root.tick_once()
         ran[i] = next((b.action.action for b in actions if b.status is _RUNNING), "")
         status[i] = root.status.name
+        after = [b.status for b in nodes]
+        fixed, before = after == before, after
+        watched = np.concatenate([columns[f] for f in read if f in columns] or [np.zeros(0, int)])
     halt(root)
     return DemonstrationReplay(source.label, source.t, person, ran, status, list(demo.segments))
 
@@ -404,10 +453,12 @@ def replay(tree: Node | None, demos: Sequence[PreparedDemonstration], feature_na
     demonstrations show the actions in several orders, each with the goal's parts in its own order
     (:func:`in_demonstrated_order`).
 
-    Cost: one py_trees tick per sample, measured on the simulated stacking task (6 demonstrations, 2744
-    samples, a tree of 279 nodes): 0.17 s, 0.06 ms per sample (``benchmarks/bench_learn.py``, column
-    ``replay``). Ticking through :class:`~bt_learner_ros.bt.executor.TreeExecutor` instead gives the same
-    choices at 0.82 s: its per-tick snapshot of every node's status is most of its cost.
+    Cost, measured on the simulated stacking task (participant 1, 6 demonstrations, 2744 samples, the
+    default's tree of 279 nodes): 0.11 s of CPU time (912 ticks; the tree of the paper's VAD without
+    pre-selection, 498 nodes: 0.12 s), against 0.06 s for the learning itself; the trash task's tree of
+    56 nodes on 3 demonstrations: 0.01 s. Through :class:`~bt_learner_ros.bt.executor.TreeExecutor`, a
+    tick at every sample: 0.82 s for the stacking tree (its per-tick snapshot of every node's status).
+    ``benchmarks/bench_learn.py`` times :func:`~bt_learner_ros.learning.pipeline.learn` with and without it.
 
     Args:
         tree: the tree (``None``: none was built, ``reason`` says why).

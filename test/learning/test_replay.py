@@ -4,6 +4,7 @@ the goal's parts in a demonstration's own order, and leaving one demonstration o
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from tiny_world import demonstrations
 
 from bt_learner_ros.bt.tree import Action, Condition, Control
@@ -178,3 +179,20 @@ def test_learn_replays_the_tree_on_its_demonstrations() -> None:
     assert result.replay.skipped() == [] and result.replay.worst_agreement() >= 0.9
     assert result.report()["replay"]["samples"] == {a: t for a, (_, t) in result.replay.counts().items()}
     assert learn(demonstrations(6, seed=0), replay=False).replay is None
+
+
+@pytest.mark.parametrize("task", ["stacking", "tidy"])
+def test_leaving_out_the_ticks_whose_outcome_is_known_changes_nothing(task: str) -> None:
+    from bt_learner_ros.simulation.demonstrations import simulate_demonstration
+    from bt_learner_ros.simulation.tasks import get_task
+
+    definition = get_task(task)
+    demos = [simulate_demonstration(definition, 0, k, 0) for k in range(4)]
+    result = learn(demos, replay=False)
+    assert result.tree is not None, result.reason
+    aligned = align_actions(demos)
+    for demo in aligned.demos:
+        tree = in_demonstrated_order(result.tree, demo, aligned.feature_names)
+        fast = replay_demonstration(tree, demo, aligned.feature_names)
+        every = replay_demonstration(tree, demo, aligned.feature_names, every_sample=True)
+        assert list(fast.tree) == list(every.tree) and list(fast.root) == list(every.root)
