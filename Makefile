@@ -11,7 +11,7 @@ test: bootstrap
 bootstrap:
 	@bash scripts/bootstrap.sh
 
-# docs/results.md: our Tables 1-4 next to the paper's (about a minute)
+# docs/results.md: the default in new scenes, our Tables 1-4 next to the paper's (the page says how long it took)
 results: bootstrap
 	@scripts/with_env.sh python scripts/make_results.py
 
