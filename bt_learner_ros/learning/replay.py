@@ -42,6 +42,12 @@ boundaries by a sample.
 - *early success*: samples before the last action starts at which the root returns SUCCESS -- the tree
   believes the goal reached while the person still has an action to do.
 
+**Several orders.** When the demonstrations show the actions in several orders (the tidy-up task: the
+paper or the cup first), each demonstration is replayed with the goal's parts -- the children of the
+root, a conjunction -- in the order that demonstration achieved them (:func:`in_demonstrated_order`):
+otherwise a tree that puts the paper first would "skip" every action of a person who put the cup away
+first, though both orders reach the goal. The report says so (``goal_order_followed``).
+
 :func:`leave_one_out` learns on all demonstrations but one (the same :class:`~.config.LearnConfig`) and
 replays the one left out: how the tree does on a demonstration it has not seen.
 """
@@ -67,13 +73,17 @@ from bt_learner_ros.learning.preprocessing import PreparedDemonstration, Segment
 AGREEMENT_BOUND = 0.90
 """The least agreement per action that ``bt-learn check`` accepts.
 
-Derivation: the person's labels are themselves uncertain at every boundary. An annotator places a
-boundary a few frames off (the simulation shifts each by up to 3 frames, ``label_jitter``), and the tree
-switches where the features cross a range, a few samples from where the label switches. An action
-of L samples has two boundaries, so up to about 2 x 3 = 6 of its samples can disagree with a tree that is
-right: 10 % of the shortest actions of the simulated tasks (about 2 s at 30 Hz = 60 samples; the
-grasps and drops are 1-2 s). Below 0.90 a tree disagrees with the person over more than the boundary
-blur: inside an action. It is also the target of issue 16 (replay agreement per action, leave one out).
+Derivation. A tree that is right disagrees with the person only at the boundaries of the person's
+labels: a running action ends where the person's segment ends (its skill succeeds there), or a few
+samples earlier where a reactive node sees its post-condition hold (the post-condition's range comes
+from the action's last N_p samples; the annotator shifts each boundary by up to 4 frames in the
+simulation). Measured, the default's trees replayed on their own demonstrations (``bt-learn simulate
+--seed 21``, every participant): the actions of the participants whose tree skips nothing agree at
+0.97-1.00 (stacking's lowest action 0.97, tidy's 0.97). A tree that is wrong loses whole segments: an
+action it skips, or halts and never resumes, in one of k demonstrations costs 1/k of that action's
+samples -- agreement 0.67 with 3 demonstrations, 0.83 with 6, 0.90 only with 10. So 0.90 lies above the
+boundary blur and below one lost segment among up to 9 demonstrations; skipped segments are also
+checked on their own. It is the target of issue 16 as well (replay agreement per action, leave one out).
 """
 LEAVE_ONE_OUT_MIN = 3
 """Fewest demonstrations for :func:`leave_one_out`: learning needs two of each action
@@ -83,9 +93,8 @@ _RUNNING = py_trees.common.Status.RUNNING
 
 
 class _RecordedSkills:
-    """The skills of a replay: the recording is the world (see the module doc). ``sample`` is the index
-    of the sample being ticked; the executor's gate (:class:`~bt_learner_ros.bt.executor.GatedSkills`)
-    keeps track of which skills run."""
+    """The :class:`~bt_learner_ros.bt.behaviours.SkillRunner` of a replay: the recording is the world (see
+    the module doc). ``sample`` is the index of the sample being ticked."""
 
     def __init__(self, segments: Sequence[Segment]) -> None:
         self.sample = 0
