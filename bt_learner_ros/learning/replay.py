@@ -78,12 +78,13 @@ labels: a running action ends where the person's segment ends (its skill succeed
 samples earlier where a reactive node sees its post-condition hold (the post-condition's range comes
 from the action's last N_p samples; the annotator shifts each boundary by up to 4 frames in the
 simulation). Measured, the default's trees replayed on their own demonstrations (``bt-learn simulate
---seed 21``, every participant): the actions of the participants whose tree skips nothing agree at
-0.97-1.00 (stacking's lowest action 0.97, tidy's 0.97). A tree that is wrong loses whole segments: an
-action it skips, or halts and never resumes, in one of k demonstrations costs 1/k of that action's
-samples -- agreement 0.67 with 3 demonstrations, 0.83 with 6, 0.90 only with 10. So 0.90 lies above the
-boundary blur and below one lost segment among up to 9 demonstrations; skipped segments are also
-checked on their own. It is the target of issue 16 as well (replay agreement per action, leave one out).
+--seed 21``, the 39 participants of trash, stacking and tidy): 33 trees agree at 0.975-1.00 on every
+action; the other 6 lose whole segments (lowest action 0.00-0.86: a skipped action, or an action halted
+halfway whose achiever then runs in its place). One lost segment in one of k demonstrations costs 1/k
+of that action's samples -- agreement 0.67 with 3 demonstrations, 0.83 with 6, 0.90 only with 10. So
+0.90 lies above the boundary blur and below one lost segment among up to 9 demonstrations; skipped
+segments are also checked on their own. It is the target of issue 16 as well (replay agreement per
+action, leave one out).
 """
 LEAVE_ONE_OUT_MIN = 3
 """Fewest demonstrations for :func:`leave_one_out`: learning needs two of each action
