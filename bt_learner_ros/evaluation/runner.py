@@ -269,7 +269,7 @@ def _run_one(method: Method, participant: str) -> ParticipantResult:
     settings: dict = _WORKER["settings"]
     config = _learn_config(method)
     try:
-        result = learn(demos, config)
+        result = learn(demos, config, replay=False)  # the default is replayed leaving one out, below
     except (LearningError, DatasetError) as err:
         return ParticipantResult(participant, False, f"{type(err).__name__}: {err}", math.nan, 0, 0, 0.0)
     n_cs = necessary_condition_score(result, spec) if spec.necessary_conditions else math.nan
