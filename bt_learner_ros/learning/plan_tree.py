@@ -1,0 +1,154 @@
+"""The tree under construction by backchaining, and its run in the STRIPS model (:mod:`.strips`).
+
+A :class:`Slot` is a condition of the tree (a goal condition or a pre-condition of an action): a bare
+leaf until it is expanded into the PPAs (:class:`PPA`, *postcondition-precondition-action*) of its
+achievers. :func:`tick_slot` ticks a slot against a :class:`ModelRun`'s state as the reactive tree
+would tick it from the root (every action completes in one tick) and records the first bare
+condition that fails, which the planner expands next. :func:`ppa_size` is how many tree nodes a PPA
+adds; :func:`checked` lists which learned conditions the tree checks.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+from bt_learner_ros.bt.tree import Condition
+from bt_learner_ros.learning.strips import ActionModel, holds
+
+
+@dataclass(eq=False)
+class Slot:
+    """A condition in the tree under construction; ``expansion`` is None while it is a bare leaf."""
+
+    condition: Condition
+    stable: bool
+    owner: str | None  # the action whose pre-condition this is; None for a goal condition
+    path: tuple[str, ...]  # the actions whose PPA encloses this slot, outermost first
+    expansion: list["PPA"] | None = None
+    also: list[Condition] = field(default_factory=list)  # more conditions the same expansion achieves
+
+    @property
+    def excluded(self) -> tuple[str, ...]:
+        """The actions that cannot achieve this slot: those already being expanded on its branch and
+        the action that needs it."""
+        return self.path + ((self.owner,) if self.owner is not None else ())
+
+
+@dataclass(eq=False)
+class PPA:
+    """``PPA(a)``: the pre-conditions of ``model`` (as slots, in check order), then ``RunAction(a)``."""
+
+    model: ActionModel
+    slots: list[Slot]
+
+
+InTree = Callable[[Condition, "str | None"], bool]
+"""``in_tree(condition, owner)``: False for a scene condition, left out of the tree (:mod:`.backchain`)."""
+
+
+def make_ppa(model: ActionModel, path: tuple[str, ...], in_tree: InTree) -> PPA:
+    """The PPA of ``model`` under a slot on branch ``path``: its pre-conditions that belong in the tree,
+    earliest established first, as bare slots on branch ``path + (model.action,)``."""
+    pres = sorted((p for p in model.pre if in_tree(p.condition, model.action)), key=lambda p: p.order)
+    inner = path + (model.action,)
+    return PPA(model, [Slot(p.condition, p.stable, model.action, inner) for p in pres])
+
+
+Trail = tuple[tuple[list[Slot], Slot], ...]
+"""Where a slot sits in the tree: ``(siblings, slot)`` from the goal down, ``siblings`` being the list
+that holds ``slot`` (the goal slots or a PPA's slots)."""
+
+
+@dataclass
+class ModelRun:
+    """One run of the tree in the model, from the initial state.
+
+    Attributes:
+        state: feature -> value, updated as actions run.
+        setter: feature -> the action that last set it.
+        executed: the actions run, in order.
+        failed: the first bare condition that failed (the one to expand next).
+        conflicts: ``(action, condition, value)``: ``action`` was run to achieve ``condition`` and
+            left its feature at ``value``, outside the range.
+        failed_trail: where ``failed`` sits (its own entry last).
+        set_at: feature -> where the PPA of the action that last set it sits (the slot it achieves last).
+        trail: where the tick is now (:func:`tick_slots`).
+    """
+
+    state: dict[str, float]
+    setter: dict[str, str] = field(default_factory=dict)
+    executed: list[str] = field(default_factory=list)
+    failed: Slot | None = None
+    conflicts: list[tuple[str, Condition, float]] = field(default_factory=list)
+    failed_trail: Trail = ()
+    set_at: dict[str, Trail] = field(default_factory=dict)
+    trail: list[tuple[list[Slot], Slot]] = field(default_factory=list)
+
+
+def tick_slots(slots: list[Slot], run: ModelRun) -> bool:
+    """Tick ``slots`` in order, as a sequence does; True = every one holds (or was achieved)."""
+    for slot in slots:
+        run.trail.append((slots, slot))
+        held = tick_slot(slot, run)
+        run.trail.pop()
+        if not held:
+            return False
+    return True
+
+
+def tick_slot(slot: Slot, run: ModelRun) -> bool:
+    """Tick ``slot`` (its condition, else its achievers' PPAs in order) in the model; True = it holds.
+    ``run.trail`` ends with ``slot``'s entry (:func:`tick_slots`)."""
+    if holds(slot.condition, run.state):
+        return True
+    if slot.expansion is None:
+        if run.failed is None:
+            run.failed, run.failed_trail = slot, tuple(run.trail)
+        return False
+    for ppa in slot.expansion:
+        if tick_ppa(ppa, run):
+            if not holds(slot.condition, run.state):
+                # a conflict: the achiever leaves the feature outside the range it was chosen for (their ranges
+                # only overlap). The model goes on as if achieved; the conflict is reported with the tree.
+                feature = slot.condition.feature
+                run.conflicts.append((ppa.model.action, slot.condition, float(run.state.get(feature, math.nan))))
+                run.state[feature] = min(max(run.state[feature], slot.condition.min), slot.condition.max)
+            return True
+    return False
+
+
+def tick_ppa(ppa: PPA, run: ModelRun) -> bool:
+    """Tick a PPA: its pre-condition slots in order, then the action sets its effects; True = it ran."""
+    if not tick_slots(ppa.slots, run):
+        return False
+    for feature, value in ppa.model.effects.items():
+        run.state[feature] = value
+        run.setter[feature] = ppa.model.action
+        run.set_at[feature] = tuple(run.trail)
+    run.executed.append(ppa.model.action)
+    return True
+
+
+def ppa_size(model: ActionModel, split_transient: bool) -> int:
+    """Tree nodes of ``PPA(model)``: its pre-conditions, the action and one sequence per run of
+    stable / transient pre-conditions (:mod:`.tree_layout`)."""
+    if not model.pre:
+        return 1
+    kinds = [p.stable or not split_transient for p in sorted(model.pre, key=lambda p: p.order)]
+    runs = 1 + sum(1 for x, y in zip(kinds, kinds[1:]) if x != y)
+    return len(model.pre) + 1 + runs
+
+
+def checked(slots: Sequence[Slot]) -> set[tuple[str, str, str]]:
+    """:attr:`~.backchain.BackchainResult.in_tree` of the slots and everything below them."""
+    found: set[tuple[str, str, str]] = set()
+    for slot in slots:
+        for condition in (slot.condition, *slot.also):
+            found.add((slot.owner, "pre", condition.feature) if slot.owner else ("goal", "goal", condition.feature))
+            for ppa in slot.expansion or []:
+                found.add((ppa.model.action, "post", condition.feature))
+        for ppa in slot.expansion or []:
+            found |= checked(ppa.slots)
+    return found

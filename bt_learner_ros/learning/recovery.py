@@ -1,0 +1,65 @@
+"""Recovery expansions: achievers for the conditions the plan left bare (:mod:`.backchain`).
+
+The plan's loop expands only the conditions that fail in the model's nominal run, so a condition
+that held there stays a bare leaf -- and when the world later breaks it (the trash is knocked out of
+the hand), nothing in the tree can make it true again. Once the plan is found, such bare conditions
+are given their achievers too (depth first, an achiever not yet on the branch). The conditions of one
+PPA that the same action achieves share one subtree, ``Fallback(Sequence(c1, c2), PPA(a))``, so each
+achieving action appears once per PPA (checking only one of them lets a condition that holds by
+coincidence skip the action the other needs). The recovery expansions add at most a budget of nodes
+(``recovery_budget`` times the plan's nodes); an expansion that does not fit is skipped.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from bt_learner_ros.learning.achievers import achievers
+from bt_learner_ros.learning.plan_tree import InTree, Slot, make_ppa, ppa_size
+from bt_learner_ros.learning.strips import ActionModel
+
+
+def expand_for_recovery(slots: list[Slot], actions: Sequence[ActionModel], in_tree: InTree,
+                        budget: list[int], split_transient: bool) -> None:
+    """Give every bare condition in ``slots`` that an action not yet on its branch achieves an
+    achiever, depth first (module doc). Conditions of one PPA (or of the goal) with the same achiever
+    share one subtree; merged slots are removed from ``slots`` (their condition moves to the shared
+    slot's ``also``).
+
+    Args:
+        slots: the slots of one PPA (or the goal slots), changed in place.
+        actions: the action models, in demonstrated order.
+        in_tree: whether a pre-condition belongs in the tree (not a scene condition).
+        budget: ``[nodes]`` the expansions may still add, decreased in place.
+        split_transient: the layout's (for the size of a PPA).
+    """
+    # keyed by (achieving action, stable): a condition checked once (transient) must not share the
+    # check of a condition re-checked every tick, or it would be re-checked too
+    by_action: dict[tuple[str, bool], Slot] = {}
+    for slot in slots:
+        if slot.expansion is not None and len(slot.expansion) == 1:
+            by_action.setdefault((slot.expansion[0].model.action, slot.stable), slot)
+    merged: list[Slot] = []
+    for slot in list(slots):
+        if slot.expansion is not None:
+            continue
+        usable = [m for m in achievers(slot.condition, actions, slot.owner) if m.action not in slot.excluded]
+        if not usable:
+            continue
+        model = usable[0]
+        if (model.action, slot.stable) in by_action:
+            by_action[(model.action, slot.stable)].also.append(slot.condition)
+            budget[0] -= 1
+            merged.append(slot)
+            continue
+        cost = 1 + ppa_size(model, split_transient)
+        if cost > budget[0]:
+            continue
+        budget[0] -= cost
+        slot.expansion = [make_ppa(model, slot.path, in_tree)]
+        by_action[(model.action, slot.stable)] = slot
+    for slot in merged:
+        slots.remove(slot)
+    for slot in slots:
+        for ppa in slot.expansion or []:
+            expand_for_recovery(ppa.slots, actions, in_tree, budget, split_transient)

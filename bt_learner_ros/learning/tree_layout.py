@@ -1,0 +1,73 @@
+"""From the planned slots and PPAs (:mod:`.plan_tree`) to the tree of control nodes and leaves.
+
+Reactivity without oscillation. A pre-condition is re-checked every tick (ReactiveSequence) so that
+the tree reacts to real changes of the world -- except a pre-condition that the action's own motion
+invalidates (in the demonstrations its feature leaves the pre-condition range while the action runs,
+e.g. the height of a cube that is being placed). Re-checking such a condition would halt the action
+halfway and re-run the achiever of the condition, then the action again, for ever. Those
+*transient* pre-conditions are checked once before the action starts, in a memory ``Sequence``
+(which a halt from above resets, so they are checked again on the next attempt). The
+pre-conditions of an action are ordered by when they became true before the action in the
+demonstrations, earliest first, and laid out as nested ReactiveSequence / Sequence runs in that
+order, e.g. ``ReactiveSequence(r1, Sequence(t1, ReactiveSequence(r2, RunAction(a))))``: each
+condition is re-checked (or not) only while conditions and actions established after it run.
+
+An expanded condition becomes ``Fallback(c, PPA(a_1), PPA(a_2), ...)`` (``ReactiveFallback`` on
+request); conditions of one PPA that share an achiever (:mod:`.recovery`) are checked together,
+``Fallback(Sequence(c1, c2), PPA(a))``; several goal conditions are a ``ReactiveSequence``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+from bt_learner_ros.bt.tree import Action, Control, Node
+from bt_learner_ros.learning.plan_tree import PPA, Slot
+
+
+@dataclass(frozen=True)
+class Layout:
+    """How slots become nodes.
+
+    Attributes:
+        split_transient: transient pre-conditions in a memory ``Sequence`` (``False``: every
+            pre-condition re-checked every tick, the naive layout).
+        reactive_fallback: an expanded condition is a ``ReactiveFallback`` (default ``Fallback``).
+    """
+
+    split_transient: bool
+    reactive_fallback: bool
+
+
+def slot_node(slot: Slot, layout: Layout) -> Node:
+    """A bare condition, or ``Fallback(check, PPA(a_1), ...)`` for an expanded one."""
+    if slot.expansion is None:
+        return slot.condition
+    kind = "ReactiveFallback" if layout.reactive_fallback else "Fallback"
+    check: Node = Control("Sequence", [slot.condition, *slot.also]) if slot.also else slot.condition
+    return Control(kind, [check, *(ppa_node(p, layout) for p in slot.expansion)])
+
+
+def ppa_node(ppa: PPA, layout: Layout) -> Node:
+    """``PPA(a)``: the pre-conditions in runs (module doc), then ``RunAction(a)``."""
+    return _chain(ppa.slots, Action(ppa.model.action), layout)
+
+
+def _chain(slots: Sequence[Slot], action: Action, layout: Layout) -> Node:
+    """Nested runs: ReactiveSequence for stable pre-conditions, Sequence (memory) for transient ones."""
+    if not slots:
+        return action
+    reactive = slots[0].stable or not layout.split_transient
+    end = 1
+    while end < len(slots) and (slots[end].stable or not layout.split_transient) == reactive:
+        end += 1
+    children = [slot_node(s, layout) for s in slots[:end]]
+    children.append(_chain(slots[end:], action, layout))
+    return Control("ReactiveSequence" if reactive else "Sequence", children)
+
+
+def to_node(goal_slots: Sequence[Slot], layout: Layout) -> Node:
+    """The whole tree: the goal slots, one node or a ``ReactiveSequence`` of them."""
+    nodes = [slot_node(s, layout) for s in goal_slots]
+    return nodes[0] if len(nodes) == 1 else Control("ReactiveSequence", nodes)
