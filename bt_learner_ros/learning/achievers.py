@@ -5,8 +5,9 @@ its post-condition range overlaps ``c``'s range, and ``f`` did not already lie i
 ``a`` started (the post-condition is an effect of ``a``, not a feature that merely stayed put). When
 the mean value ``a`` leaves ``f`` at lies outside ``c`` (the ranges only overlap), the model takes
 the closest value inside ``c``: an action chosen to achieve a condition is assumed to achieve it (and
-the place is reported as a conflict, :mod:`.plan_tree`). Candidates are ordered by how closely they
-precede the action that needs ``c`` in the demonstrations.
+the place is reported as a conflict, :mod:`.plan_tree`) -- unless a later kind below has an achiever
+whose effect really lies in ``c``, which is then taken (:func:`find_achievers`). Candidates are
+ordered by how closely they precede the action that needs ``c`` in the demonstrations.
 
 Last resort: when a condition that fails in the model has no such achiever (or only ones already
 being expanded on its branch: the action that needs it, an action it needs), the actions whose
@@ -86,22 +87,39 @@ ACHIEVER_KINDS: tuple[tuple[Finder, dict[str, bool]], ...] = (
 """How backchaining looks for a failing condition's achievers, in order (the module doc)."""
 
 
+def really_achieves(model: ActionModel, condition: Condition) -> bool:
+    """Whether running ``model`` in the model sets ``condition``'s feature inside its range: the value
+    it leaves the feature at (its effect) lies in the range, not only its post-condition range overlaps."""
+    value = model.effects.get(condition.feature)
+    return value is not None and condition.holds(value)
+
+
 def find_achievers(condition: Condition, actions: Sequence[ActionModel], needed_by: str | None,
                    excluded: Sequence[str]) -> tuple[list[ActionModel], list[ActionModel]]:
-    """The achievers a failing condition is expanded with: the first of :data:`ACHIEVER_KINDS` with a
-    candidate not in ``excluded`` (the actions already being expanded on the condition's branch, and
-    the action that needs it); the later kinds are only looked for when needed.
+    """The achievers a failing condition is expanded with (module doc).
+
+    The first of :data:`ACHIEVER_KINDS` with a candidate not in ``excluded`` (the actions already being
+    expanded on the condition's branch, and the action that needs it) gives them; the later kinds are
+    only looked for when needed. Unless none of those candidates really achieves the condition
+    (:func:`really_achieves`: a conflict, the robot would repeat the action that leaves the feature
+    just outside the range) while a later kind has some that do: then those are taken -- the grasp that
+    closes the hand to the object after the reach ended just outside the range the carry needs.
 
     Returns:
-        ``(usable, seen)``: the usable candidates of that kind, best first (empty when there is
-        none), and every candidate looked at, usable or not (for the reason of a failed build).
+        ``(usable, seen)``: the candidates to expand with, best first (empty when there is none), and
+        every candidate looked at, usable or not (for the reason of a failed build).
     """
     seen: dict[str, ActionModel] = {}
-    usable: list[ActionModel] = []
+    chosen: list[ActionModel] = []
     for find, options in ACHIEVER_KINDS:
         found = find(condition, actions, needed_by, **options)
         seen.update((m.action, m) for m in found)
         usable = [m for m in found if m.action not in excluded]
-        if usable:
-            break
-    return usable, list(seen.values())
+        real = [m for m in usable if really_achieves(m, condition)]
+        if real and not chosen:
+            return usable, list(seen.values())
+        if real:
+            return real, list(seen.values())
+        if usable and not chosen:
+            chosen = usable
+    return chosen, list(seen.values())

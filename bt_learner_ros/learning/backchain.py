@@ -40,10 +40,21 @@ Recovery expansions (:mod:`.recovery`): once the plan is found, the conditions i
 held in the nominal run) are given their achievers too, within ``recovery_budget`` times the plan's
 nodes, so that the tree can restore them when the world breaks them.
 
+Conflicts, resolved where a tree exists. An achiever *really* achieves a condition when the value its
+model leaves the feature at lies in the range; one whose post-condition range only overlaps it is a
+conflict -- the model takes it as achieved, the robot repeats it at run time. A later kind of
+achiever that really achieves the condition is taken instead (:func:`.achievers.find_achievers`: the
+grasp that closes the hand to the cup after the reach ended just outside the range the carry needs,
+which without this led the plan into re-reaching, then into a cycle; tidy-up shown in one order).
+And a condition that fails with no achiever off its branch, after an action of an earlier sibling
+subtree undid it, is PA-BT's conflict: the subtree that needs it is moved before the one that undid it
+(:mod:`.conflicts`), and the plan goes on.
+
 Failure, never a hang: a failing condition without any achiever ends the build with a reason naming
 the action, the feature, its range and its value in the model (an initial-state requirement that does
-not hold); a condition whose achievers are all already being expanded on the same branch ends it
-with a cycle reason; expansions and tree size are bounded.
+not hold); a condition whose achievers are all already being expanded on the same branch, where no
+move resolves it, ends it with a cycle reason; expansions (moves included) and tree size are bounded.
+Conflicts that no achiever resolves are reported with the tree (``BackchainResult.conflicts``).
 
 The layout (:mod:`.tree_layout`): stable pre-conditions are re-checked every tick (ReactiveSequence),
 transient ones -- which the action's own motion invalidates -- are checked once before it starts
@@ -59,6 +70,7 @@ from typing import Collection, Mapping, Sequence
 from bt_learner_ros.bt.tree import Condition, Node
 from bt_learner_ros.errors import TreeBuildError
 from bt_learner_ros.learning.achievers import achievers, find_achievers, implicit_achievers
+from bt_learner_ros.learning.conflicts import undoing_sibling
 from bt_learner_ros.learning.plan_tree import ModelRun, Slot, checked, make_ppa, ppa_size, tick_slots
 from bt_learner_ros.learning.recovery import expand_for_recovery
 from bt_learner_ros.learning.strips import ActionModel, GoalCondition, PreCondition, describe, holds
@@ -168,6 +180,7 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
     goal_slots = [Slot(g.condition, True, None, ()) for g in sorted(goals, key=lambda g: g.order)]
     n_nodes = len(goal_slots) + (1 if len(goal_slots) > 1 else 0)
     expansions = 0
+    moved: set[tuple[int, int, int]] = set()
     while True:
         run = ModelRun(dict(initial))
         if tick_slots(goal_slots, run):
@@ -184,7 +197,13 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
                                          f"(last: {describe(slot.condition)})", expansions)
         usable, candidates = find_achievers(slot.condition, actions, slot.owner, slot.excluded)
         if not usable:
-            return BackchainResult(None, _no_achiever_reason(slot, candidates, run), expansions)
+            move = undoing_sibling(run)  # PA-BT's conflict handling (module doc)
+            if move is None or move.key in moved:
+                return BackchainResult(None, _no_achiever_reason(slot, candidates, run), expansions)
+            moved.add(move.key)
+            move.apply()
+            expansions += 1
+            continue
         slot.expansion = [make_ppa(model, slot.path, in_tree) for model in usable]
         n_nodes += sum(ppa_size(model, split_transient) for model in usable) + 1  # + the Fallback
         expansions += 1

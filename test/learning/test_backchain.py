@@ -17,6 +17,7 @@ from bt_learner_ros.learning.backchain import (
     backchain,
     implicit_achievers,
 )
+from strips_world import StripsWorld, reaches
 
 
 def test_chain_of_two_actions():
@@ -304,3 +305,95 @@ def test_recovery_expansion_gives_every_achievable_condition_its_achiever_once()
         for _ in range(10):
             root.tick_once()
         assert world.started == expected and (world.state["held"] == 1.0) == bool(expected)
+
+
+def _push_pick_place() -> tuple[list[ActionModel], dict[str, set[str]], Condition]:
+    """PA-BT's textbook conflict: placing the cube needs it held and the way cleared; pushing the obstacle
+    away needs the hand free, and only the placing frees it."""
+    free, held = Condition("held", 0, 0), Condition("held", 1, 1)
+    clear, placed = Condition("clear", 1, 1), Condition("placed", 1, 1)
+    pick = ActionModel("Pick", pre=[PreCondition(free)], post={"held": (1, 1)}, effects={"held": 1.0},
+                       start={"held": 0.0})
+    push = ActionModel("Push", pre=[PreCondition(free)], post={"clear": (1, 1)}, effects={"clear": 1.0},
+                       start={"clear": 0.0})
+    # "held" became true before "clear" in the demonstrations: the placing checks it first
+    place = ActionModel("Place", pre=[PreCondition(held, order=0.2), PreCondition(clear, order=0.5)],
+                        post={"placed": (1, 1), "held": (0, 0)}, effects={"placed": 1.0, "held": 0.0},
+                        start={"placed": 0.0, "held": 1.0})
+    # the task was repeated: the placing came before the grasp and the push in some demonstration, so
+    # "the hand is free" is something an earlier action achieves, not a scene condition
+    preceding = {"Pick": {"Place"}, "Push": {"Place"}, "Place": {"Pick", "Push"}}
+    return [pick, push, place], preceding, placed
+
+
+def test_a_subtree_that_undoes_what_a_later_one_needs_is_moved_before_it() -> None:
+    actions, preceding, placed = _push_pick_place()
+    free, held, clear = Condition("held", 0, 0), Condition("held", 1, 1), Condition("clear", 1, 1)
+    initial = {"held": 0.0, "clear": 0.0, "placed": 0.0}
+    # in the demonstrated check order the grasp takes the hand that the push needs, and only the placing
+    # that needs both frees it: before PA-BT's conflict handling this ended the build in a cycle
+    result = backchain([placed], actions, initial, preceding=preceding)
+    assert result.built, result.reason
+    assert result.plan == ["Push", "Pick", "Place"]
+    assert result.tree == Control("Fallback", [placed, Control("ReactiveSequence", [
+        Control("Fallback", [clear, Control("ReactiveSequence", [free, Action("Push")])]),
+        Control("Fallback", [held, Control("ReactiveSequence", [free, Action("Pick")])]),
+        Action("Place")])])
+    # run by the actions' own models (a skill whose pre-condition fails fails), the tree reaches the goal
+    world = StripsWorld(actions, initial)
+    assert reaches(result.tree, world, [placed])
+    assert world.started == ["Push", "Pick", "Place"]
+
+
+def test_a_cycle_that_no_order_resolves_still_ends_with_its_reason() -> None:
+    # the push needs the hand free, which the placing gives, and the placing needs the push: no tree exists
+    actions, preceding, placed = _push_pick_place()
+    pick, push, place = actions
+    needs_push = ActionModel("Place", pre=[PreCondition(Condition("clear", 1, 1))], post=place.post,
+                             effects=place.effects, start=place.start)
+    result = backchain([placed], [pick, push, needs_push], {"held": 1.0, "clear": 0.0, "placed": 0.0},
+                       preceding=preceding)
+    assert not result.built
+    assert result.reason == ("cycle: achieving pre-condition of Push held in [0, 0] needs Place, already being "
+                             "expanded on this branch (Place > Push)")
+
+
+def _reach_grasp_carry(with_grasp: bool) -> tuple[list[ActionModel], Condition, Condition]:
+    """The carry needs the hand within 1 cm of the cube. The reach ends, over its last samples, 1.05 cm away
+    (its post-condition range overlaps the carry's, its effect misses it); the grasp closes the hand to
+    0.5 cm, but it starts at 0.95 cm (the first sample after the reach), inside the range already."""
+    near, at = Condition("d_hand_cube", 0.0, 0.03), Condition("d_hand_cube", 0.0, 0.01)
+    placed = Condition("d_cube_target", 0.0, 0.01)
+    reach = ActionModel("Reach", post={"d_hand_cube": (0.008, 0.02)}, effects={"d_hand_cube": 0.0105},
+                        start={"d_hand_cube": 0.3})
+    grasp = ActionModel("Grasp", pre=[PreCondition(near)], post={"d_hand_cube": (0.0, 0.008)},
+                        effects={"d_hand_cube": 0.005}, start={"d_hand_cube": 0.0095})
+    carry = ActionModel("Carry", pre=[PreCondition(at)], post={"d_cube_target": (0.0, 0.01)},
+                        effects={"d_cube_target": 0.005}, start={"d_cube_target": 0.4})
+    return ([reach, grasp, carry] if with_grasp else [reach, carry]), at, placed
+
+
+def test_a_conflict_is_resolved_by_an_achiever_whose_effect_lies_in_the_range() -> None:
+    initial = {"d_hand_cube": 0.3, "d_cube_target": 0.4}
+    # the reach alone: built, with the conflict reported -- and, run by the actions' models, the tree
+    # goes on to the carry with the hand 1.05 cm away, which fails
+    actions, at, placed = _reach_grasp_carry(with_grasp=False)
+    alone = backchain([placed], actions, initial)
+    assert alone.built and alone.conflicts == [("Reach", at, 0.0105)]
+    world = StripsWorld(actions, initial)
+    assert not reaches(alone.tree, world, [placed], ticks=60)
+    assert world.started == ["Reach", "Carry"] and world.state["d_hand_cube"] == 0.0105
+    # with the grasp, whose effect really lies in the range: it achieves the carry's pre-condition, the reach
+    # brings the hand near enough for the grasp; no conflict, and the tree reaches the goal
+    actions, at, placed = _reach_grasp_carry(with_grasp=True)
+    result = backchain([placed], actions, initial)
+    assert result.built and result.conflicts == []
+    assert result.plan == ["Reach", "Grasp", "Carry"]
+    near = Condition("d_hand_cube", 0.0, 0.03)
+    assert result.tree == Control("Fallback", [placed, Control("ReactiveSequence", [
+        Control("Fallback", [at, Control("ReactiveSequence", [Control("Fallback", [near, Action("Reach")]),
+                                                              Action("Grasp")])]),
+        Action("Carry")])])
+    world = StripsWorld(actions, initial)
+    assert reaches(result.tree, world, [placed])
+    assert world.started == ["Reach", "Grasp", "Carry"]
