@@ -17,6 +17,10 @@ from bt_learner_ros.learning.backchain import (
     backchain,
     implicit_achievers,
 )
+from bt_learner_ros.learning.config import LearnConfig
+from bt_learner_ros.learning.pipeline import learn
+from bt_learner_ros.simulation.demonstrations import simulate_demonstration
+from bt_learner_ros.simulation.tasks import get_task
 from strips_world import StripsWorld, reaches
 
 
@@ -397,3 +401,17 @@ def test_a_conflict_is_resolved_by_an_achiever_whose_effect_lies_in_the_range() 
     world = StripsWorld(actions, initial)
     assert reaches(result.tree, world, [placed])
     assert world.started == ["Reach", "Grasp", "Carry"]
+
+
+def test_tidy_up_shown_in_one_order_builds_for_the_participant_whose_plan_ran_into_a_cycle() -> None:
+    # participant 6 of the simulated tidy-up task (seed 0, one order): the reach to the cup ends just outside
+    # the carry's range of the hand's distance to the cup; the plan re-ran the reach and ended in a cycle
+    # ("achieving pre-condition of Drop-Cup dy_cup_trashcan ... needs Move-Cup-to-Bin"). The grasp really
+    # brings the hand there: the tree is built, and runs the demonstrated order without repeating an action
+    task = get_task("tidy")
+    demos = [simulate_demonstration(task, 5, d, seed=0, fixed_order=True) for d in range(task.demos)]
+    result = learn(demos, LearnConfig())
+    assert result.built, result.reason
+    assert result.plan == ["Move-to-Paper", "Grasp-Paper", "Move-Paper-to-Trashcan", "Drop-Paper",
+                           "Move-to-Cup", "Grasp-Cup", "Move-Cup-to-Bin", "Drop-Cup"]
+    assert result.conflicts == []
