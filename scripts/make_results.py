@@ -187,9 +187,10 @@ hand's distance to the other object before a drop) does not become a pre-conditi
 without that scoping, mixed-order trees executed in 52 % of new scenes against 66 % from one order. A
 condition that different actions make true in different demonstrations (the height difference of the
 two resting objects) is recognised as an artefact of the order and left out
-(`report.json: order_dependent_preconditions`). With one order, one participant's tree is not built:
-a pre-condition of dropping the cup on the cup's offset to the trashcan (the paper's container, which
-the cup's drop follows in that order) leads backchaining into a cycle.
+(`report.json: order_dependent_preconditions`). With one order every participant's tree is built:
+where the reach to the cup ends just outside the range of the hand's distance that the carry needs,
+backchaining takes the grasp, whose effect lies in that range, rather than re-running the reach (which
+led one participant's plan into a cycle, and made another's mixed-order tree skip the grasp).
 
 ## What moves, and why
 
