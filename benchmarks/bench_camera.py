@@ -183,7 +183,8 @@ def through_the_camera(participants: list[int]) -> None:
     from bt_learner_ros.simulation.camera import MARKER_MOUNTS, replayed_scenes
     from bt_learner_ros.simulation.demonstrations import demonstrated_scene, simulate_demonstration
     from bt_learner_ros.simulation.tasks import get_task
-    from bt_learner_ros.simulation.world import World, run_simulated, skill_geometry
+    from bt_learner_ros.simulation.harness import run_simulated
+    from bt_learner_ros.simulation.world import World, skill_geometry
 
     task = get_task("trash")
     camera = load_camera(REPO / "config" / "sim_camera.yaml")

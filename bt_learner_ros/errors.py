@@ -13,6 +13,7 @@ the CLI can print it as one line (exit status 2) and the nodes can log it and ke
     ├── RecordingError        a recording request cannot be honoured
     ├── OutputError           an output cannot be written there (``--out`` names a file, ...)
     ├── MessageError          a message breaks its interface contract (FeatureFrame names vs values)
+    ├── EngineError           a Behavior Tree engine cannot run (its package is not installed)
     └── PerceptionError       images and videos (bt_learner_ros.perception.errors: ImageError, VideoError)
 """
 
@@ -57,4 +58,8 @@ class OutputError(BtLearnerError):
 
 class MessageError(BtLearnerError):
     """A message does not follow its interface contract (a FeatureFrame with more names than values, ...)."""
+
+
+class EngineError(BtLearnerError):
+    """A Behavior Tree engine cannot run here (BehaviorTree.CPP without the ``behaviortreepy`` package)."""
 

@@ -261,7 +261,7 @@ def _run_one(method: Method, participant: str) -> ParticipantResult:
         out.demo_success = out.demo_success_perturbed = False
         return out
     from bt_learner_ros.simulation.scenes import make_scenes, run_scene
-    from bt_learner_ros.simulation.world import run_simulated
+    from bt_learner_ros.simulation.harness import run_simulated
 
     tick_hz = settings["tick_hz"]
     n_scenes = settings["paper_scenes"] if method.paper else settings["n_scenes"]

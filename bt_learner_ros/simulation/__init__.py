@@ -11,7 +11,10 @@ that behaves like them and a world to run the learned trees in:
 - :mod:`~bt_learner_ros.simulation.demonstrations`: the human demonstration generator (participant
   style and speed, start poses, marker noise, occlusion dropouts, jittered label boundaries);
 - :mod:`~bt_learner_ros.simulation.world`: the world simulator, a :class:`~bt_learner_ros.bt.behaviours.SkillRunner`
-  and feature source, and :func:`~bt_learner_ros.simulation.world.run_simulated`.
+  and feature source (scene, physics, the robot's skills, perturbations);
+- :mod:`~bt_learner_ros.simulation.harness`: the execution harness, a tree ticked against the world in
+  simulated time in either engine (:func:`~bt_learner_ros.simulation.harness.run_simulated`);
+- :mod:`~bt_learner_ros.simulation.scenes`: the new-scene execution protocol of the evaluation.
 
 Everything is in metres and seconds, in the table frame (origin at the table marker on the table
 surface, x to the right, y away from the demonstrator, z up). Nothing here imports rclpy.

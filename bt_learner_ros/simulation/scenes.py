@@ -14,27 +14,28 @@ The protocol behind the headline execution figures of ``bt-learn evaluate`` (DES
   (:data:`OCCLUSION_RATE` per marker and second) during which a marker's last position is held, as the
   perception node does;
 - **success** = the tree's root returns SUCCESS and the world's goal holds at that moment, within the
-  time limit (``success_rule="tree"`` of :func:`~.world.run_simulated`);
+  time limit (``success_rule="tree"`` of :func:`~.harness.run_simulated`);
 - **perturbations**, one per perturbed run, cycling through :data:`PERTURBATIONS`: the carried object
   knocked out of the hand, the target moved while the object is carried to it, a distractor moved
   mid-task, and the placed object moved away after it was placed;
 - **both engines**: :func:`run_scene` runs a tree in py_trees (the executor node's library) or in
-  BehaviorTree.CPP (``behaviortreepy``, the exported XML as a BT.CPP user loads it), with the same world.
+  BehaviorTree.CPP (``behaviortreepy``, the exported XML as a BT.CPP user loads it), with the same world
+  (the adapters: :mod:`bt_learner_ros.bt.engines`).
 """
 
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
-from bt_learner_ros.bt.tree import ACTION_TAG, CONDITION_TAG, Condition, Node, to_xml
+from bt_learner_ros.bt.engines import ENGINES
+from bt_learner_ros.bt.tree import Node
 from bt_learner_ros.errors import ConfigError
+from bt_learner_ros.simulation.harness import ExecutionResult, run_simulated
 from bt_learner_ros.simulation.tasks import TaskDefinition
-from bt_learner_ros.simulation.world import ExecutionResult, World, run_simulated
+from bt_learner_ros.simulation.world import World
 
 N_SCENES = 10
 """Scenes per participant (each run once undisturbed and once perturbed)."""
@@ -46,8 +47,7 @@ DISTRACTOR_SCENE_SHIFT = (0.03, 0.08)
 """How far each distractor stands from where it stood in the demonstrations, metres (uniform)."""
 PERTURBATIONS: tuple[tuple[str, str], ...] = (("drop", "carry"), ("target", "carry"), ("move", "placed"),
                                               ("distractor", "carry"))
-"""(kind, trigger) of :meth:`~.world.World.perturb` / :func:`~.world.run_simulated`, cycled over the scenes."""
-ENGINES: tuple[str, ...] = ("py_trees", "btcpp")
+"""(kind, trigger) of :meth:`~.world.World.perturb` / :func:`~.harness.run_simulated`, cycled over the scenes."""
 
 
 @dataclass(frozen=True)
@@ -120,70 +120,4 @@ def run_scene(tree: Node, task: TaskDefinition, scene: Scene, perturbed: bool = 
     kwargs = dict(tick_hz=tick_hz, success_rule="tree")
     if perturbed:
         kwargs.update(perturb_kind=scene.perturbation, perturb_on=scene.trigger)
-    if engine == "py_trees":
-        return run_simulated(tree, world, **kwargs)
-    return run_simulated(tree, world, ticker=btcpp_ticker(to_xml(tree), world), **kwargs)
-
-
-def btcpp_ticker(xml_text: str, world: World) -> tuple[Callable[[], str], Callable[[], None]]:
-    """``(tick, halt)`` of the BT.CPP v4 XML ``xml_text`` loaded in BehaviorTree.CPP (behaviortreepy), its
-    leaves bound to ``world``; ``tick()`` returns ``SUCCESS``, ``FAILURE`` or ``RUNNING``.
-
-    behaviortreepy cannot declare input ports for simple nodes, so each ``FeatureInRange`` leaf is
-    registered under an ID of its own (``Condition_<k>``, reading its feature from the world) and each
-    ``RunAction`` as ``Action_<label>`` (a stateful action driving the world's skill). The control
-    structure is the exported one, untouched.
-    """
-    import behaviortreepy as bt  # only needed to run trees in BehaviorTree.CPP
-
-    from bt_learner_ros.bt.behaviours import SkillState
-
-    root = ET.fromstring(xml_text)
-    model = root.find("TreeNodesModel")
-    if model is not None:
-        root.remove(model)
-    factory = bt.BehaviorTreeFactory()
-    registered: set[str] = set()
-    n_conditions = 0
-    for element in root.iter():
-        if element.tag == CONDITION_TAG:
-            condition = Condition(element.get("feature", ""), float(element.get("min", "nan")),
-                                  float(element.get("max", "nan")))
-            element.tag = f"Condition_{n_conditions}"
-            element.attrib.clear()
-            n_conditions += 1
-
-            def check(node: object, condition: Condition = condition) -> object:
-                ok = condition.holds(world.feature(condition.feature))
-                return bt.NodeStatus.SUCCESS if ok else bt.NodeStatus.FAILURE
-
-            factory.register_simple_condition(element.tag, check)
-        elif element.tag == ACTION_TAG:
-            label = element.get("action", "")
-            element.tag = f"Action_{''.join(c if c.isalnum() else '_' for c in label)}"
-            element.attrib.clear()
-            if element.tag in registered:
-                continue
-            registered.add(element.tag)
-
-            def on_start(node: object, label: str = label) -> object:
-                world.start(label)
-                return on_running(node, label)
-
-            def on_running(node: object, label: str = label) -> object:
-                state = world.poll(label)
-                if state is SkillState.RUNNING:
-                    return bt.NodeStatus.RUNNING
-                return bt.NodeStatus.SUCCESS if state is SkillState.SUCCEEDED else bt.NodeStatus.FAILURE
-
-            def on_halted(node: object, label: str = label) -> None:
-                world.cancel(label)
-
-            factory.register_simple_stateful_action(element.tag, on_start, on_running, on_halted)
-    tree = factory.create_tree_from_text(ET.tostring(root, encoding="unicode"))
-    names = {bt.NodeStatus.SUCCESS: "SUCCESS", bt.NodeStatus.FAILURE: "FAILURE", bt.NodeStatus.RUNNING: "RUNNING"}
-
-    def tick() -> str:
-        return names.get(tree.tick_exactly_once(), "FAILURE")
-
-    return tick, tree.halt_tree
+    return run_simulated(tree, world, engine=engine, **kwargs)

@@ -1,9 +1,9 @@
 """A world that executes trees: the robot's hand, the task's objects, and the skills behind ``RunAction``.
 
 :class:`World` is both a :class:`~bt_learner_ros.bt.behaviours.SkillRunner` (``start``/``poll``/``cancel``)
-and a feature source (``feature(name)``), so :func:`bt_learner_ros.bt.behaviours.build` turns any tree into
-something that runs against it, and :func:`run_simulated` does exactly that. The simulated-world ROS node
-wraps the same class.
+and a feature source (``feature(name)``), so either engine of :mod:`bt_learner_ros.bt.engines` runs any
+tree against it, and :func:`bt_learner_ros.simulation.harness.run_simulated` does exactly that. The
+simulated-world ROS node wraps the same class.
 
 Kinematics are those of the human demonstrations (:mod:`.tasks`): the hand moves along minimum-jerk
 reaches (duration :func:`~.tasks.robot_duration` of the distance); a grasped object is attached to
@@ -26,14 +26,11 @@ Simulated time only advances in :meth:`World.step`; nothing here sleeps.
 from __future__ import annotations
 
 import math
-from collections import Counter
-from dataclasses import dataclass, field
 from typing import Callable, Generator, Sequence
 
 import numpy as np
 
-from bt_learner_ros.bt.behaviours import SkillState, build, halt
-from bt_learner_ros.bt.tree import Node
+from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.simulation.tasks import (
@@ -48,44 +45,14 @@ from bt_learner_ros.simulation.tasks import (
 )
 
 PERTURBATIONS: tuple[str, ...] = ("default", "drop", "move", "target", "distractor")
-TRIGGERS: tuple[str, ...] = ("carry", "placed")
-"""When :func:`run_simulated` perturbs without a time: ``carry`` -- the first tick an object is held and lifted
-more than :data:`LIFTED` above where it would rest; ``placed`` -- the first tick a goal relation holds."""
-SUCCESS_RULES: tuple[str, ...] = ("tree", "goal")
-"""``tree``: a run succeeds when the root first returns SUCCESS and the goal holds then (DESIGN.md's
-contract); ``goal``: when the goal holds at any tick, whatever the tree returns (the earlier, laxer rule)."""
-MAX_STARTS = 12  # a run in which one action was started this many times is a livelock: it ends as failed
-SETTLE_SECONDS = 0.5  # s the world may take, without ticks, for falling objects to land before a SUCCESS is judged
 LIFTED = 0.05  # m above its rest height: a held object counts as carried
 TARGET_SHIFT = (0.04, 0.08)  # m, horizontal shift of a ``target`` perturbation
 DISTRACTOR_SHIFT = (0.05, 0.10)  # m, horizontal shift of a ``distractor`` perturbation
 OCCLUSION_SECONDS = (0.1, 0.3)  # s, how long one occlusion of a marker lasts
 CARRY_LIFT = 0.10  # m arc of a carry
 REPLAN_DISTANCE = 0.01  # m a target must move before a running reach re-plans
-STUCK_SECONDS = 1.0  # s of idle ticks (no skill, no motion, the tree not RUNNING) after which a run is stuck
 
 SkillPlan = Generator[None, None, SkillState]
-
-
-@dataclass
-class ExecutionResult:
-    """The outcome of :func:`run_simulated`.
-
-    Attributes:
-        success: the goal held (after the perturbation, when one was requested) within the time limit.
-        time: simulated seconds at the end of the run.
-        actions: the actions started, in order (repeats included).
-        ticks: how many times the tree was ticked.
-        reason: why the run ended (``goal reached``, ``time limit ...``, ``stuck: ...``).
-        perturbation: what the perturbation did, ``""`` when there was none.
-    """
-
-    success: bool
-    time: float
-    actions: list[str] = field(default_factory=list)
-    ticks: int = 0
-    reason: str = ""
-    perturbation: str = ""
 
 
 class World:
@@ -499,136 +466,3 @@ def skill_geometry(task: TaskDefinition, demos: Sequence[Demonstration], n_p: in
             if np.isfinite(mean).all():
                 geometry[spec.name] = mean
     return geometry
-
-
-def run_simulated(tree: Node, world: World, time_limit: float | None = None, tick_hz: float = 10.0,
-                  perturb_at: float | None = None, perturb_kind: str = "default", perturb_on: str | None = None,
-                  success_rule: str = "tree",
-                  ticker: tuple[Callable[[], str], Callable[[], None]] | None = None) -> ExecutionResult:
-    """The simulated-time runner of the evaluation: tick ``tree`` against ``world`` until the run is decided.
-
-    This is not a second executor: the executor node's :class:`~bt_learner_ros.bt.executor.TreeExecutor`
-    ticks on the wall clock against live features (staleness, tree swaps, status). Here the world's
-    clock advances exactly ``1 / tick_hz`` simulated seconds per tick, so a run is deterministic and
-    much faster than real time -- what :mod:`bt_learner_ros.evaluation.runner` needs for its
-    execution-success rows.
-
-    Each tick: perturb when due, tick the tree once, judge, then advance the world by ``1 / tick_hz`` s.
-    A perturbation is due at simulated ``perturb_at`` seconds, or on ``perturb_on`` (:data:`TRIGGERS`:
-    ``carry``, ``placed``); when the tree returns SUCCESS while one is still pending, it is done then and
-    the run goes on.
-
-    ``success_rule`` (:data:`SUCCESS_RULES`): ``tree`` (default, DESIGN.md's contract) -- the run ends
-    the first time the root returns SUCCESS (after the perturbation), and succeeds iff the world's goal
-    holds at that moment (objects still falling, e.g. a cube released 2 mm above its support, are let
-    land first, for at most ``SETTLE_SECONDS``); ``goal`` -- the run succeeds as soon as the goal holds
-    at any tick after the perturbation, whatever the tree returns (the laxer rule of the "demonstrated
-    scene" figures). Like the executor node, a tick that returns FAILURE does not end the run (the tree
-    is ticked again at its rate: a reactive tree often fails for a tick while an object falls). The run
-    ends at the time limit; early when one action has been started :data:`MAX_STARTS` times (a
-    livelock: recovering from a perturbation restarts a few actions once or twice); or when it is stuck:
-    for ``STUCK_SECONDS`` of consecutive ticks the tree returns SUCCESS or FAILURE, no skill runs,
-    nothing falls, nothing moves and no skill starts. (One such tick is not enough: a tree with memory
-    nodes, or a skill that ends at once because the hand is already there, fails for a tick and goes on
-    at the next.)
-
-    Args:
-        tree: the tree to run (model nodes of :mod:`bt_learner_ros.bt.tree`).
-        world: the world; it is advanced in place.
-        time_limit: simulated seconds; default: the task's ``time_limit`` (plus ``perturb_at``, or plus
-            the same again when a perturbation is triggered by an event).
-        tick_hz: tick rate, Hz.
-        perturb_at: when to perturb, simulated seconds; None = never (unless ``perturb_on``).
-        perturb_kind: see :meth:`World.perturb`.
-        perturb_on: perturb on this event instead of (or before) ``perturb_at``.
-        success_rule: ``tree`` or ``goal``.
-        ticker: ``(tick, halt)`` of another engine bound to ``world`` (``tick()`` returns ``SUCCESS``,
-            ``FAILURE`` or ``RUNNING``), e.g. :func:`~.scenes.btcpp_ticker`; default: ``tree`` in py_trees.
-    """
-
-    if tick_hz <= 0:
-        raise ConfigError(f"tick_hz must be > 0, got {tick_hz}")
-    if perturb_kind not in PERTURBATIONS:
-        raise ConfigError(f"unknown perturbation {perturb_kind!r}; expected one of {', '.join(PERTURBATIONS)}")
-    if perturb_on is not None and perturb_on not in TRIGGERS:
-        raise ConfigError(f"unknown perturbation trigger {perturb_on!r}; expected one of {', '.join(TRIGGERS)}")
-    if success_rule not in SUCCESS_RULES:
-        raise ConfigError(f"unknown success rule {success_rule!r}; expected one of {', '.join(SUCCESS_RULES)}")
-    if time_limit is not None:
-        limit = time_limit
-    elif perturb_on is not None:
-        limit = 2.0 * world.task.time_limit
-    else:
-        limit = world.task.time_limit + (perturb_at or 0.0)
-    tick, stop = ticker if ticker is not None else _py_trees_ticker(tree, world)
-    result = ExecutionResult(success=False, time=world.time)
-    first_action = len(world.started)
-    pending = perturb_at is not None or perturb_on is not None
-    dt = 1.0 / tick_hz
-    stuck_ticks, idle_ticks = max(2, math.ceil(STUCK_SECONDS * tick_hz)), 0
-
-    def due() -> bool:
-        if perturb_at is not None and world.time >= perturb_at:
-            return True
-        if perturb_on == "carry" and world.carrying():
-            return True
-        if perturb_on == "placed" and world.placed():
-            return True
-        return success_rule == "goal" and world.goal_reached()
-
-    try:
-        while True:
-            if pending and due():
-                result.perturbation = world.perturb(perturb_kind)
-                pending = False
-            before, n_started = world.positions.copy(), len(world.started)
-            status = tick()
-            result.ticks += 1
-            if success_rule == "tree" and status == "SUCCESS":
-                if pending:  # done before the perturbation came: perturb now and go on
-                    result.perturbation = world.perturb(perturb_kind)
-                    pending = False
-                    status = tick()
-                    result.ticks += 1
-                if status == "SUCCESS":
-                    settle = 0.0  # an object released a few mm above its support is still falling: let it land
-                    while world.falling and settle < SETTLE_SECONDS:
-                        world.step(dt)
-                        settle += dt
-                    result.success = world.goal_reached()
-                    result.reason = ("goal reached" if result.success
-                                     else "the tree returned SUCCESS but the goal does not hold")
-                    break
-            if success_rule == "goal" and not pending and world.goal_reached():
-                result.success, result.reason = True, "goal reached"
-                break
-            if world.time >= limit:
-                result.reason = f"time limit ({limit:.0f} s), last tick {status}"
-                break
-            if max(Counter(world.started[first_action:]).values(), default=0) >= MAX_STARTS:
-                result.reason = f"livelock: an action was started {MAX_STARTS} times"
-                break
-            world.step(dt)
-            idle = (status != "RUNNING" and not pending and world.idle() and len(world.started) == n_started
-                    and np.allclose(before, world.positions, atol=1e-9))
-            idle_ticks = idle_ticks + 1 if idle else 0
-            if idle_ticks >= stuck_ticks:
-                result.reason = (f"stuck: the tree returns {status} and nothing moves "
-                                 f"for {STUCK_SECONDS:g} s")
-                break
-    finally:
-        stop()
-    result.time = world.time
-    result.actions = world.started[first_action:]
-    return result
-
-
-def _py_trees_ticker(tree: Node, world: World) -> tuple[Callable[[], str], Callable[[], None]]:
-    """``(tick, halt)`` of ``tree`` built in py_trees against ``world``."""
-    root = build(tree, world.feature, world)
-
-    def tick() -> str:
-        root.tick_once()
-        return str(root.status.name)
-
-    return tick, lambda: halt(root)

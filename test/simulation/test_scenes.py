@@ -14,7 +14,8 @@ from bt_learner_ros.learning.pipeline import learn
 from bt_learner_ros.simulation.demonstrations import simulate_demonstration
 from bt_learner_ros.simulation.scenes import DISTRACTOR_SCENE_SHIFT, PERTURBATIONS, make_scenes, new_scene, run_scene
 from bt_learner_ros.simulation.tasks import get_task
-from bt_learner_ros.simulation.world import World, run_simulated
+from bt_learner_ros.simulation.harness import run_simulated
+from bt_learner_ros.simulation.world import World
 
 
 def test_new_scenes_displace_every_distractor_and_are_reproducible() -> None:

@@ -1,4 +1,4 @@
-"""The world simulator: skills, physics, features, perturbations, and trees run to (or not to) the goal."""
+"""The world simulator: skills, physics, features, perturbations (trees run in it: test_harness.py)."""
 
 from __future__ import annotations
 
@@ -6,13 +6,11 @@ import math
 
 import numpy as np
 import pytest
-from conftest import stacking_tree, trash_tree
 
 from bt_learner_ros.bt.behaviours import SkillState
-from bt_learner_ros.bt.tree import Action, Condition, Control, Node
 from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.simulation.tasks import get_task
-from bt_learner_ros.simulation.world import STUCK_SECONDS, World, run_simulated
+from bt_learner_ros.simulation.world import World
 
 
 def _run_skill(world: World, action: str, limit: float = 10.0, dt: float = 0.05) -> SkillState:
@@ -99,44 +97,6 @@ def test_a_released_cube_lands_on_the_cube_below() -> None:
     assert not world.goal_reached()
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2, 3])
-def test_a_correct_trash_tree_reaches_the_goal(correct_trash_tree: Node, seed: int) -> None:
-    result = run_simulated(correct_trash_tree, World(get_task("trash"), seed=seed))
-    assert result.success, result.reason
-    assert result.actions[:4] == ["Move-to-Trash", "Grasp-Trash", "Move-to-Trashcan", "Drop-Trash"]
-    assert result.time < 10.0
-
-
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_a_correct_stacking_tree_reaches_the_goal(correct_stacking_tree: Node, seed: int) -> None:
-    result = run_simulated(correct_stacking_tree, World(get_task("stacking"), seed=seed))
-    assert result.success, result.reason
-    assert result.actions == get_task("stacking").action_names
-
-
-def test_broken_trees_do_not_reach_the_goal() -> None:
-    no_grasp = run_simulated(trash_tree(with_grasp=False), World(get_task("trash"), seed=0))
-    assert not no_grasp.success
-    assert "Grasp-Trash" not in no_grasp.actions and "Move-to-Trashcan" in no_grasp.actions
-    wrong_order = run_simulated(stacking_tree(order_ok=False), World(get_task("stacking"), seed=0), time_limit=20)
-    assert not wrong_order.success
-
-
-@pytest.mark.parametrize("kind, at", [("drop", 2.5), ("move", 1.0), ("default", 100.0)])
-def test_a_reactive_tree_recovers_from_a_perturbation(correct_trash_tree: Node, kind: str, at: float) -> None:
-    result = run_simulated(correct_trash_tree, World(get_task("trash"), seed=0), perturb_at=at, perturb_kind=kind)
-    assert result.perturbation and "nothing done" not in result.perturbation
-    assert result.success, (result.reason, result.perturbation)
-    assert result.actions.count("Move-to-Trash") >= 2  # it went back for the trash
-
-
-def test_stacking_recovers_when_the_stack_is_knocked_over(correct_stacking_tree: Node) -> None:
-    result = run_simulated(correct_stacking_tree, World(get_task("stacking"), seed=1), perturb_at=3.0)
-    assert "cube2 moved" in result.perturbation
-    assert result.success, result.reason
-    assert result.actions.count("Place-Cube2") == 2
-
-
 def test_perturbations_do_what_they_say() -> None:
     world = World(get_task("trash"), seed=0)
     assert "nothing done" in world.perturb("drop")
@@ -149,19 +109,3 @@ def test_perturbations_do_what_they_say() -> None:
     assert "knocked out of the hand" in world.perturb()
     assert world.held is None and world.poll("Move-to-Trashcan") is SkillState.FAILED
     assert world.feature("dz_table_trash") == pytest.approx(0.03)
-
-
-def test_run_simulated_rejects_bad_arguments(correct_trash_tree: Node) -> None:
-    with pytest.raises(ConfigError):
-        run_simulated(correct_trash_tree, World(get_task("trash")), tick_hz=0)
-    with pytest.raises(ConfigError):
-        run_simulated(correct_trash_tree, World(get_task("trash")), perturb_at=1.0, perturb_kind="nope")
-
-
-def test_a_run_is_stuck_only_after_a_second_of_idle_ticks() -> None:
-    # A tree that never acts: its condition fails and nothing can change it. One idle tick is not enough
-    # to call it stuck (a tree with memory nodes may fail for one tick and go on at the next); a second is.
-    never = Control("ReactiveSequence", [Condition("d_trash_trashcan", 5.0, 6.0), Action("Drop-Trash")])
-    result = run_simulated(never, World(get_task("trash"), seed=0), tick_hz=10.0)
-    assert not result.success and result.reason.startswith("stuck: the tree returns FAILURE")
-    assert result.time == pytest.approx(STUCK_SECONDS, abs=0.11) and result.actions == []
