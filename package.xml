@@ -29,10 +29,11 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>py_trees</exec_depend>
   <exec_depend>rosbags</exec_depend>
+  <!-- the BehaviorTree.CPP engine: bt-learn evaluate (the engine comparison), bt-learn run with the btcpp engine -->
+  <exec_depend>behaviortreepy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>ament_flake8</test_depend>
-  <test_depend>behaviortreepy</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

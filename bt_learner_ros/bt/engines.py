@@ -24,11 +24,13 @@ Who uses them: the evaluation's execution runs (:func:`bt_learner_ros.simulation
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
-from bt_learner_ros.bt.behaviours import FeatureSource, SkillRunner
-from bt_learner_ros.bt.tree import Node
 from bt_learner_ros.errors import ConfigError, EngineError
+
+if TYPE_CHECKING:  # importing the engines module pulls in neither engine (the CLI reads ENGINES)
+    from bt_learner_ros.bt.behaviours import FeatureSource, SkillRunner
+    from bt_learner_ros.bt.tree import Node
 
 ENGINES: tuple[str, ...] = ("py_trees", "btcpp")
 """The engine names, as ``bt-learn run --engine`` and :func:`~bt_learner_ros.simulation.scenes.run_scene` take them."""

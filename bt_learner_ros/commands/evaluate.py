@@ -7,6 +7,10 @@ with execution in new scenes of the simulated world (10 per participant, undistu
 see :mod:`bt_learner_ros.simulation.scenes`) and, secondary, in the participant's demonstrated scene.
 ``--grid``: the whole grid of Tables 1-4 (3 selectors x 2 thresholds x {none, DT, correlation}) plus
 the baseline and the default. ``--sweep``: every selector over a range of thresholds.
+
+Execution compares the engines on the first ``--btcpp-scenes`` scenes (default 1): BehaviorTree.CPP needs
+the ``behaviortreepy`` package. Without it the command stops before any work with one line saying what
+to install (exit 2); ``--btcpp-scenes 0`` (or ``--no-execute``) runs without it.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from bt_learner_ros.errors import ConfigError, OutputError
+from bt_learner_ros.errors import ConfigError, EngineError, OutputError
 from bt_learner_ros.evaluation.methods import THRESHOLDS
 
 GRID_PAPER_SCENES = 3
@@ -66,6 +70,8 @@ def run(args: argparse.Namespace) -> int:
         raise OutputError(f"{out}: exists and is not a folder; expected an output folder")
     dataset = read_dataset(args.dataset)
     thresholds = parse_thresholds(args.thresholds)
+    if not (args.sweep or args.no_execute) and args.btcpp_scenes > 0:
+        require_btcpp()
     common = dict(participants=args.participants, jitter_copies=args.jitter_copies, jitter_sigma=args.jitter_sigma,
                   n_p=args.n_p, window=args.window, seed=args.seed, workers=args.workers,
                   progress=not args.no_progress)
@@ -94,6 +100,17 @@ def run(args: argparse.Namespace) -> int:
     print(text)
     print(f"\nwrote {json_path} and {md_path}", file=sys.stderr)
     return 0
+
+
+def require_btcpp() -> None:
+    """:class:`EngineError` (one line: what to install, or how to run without it) when BehaviorTree.CPP
+    cannot run here -- before minutes of evaluation, not after."""
+    from bt_learner_ros.bt.engines import require_engine
+
+    try:
+        require_engine("btcpp")
+    except EngineError as err:
+        raise EngineError(f"{err} (or --btcpp-scenes 0 to run py_trees only)") from err
 
 
 def parse_thresholds(text: str) -> dict[str, tuple[float, float]]:

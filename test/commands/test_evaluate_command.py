@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -57,3 +59,23 @@ def test_out_naming_a_file_fails_before_evaluating(stacking: Path, tmp_path: Pat
     assert main(["evaluate", str(stacking), "--out", str(tmp_path / "file"), "--no-progress"]) == 2
     assert capsys.readouterr().err == (f"bt-learn evaluate: error: {tmp_path / 'file'}: exists and is not a folder; "
                                        "expected an output folder\n")
+
+
+def test_evaluate_without_behaviortreepy_stops_before_any_work_with_one_line(tmp_path: Path) -> None:
+    simulate_dataset("trash", tmp_path / "ds", participants=1, demos=3)
+    code = ("import sys\nsys.modules['behaviortreepy'] = None  # the import fails for real, as when not installed\n"
+            "from bt_learner_ros import cli\nsys.exit(cli.main(sys.argv[1:]))\n")
+    argv = [sys.executable, "-c", code, "evaluate", str(tmp_path / "ds"), "--no-progress", "--selector", "baseline",
+            "--scenes", "1", "--out", str(tmp_path / "ev")]
+    blocked = subprocess.run(argv, capture_output=True, text=True, timeout=300)
+    assert blocked.returncode == 2 and blocked.stdout == ""
+    assert blocked.stderr == ("bt-learn evaluate: error: BehaviorTree.CPP engine needs the behaviortreepy package: "
+                              "pip install behaviortreepy==0.1.4 (or --btcpp-scenes 0 to run py_trees only)\n")
+    assert not (tmp_path / "ev").exists()
+    without = subprocess.run([*argv, "--btcpp-scenes", "0"], capture_output=True, text=True, timeout=300)
+    assert without.returncode == 0, without.stderr
+    lines = without.stdout.splitlines()
+    assert "Table 3: trash, feature pre-selection + condition selection" in lines and "ILBERT" in without.stdout
+    assert any(line.startswith("exec+p ") for line in lines)  # executed, in py_trees only
+    assert "BehaviorTree.CPP agree" not in without.stdout
+    assert (tmp_path / "ev" / "evaluation.json").is_file()

@@ -3,6 +3,8 @@ and after the correction, the goal."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 from bt_learner_ros import cli
@@ -37,3 +39,39 @@ def test_run_without_a_tree_is_bad_input(tmp_path: Path, capsys) -> None:
     assert cli.main(["run", str(tmp_path), "--task", "trash"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "tree.xml: no such file" in err
+
+
+def _learned(tmp_path: Path) -> Path:
+    task = get_task("trash")
+    for d in range(3):
+        demo = simulate_demonstration(task, 6, d)  # participant p07
+        write_demonstration(demo, tmp_path / "data" / demo.participant / f"{demo.name}.csv")
+    out = tmp_path / "learned"
+    assert cli.main(["learn", str(tmp_path / "data" / "p07"), "--out", str(out)]) == 0
+    return out
+
+
+def test_run_in_behaviortree_cpp_reaches_the_goal_as_the_executor_does(tmp_path: Path, capsys) -> None:
+    out = _learned(tmp_path)
+    capsys.readouterr()
+    assert cli.main(["run", str(out), "--task", "trash"]) == 0
+    executor = capsys.readouterr().out
+    assert cli.main(["run", str(out), "--task", "trash", "--engine", "btcpp"]) == 0
+    btcpp = capsys.readouterr().out
+    assert btcpp.startswith("goal reached after ")
+    # the same world and skills: the same actions in the same order
+    assert btcpp.split(": ", 1)[1] == executor.split(": ", 1)[1]
+    assert btcpp.rstrip().endswith("Move-to-Trash > Grasp-Trash > Move-to-Trashcan > Drop-Trash"), btcpp
+
+
+def test_run_in_behaviortree_cpp_without_behaviortreepy_is_one_line_exit_2(tmp_path: Path, capsys) -> None:
+    out = _learned(tmp_path)
+    code = ("import sys\nsys.modules['behaviortreepy'] = None  # the import fails for real, as when not installed\n"
+            "from bt_learner_ros import cli\nsys.exit(cli.main(sys.argv[1:]))\n")
+    argv = [sys.executable, "-c", code, "run", str(out), "--task", "trash"]
+    blocked = subprocess.run([*argv, "--engine", "btcpp"], capture_output=True, text=True, timeout=300)
+    assert blocked.returncode == 2 and blocked.stdout == ""
+    assert blocked.stderr == ("bt-learn run: error: BehaviorTree.CPP engine needs the behaviortreepy package: "
+                              "pip install behaviortreepy==0.1.4\n")
+    default = subprocess.run(argv, capture_output=True, text=True, timeout=300)  # py_trees does not need it
+    assert default.returncode == 0 and default.stdout.startswith("goal reached after "), default.stderr
