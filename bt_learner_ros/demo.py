@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 
 import rclpy
-from bt_learner_msgs.msg import ExecutorStatus, FeatureFrame
+from bt_learner_msgs.msg import ExecutorStatus, FeatureFrame, LearnedTree
 from bt_learner_msgs.srv import Learn, Replay
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -44,7 +44,7 @@ from bt_learner_ros.learning.config import PRESELECTORS, SELECTORS, LearnConfig
 from bt_learner_ros.learning.relevance import feature_objects
 from bt_learner_ros.nodes.conversions import stamp_to_seconds
 from bt_learner_ros.nodes.services import call_service
-from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task
+from bt_learner_ros.simulation.tasks import TASK_NAMES, TaskDefinition, get_task
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -178,6 +178,7 @@ class Operator(Node):
 
 
 def run(args: argparse.Namespace) -> int:
+    """The demo, step by step (module doc); 0 when the robot reached the goal after the perturbation."""
     out = Path(args.out).resolve()
     if out.exists():
         shutil.rmtree(out)
@@ -193,7 +194,6 @@ def run(args: argparse.Namespace) -> int:
     executor.add_node(operator)
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
-    replay_speed = args.replay_speed
     if args.scene is None:
         args.scene = "new"
     if args.contact_radius is None and camera:
@@ -202,108 +202,17 @@ def run(args: argparse.Namespace) -> int:
         args.contact_radius = CAMERA_CONTACT_RADIUS
     try:
         print(f"== 1. starting the nodes (logs in {out / 'logs'})")
-        world_args = ["-p", f"task:={args.task}", "-p", f"seed:={args.seed}", "-p", f"participant:={args.participant}",
-                      "-p", f"scene:={args.scene}", "-p", f"replay_speed:={replay_speed}"]
-        if camera:
-            markers_file = str(Path(args.markers_file or _share_config(f"sim_markers_{args.task}.yaml")).resolve())
-            world_args += ["-p", "camera:=true", "-p", f"markers_file:={markers_file}",
-                           "-p", f"image_encoding:={args.image_encoding}"]
-            processes.start("perception_node", "-p", f"markers_file:={markers_file}")
-        processes.start("sim_world_node", *world_args)
-        processes.start("recorder_node", "-p", f"output_dir:={demos_dir}")
-        learner_args = ["-p", f"demonstrations_dir:={demos_dir}", "-p", f"output_dir:={learned_dir}",
-                        "-p", f"selector:={config.selector}", "-p", f"preselect:={config.preselect}",
-                        "-r", "recorder_status:=/recorder/status"]
-        if args.threshold is not None:
-            learner_args += ["-p", f"threshold:={args.threshold}"]
-        jitter = task.jitter_copies if args.jitter_copies is None else args.jitter_copies
-        if jitter:
-            learner_args += ["-p", f"jitter_copies:={jitter}"]
-        if args.contact_radius is not None:
-            learner_args += ["-p", f"contact_radius:={args.contact_radius}"]
-        processes.start("learner_node", *learner_args)
-        processes.start("executor_node", "-r", "tree:=/learner/tree", "-p", f"tick_rate_hz:={args.tick_rate_hz}")
-        if camera:
-            print("   the world is seen through a simulated 640x480 webcam; perception_node makes the features")
-
-        seen = "in front of the camera, " if camera else ""
-        print(f"== 2. a person demonstrates the {args.task} task {args.demos or task.demos} times ({seen}replayed at "
-              f"{replay_speed}x; recorded by recorder_node)")
-        replay = call_service(operator.replay, Replay.Request(participant=args.participant,
-                                                               demonstrations=args.demos, speed=replay_speed),
-                               timeout=600)
-        if not replay.success:
-            raise RuntimeError(f"replay failed: {replay.message}")
-        for label in replay.recorded:
-            print(f"   recorded {label}")
-
+        _start_nodes(processes, args, task, config, demos_dir, learned_dir, camera)
+        _demonstrate(operator, args, task, camera)
         print(f"== 3. learning (selector={config.selector}, preselect={config.preselect})")
         learned = call_service(operator.learn, Learn.Request(), timeout=120).tree
         if not learned.built:
             print(f"   tree NOT built: {learned.reason}")
             print("goal NOT reached")
             return 1
-        tree = from_xml(learned.xml)
-        print(render_ascii(tree))
-        report = json.loads((learned_dir / "report.json").read_text())
-        conditions = json.loads((learned_dir / "conditions.json").read_text())
-        spec = task.task_spec()
-        needed = len(spec.necessary_conditions)
-        found = needed - len(missing_from(conditions, spec))
-        n_cs = f", N_cs = {score_from(conditions, spec):.2f} ({found} of {needed} necessary conditions)"
-        print(f"   N_nbt = {learned.n_nodes} nodes{n_cs}, {len(learned.features_selected)} features in conditions, "
-              f"learned in {learned.learning_seconds * 1000:.0f} ms from {len(learned.demonstrations)} demonstrations")
-        print(f"   selector {report['selector']}, threshold {report['threshold']:.3g} m^2"
-              f"{' (chosen from the data)' if report.get('threshold_automatic') else ''}, "
-              f"pre-selection {report['preselect']}"
-              + (f" (task objects: {', '.join(report['task_objects'])})" if report.get("task_objects") else ""))
-        on_distractors = [c for c in iter_nodes(tree) if isinstance(c, Condition)
-                          and set(feature_objects(c.feature) or ()) & set(task.distractors)]
-        print(f"   conditions on distractors ({', '.join(task.distractors)}) in the tree: {len(on_distractors)}")
-
-        where = ("a table arranged anew: start poses drawn anew, every distractor moved 3-8 cm, the robot's own "
-                 "skills" if args.scene == "new" else "the participant's demonstrated table")
-        through = ", on the perceived features" if camera else ""
-        print(f"== 4. the robot runs the learned tree on {where}{through} (executor_node -> ExecuteSkill -> "
-              "sim_world_node)")
-        operator.cost.measuring = camera
-        # the perturbation: while the robot carries the object, just before it reaches its target
-        # (its horizontal distance to the target below a third of where it started), the object
-        # slips out of the hand and lands back in its start region
-        carry = next(a for a in task.actions if a.kind == "carry")
-        pair = next(f"{carry.obj}_{carry.target}" if f"dx_{carry.obj}_{carry.target}" in task.feature_names
-                    else f"{carry.target}_{carry.obj}" for _ in (0,))
-        perturbed, carry_start = False, math.nan
-        deadline = time.monotonic() + args.time_limit
-        while time.monotonic() < deadline:
-            processes.check()
-            status = operator.status
-            value = math.hypot(operator.features.get(f"dx_{pair}", math.nan),
-                               operator.features.get(f"dy_{pair}", math.nan))
-            if not perturbed and status is not None and status.current_action == carry.name:
-                carry_start = value if math.isnan(carry_start) else carry_start
-                if value < carry_start / 3:
-                    message = call_service(operator.perturb, Trigger.Request(), timeout=10).message
-                    print(f"   during {carry.name}, {value:.3f} m from the {carry.target}: perturbation! {message}")
-                    perturbed = True
-                    operator.goal_reached = False
-            if perturbed and operator.goal_reached:
-                break
-            time.sleep(0.01)
-        operator.cost.measuring = False
-        print(f"   actions run: {' -> '.join(operator.actions_started)}")
-        if camera:
-            print(f"   perception while the robot ran: {operator.cost.summary()}")
-        snapshot = operator.snapshot
-        picture = render_picture(from_xml(learned.xml), learned_dir,
-                                 [n.status for n in snapshot.nodes] if snapshot is not None else None,
-                                 [n.message for n in snapshot.nodes] if snapshot is not None else None)
-        print("== artifacts")
-        print(f"   tree XML:        {learned_dir / 'tree.xml'}")
-        print(f"   conditions:      {learned_dir / 'conditions.json'}")
-        print(f"   report:          {learned_dir / 'report.json'}")
-        print(f"   tree picture:    {picture}")
-        print(f"   demonstrations:  {demos_dir} (CSV + MCAP bags)")
+        _report_learned(learned, learned_dir, task)
+        perturbed = _run_robot(operator, processes, args, task, camera)
+        _print_artifacts(learned, learned_dir, demos_dir, operator.snapshot)
         reached = perturbed and operator.goal_reached
         print("goal reached" if reached else "goal NOT reached")
         return 0 if reached else 1
@@ -317,6 +226,124 @@ def run(args: argparse.Namespace) -> int:
         spinner.join(timeout=5)
         operator.destroy_node()
         rclpy.try_shutdown()
+
+
+def _start_nodes(processes: Processes, args: argparse.Namespace, task: TaskDefinition, config: LearnConfig,
+                 demos_dir: Path, learned_dir: Path, camera: bool) -> None:
+    """Step 1: the five nodes as separate processes (perception only with the camera)."""
+    world_args = ["-p", f"task:={args.task}", "-p", f"seed:={args.seed}", "-p", f"participant:={args.participant}",
+                  "-p", f"scene:={args.scene}", "-p", f"replay_speed:={args.replay_speed}"]
+    if camera:
+        markers_file = str(Path(args.markers_file or _share_config(f"sim_markers_{args.task}.yaml")).resolve())
+        world_args += ["-p", "camera:=true", "-p", f"markers_file:={markers_file}",
+                       "-p", f"image_encoding:={args.image_encoding}"]
+        processes.start("perception_node", "-p", f"markers_file:={markers_file}")
+    processes.start("sim_world_node", *world_args)
+    processes.start("recorder_node", "-p", f"output_dir:={demos_dir}")
+    learner_args = ["-p", f"demonstrations_dir:={demos_dir}", "-p", f"output_dir:={learned_dir}",
+                    "-p", f"selector:={config.selector}", "-p", f"preselect:={config.preselect}",
+                    "-r", "recorder_status:=/recorder/status"]
+    if args.threshold is not None:
+        learner_args += ["-p", f"threshold:={args.threshold}"]
+    jitter = task.jitter_copies if args.jitter_copies is None else args.jitter_copies
+    if jitter:
+        learner_args += ["-p", f"jitter_copies:={jitter}"]
+    if args.contact_radius is not None:
+        learner_args += ["-p", f"contact_radius:={args.contact_radius}"]
+    processes.start("learner_node", *learner_args)
+    processes.start("executor_node", "-r", "tree:=/learner/tree", "-p", f"tick_rate_hz:={args.tick_rate_hz}")
+    if camera:
+        print("   the world is seen through a simulated 640x480 webcam; perception_node makes the features")
+
+
+def _demonstrate(operator: Operator, args: argparse.Namespace, task: TaskDefinition, camera: bool) -> None:
+    """Step 2: the world replays the participant's demonstrations; the recorder records them."""
+    replay_speed = args.replay_speed
+    seen = "in front of the camera, " if camera else ""
+    print(f"== 2. a person demonstrates the {args.task} task {args.demos or task.demos} times ({seen}replayed at "
+          f"{replay_speed}x; recorded by recorder_node)")
+    replay = call_service(operator.replay, Replay.Request(participant=args.participant,
+                                                           demonstrations=args.demos, speed=replay_speed),
+                          timeout=600)
+    if not replay.success:
+        raise RuntimeError(f"replay failed: {replay.message}")
+    for label in replay.recorded:
+        print(f"   recorded {label}")
+
+
+def _report_learned(learned: LearnedTree, learned_dir: Path, task: TaskDefinition) -> None:
+    """Step 3, once built: the tree, N_nbt, N_cs, the threshold and the conditions on distractors."""
+    tree = from_xml(learned.xml)
+    print(render_ascii(tree))
+    report = json.loads((learned_dir / "report.json").read_text())
+    conditions = json.loads((learned_dir / "conditions.json").read_text())
+    spec = task.task_spec()
+    needed = len(spec.necessary_conditions)
+    found = needed - len(missing_from(conditions, spec))
+    n_cs = f", N_cs = {score_from(conditions, spec):.2f} ({found} of {needed} necessary conditions)"
+    print(f"   N_nbt = {learned.n_nodes} nodes{n_cs}, {len(learned.features_selected)} features in conditions, "
+          f"learned in {learned.learning_seconds * 1000:.0f} ms from {len(learned.demonstrations)} demonstrations")
+    print(f"   selector {report['selector']}, threshold {report['threshold']:.3g} m^2"
+          f"{' (chosen from the data)' if report.get('threshold_automatic') else ''}, "
+          f"pre-selection {report['preselect']}"
+          + (f" (task objects: {', '.join(report['task_objects'])})" if report.get("task_objects") else ""))
+    on_distractors = [c for c in iter_nodes(tree) if isinstance(c, Condition)
+                      and set(feature_objects(c.feature) or ()) & set(task.distractors)]
+    print(f"   conditions on distractors ({', '.join(task.distractors)}) in the tree: {len(on_distractors)}")
+
+
+def _run_robot(operator: Operator, processes: Processes, args: argparse.Namespace, task: TaskDefinition,
+               camera: bool) -> bool:
+    """Step 4: the executor runs the learned tree on the simulated robot, perturbed while carrying, until
+    the goal is reached after the perturbation or the time limit; True when the perturbation came."""
+    where = ("a table arranged anew: start poses drawn anew, every distractor moved 3-8 cm, the robot's own "
+             "skills" if args.scene == "new" else "the participant's demonstrated table")
+    through = ", on the perceived features" if camera else ""
+    print(f"== 4. the robot runs the learned tree on {where}{through} (executor_node -> ExecuteSkill -> "
+          "sim_world_node)")
+    operator.cost.measuring = camera
+    # the perturbation: while the robot carries the object, just before it reaches its target
+    # (its horizontal distance to the target below a third of where it started), the object
+    # slips out of the hand and lands back in its start region
+    carry = next(a for a in task.actions if a.kind == "carry")
+    pair = next(f"{carry.obj}_{carry.target}" if f"dx_{carry.obj}_{carry.target}" in task.feature_names
+                else f"{carry.target}_{carry.obj}" for _ in (0,))
+    perturbed, carry_start = False, math.nan
+    deadline = time.monotonic() + args.time_limit
+    while time.monotonic() < deadline:
+        processes.check()
+        status = operator.status
+        value = math.hypot(operator.features.get(f"dx_{pair}", math.nan),
+                           operator.features.get(f"dy_{pair}", math.nan))
+        if not perturbed and status is not None and status.current_action == carry.name:
+            carry_start = value if math.isnan(carry_start) else carry_start
+            if value < carry_start / 3:
+                message = call_service(operator.perturb, Trigger.Request(), timeout=10).message
+                print(f"   during {carry.name}, {value:.3f} m from the {carry.target}: perturbation! {message}")
+                perturbed = True
+                operator.goal_reached = False
+        if perturbed and operator.goal_reached:
+            break
+        time.sleep(0.01)
+    operator.cost.measuring = False
+    print(f"   actions run: {' -> '.join(operator.actions_started)}")
+    if camera:
+        print(f"   perception while the robot ran: {operator.cost.summary()}")
+    return perturbed
+
+
+def _print_artifacts(learned: LearnedTree, learned_dir: Path, demos_dir: Path,
+                     snapshot: ExecutorStatus | None) -> None:
+    """The files the demo leaves: tree XML, conditions, report, a picture of the tree's last statuses."""
+    picture = render_picture(from_xml(learned.xml), learned_dir,
+                             [n.status for n in snapshot.nodes] if snapshot is not None else None,
+                             [n.message for n in snapshot.nodes] if snapshot is not None else None)
+    print("== artifacts")
+    print(f"   tree XML:        {learned_dir / 'tree.xml'}")
+    print(f"   conditions:      {learned_dir / 'conditions.json'}")
+    print(f"   report:          {learned_dir / 'report.json'}")
+    print(f"   tree picture:    {picture}")
+    print(f"   demonstrations:  {demos_dir} (CSV + MCAP bags)")
 
 
 def _share_config(name: str) -> str:
