@@ -102,3 +102,24 @@ def test_an_action_started_again_and_again_is_a_livelock(engine: str) -> None:
     assert not result.success
     assert result.reason == f"livelock: an action was started {MAX_STARTS} times"
     assert result.actions == ["Move-to-Trash"] * MAX_STARTS
+
+
+@pytest.mark.parametrize("perturbation, limit", [(dict(perturb_on="carry"), lambda t: 2.0 * t),
+                                                 (dict(perturb_at=40.0, time_limit=7.0), lambda t: 7.0)])
+def test_the_time_limit_waits_for_the_perturbation(perturbation: dict, limit) -> None:
+    # a tree that never acts, with a perturbation pending that never comes (nothing is ever carried) or
+    # comes late: it is not stuck while the perturbation is pending, and ends at the time limit
+    never = Control("ReactiveSequence", [Condition("d_trash_trashcan", 5.0, 6.0), Action("Drop-Trash")])
+    task = get_task("trash")
+    result = run_simulated(never, World(task, seed=0), tick_hz=10.0, **perturbation)
+    expected = limit(task.time_limit)
+    assert not result.success and result.reason == f"time limit ({expected:.0f} s), last tick FAILURE"
+    assert result.time == pytest.approx(expected, abs=0.1 + 1e-9)
+
+
+def test_a_run_is_stuck_only_once_the_perturbation_came() -> None:
+    never = Control("ReactiveSequence", [Condition("d_trash_trashcan", 5.0, 6.0), Action("Drop-Trash")])
+    result = run_simulated(never, World(get_task("trash"), seed=0), tick_hz=10.0, perturb_at=3.0)
+    assert result.perturbation.startswith("move: trash moved to") and "at t=3.00 s" in result.perturbation
+    assert result.reason.startswith("stuck: the tree returns FAILURE")
+    assert result.time == pytest.approx(3.0 + STUCK_SECONDS, abs=0.1 + 1e-9)
