@@ -82,12 +82,14 @@ def test_a_tree_whose_conditions_discriminate_picks_the_persons_action_at_every_
 
 
 def test_a_grasp_whose_post_condition_holds_before_it_is_skipped() -> None:
-    """The issue's case: "held" is the same range as "hand at the object", so the tree goes from the
-    reach straight to the carry."""
+    """The issue's case: "lifted" widened until it also covers "lying on the table", so the carry's
+    pre-condition holds before the grasp and the tree goes from the reach straight to the carry."""
+    lifted_or_on_the_table = (-0.01, 0.06)
     conditions = {
         "Reach": ActionConditions("Reach", {}, {"d_hand_cube": AT_CUBE}),
-        "Grasp": ActionConditions("Grasp", {"d_hand_cube": AT_CUBE}, {"d_hand_cube": AT_CUBE}),
-        "Carry": ActionConditions("Carry", {"d_hand_cube": AT_CUBE}, {"d_cube_target": AT_TARGET}),
+        "Grasp": ActionConditions("Grasp", {"d_hand_cube": AT_CUBE}, {"dz_table_cube": lifted_or_on_the_table}),
+        "Carry": ActionConditions("Carry", {"d_hand_cube": AT_CUBE, "dz_table_cube": lifted_or_on_the_table},
+                                  {"d_cube_target": AT_TARGET}),
     }
     replayed = _built(DEMOS, conditions).replay
     assert replayed is not None
