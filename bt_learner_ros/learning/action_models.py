@@ -21,6 +21,7 @@ import numpy as np
 from bt_learner_ros.bt.tree import Condition
 from bt_learner_ros.learning.backchain import ActionModel, GoalCondition, PreCondition
 from bt_learner_ros.errors import LearningError
+from bt_learner_ros.learning.config import DEFAULT_ACTOR, DEFAULT_INVARIANT_SHARE, DEFAULT_N_P
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, where
 from bt_learner_ros.learning.ranges import ActionConditions
 from bt_learner_ros.learning.relevance import feature_objects
@@ -43,7 +44,8 @@ def in_range_since(series: np.ndarray, index: int, low: np.ndarray, high: np.nda
 
 
 def action_models(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
-                  n_p: int, invariant_share: float | None = None, actor: str = "") -> list[ActionModel]:
+                  n_p: int = DEFAULT_N_P, invariant_share: float | None = DEFAULT_INVARIANT_SHARE,
+                  actor: str = DEFAULT_ACTOR) -> list[ActionModel]:
     """Backchaining's view of each action: ordered, stable/transient pre-conditions, effects, starts.
 
     A pre-condition is *stable* (re-checked every tick while the action runs) when its feature stays in
@@ -62,8 +64,10 @@ def action_models(aligned: AlignedDemonstrations, conditions: dict[str, ActionCo
         aligned: the demonstrations on the per-action stretched axis.
         conditions: action -> its learned conditions (:func:`~bt_learner_ros.learning.ranges.condition_ranges`).
         n_p: phase length N_p, stretched samples.
-        invariant_share: see above; None = in range is enough.
+        invariant_share: see above; None = in range is enough (the paper's layout). Default:
+            :class:`~bt_learner_ros.learning.config.LearnConfig`'s.
         actor: the hand (its relations are never judged order-dependent); "" = judge every relation.
+            Default: :class:`~bt_learner_ros.learning.config.LearnConfig`'s.
 
     Returns:
         One model per action, in :attr:`~.preprocessing.AlignedDemonstrations.actions` order.
@@ -157,7 +161,7 @@ def order_dependent(aligned: AlignedDemonstrations, condition: Condition,
 
 
 def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
-                    actor: str = "") -> list[GoalCondition]:
+                    actor: str = DEFAULT_ACTOR) -> list[GoalCondition]:
     """The goal: the post-conditions of the demonstrations' last actions that hold at the end of every
     demonstration, ordered by when they became true for good.
 
@@ -177,7 +181,8 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
     changes nothing else (every other post-condition already held when it started: it only lets go and
     withdraws the hand): then its effect is kept as the actor's distances ``d_<actor>_<x>`` as "at least"
     conditions (``[min, inf]``: the hand has let go and is away), or backchaining would leave the last
-    action out. Not in the paper, whose goal is every post-condition of the last action.
+    action out. Not in the paper, whose goal is every post-condition of the last action. The default ``actor`` is
+    :class:`~bt_learner_ros.learning.config.LearnConfig`'s; ``""`` gives the paper's goal.
 
     Raises:
         LearningError: a demonstration does not end in the state another one's last action leaves.

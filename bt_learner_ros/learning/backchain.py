@@ -87,10 +87,10 @@ from typing import Collection, Mapping, Sequence
 
 from bt_learner_ros.bt.tree import Action, Condition, Control, Node
 from bt_learner_ros.errors import TreeBuildError
+from bt_learner_ros.learning.config import DEFAULT_RECOVERY_BUDGET
 
 DEFAULT_MAX_EXPANSIONS = 2000
 DEFAULT_MAX_NODES = 200_000
-DEFAULT_RECOVERY_BUDGET = 1.0
 
 
 @dataclass(frozen=True)
@@ -314,7 +314,8 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
         check_scene_conditions: also put scene conditions (see the module doc) in the tree; default
             ``False``: they are left out and reported.
         recovery_budget: after the plan is found, also expand the conditions it left bare, adding at
-            most this many times the plan's nodes (see the module doc); 0 = none.
+            most this many times the plan's nodes (see the module doc); 0 = none; default
+            :data:`~bt_learner_ros.learning.config.DEFAULT_RECOVERY_BUDGET` (the paper's columns: 1).
         split_transient: lay out transient pre-conditions in a memory Sequence (the default); ``False``
             re-checks every pre-condition every tick (the naive layout, which oscillates when an action
             invalidates its own pre-condition).

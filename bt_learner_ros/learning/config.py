@@ -72,6 +72,8 @@ DEFAULT_JITTER_SIGMA = 0.005
 """Jittering noise, metres (standard deviation)."""
 DEFAULT_RELATIVE_MARGIN = 0.25
 """The default range tolerance's share of a relation's distance (see :func:`~.ranges.condition_ranges`)."""
+DEFAULT_TOLERANCE_INTERVAL = True
+"""Widen each range to the tolerance interval of the demonstrations (see :func:`~.ranges.condition_ranges`)."""
 DEFAULT_ACTOR = "hand"
 """The demonstrator's (and robot's) hand: the goal leaves out its relations (see
 :func:`~.action_models.goal_conditions`)."""
@@ -155,7 +157,7 @@ class LearnConfig:
     seed: int = 0
     margin: float = DEFAULT_MARGIN
     relative_margin: float = DEFAULT_RELATIVE_MARGIN
-    tolerance_interval: bool = True
+    tolerance_interval: bool = DEFAULT_TOLERANCE_INTERVAL
     invariant_share: float | None = DEFAULT_INVARIANT_SHARE
     actor: str = DEFAULT_ACTOR
     contact_radius: float = DEFAULT_CONTACT_RADIUS

@@ -12,7 +12,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bt_learner_ros.errors import LearningError
-from bt_learner_ros.learning.config import DEFAULT_MARGIN, DEFAULT_N_P
+from bt_learner_ros.learning.config import (
+    DEFAULT_MARGIN,
+    DEFAULT_N_P,
+    DEFAULT_RELATIVE_MARGIN,
+    DEFAULT_TOLERANCE_INTERVAL,
+)
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, precondition_phase
 from bt_learner_ros.learning.relevance import feature_objects
 
@@ -47,8 +52,13 @@ def tolerance_factor(n: int, coverage: float = TOLERANCE_COVERAGE, confidence: f
 
 def condition_ranges(aligned: AlignedDemonstrations, pre: dict[str, list[str]], post: dict[str, list[str]],
                      n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN,
-                     relative_margin: float = 0.0, tolerance_interval: bool = False) -> dict[str, ActionConditions]:
+                     relative_margin: float = DEFAULT_RELATIVE_MARGIN,
+                     tolerance_interval: bool = DEFAULT_TOLERANCE_INTERVAL) -> dict[str, ActionConditions]:
     """The ranges of eq. (1): ``[min - m, max + m]`` of each selected feature over its phase.
+
+    The defaults are :class:`~bt_learner_ros.learning.config.LearnConfig`'s (as :func:`~.pipeline.learn`
+    calls it); the paper's ranges are ``relative_margin=0, tolerance_interval=False``
+    (:data:`~bt_learner_ros.learning.config.PAPER_STEPS`).
 
     ``m = max(margin, relative_margin * s)``: with ``relative_margin = 0`` (the paper's ranges) a fixed
     margin for sensor noise; above, a tolerance that grows with the scale ``s`` of the relation -- the

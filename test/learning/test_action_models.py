@@ -11,7 +11,11 @@ from constructed_demos import constructed
 from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.learning.action_models import action_models, goal_conditions, in_range_since
 from bt_learner_ros.learning.preprocessing import align_actions
+from bt_learner_ros.learning.config import PAPER_STEPS
 from bt_learner_ros.learning.ranges import condition_ranges
+
+PAPER_RANGES = {k: PAPER_STEPS[k] for k in ("relative_margin", "tolerance_interval")}
+"""The paper's ranges (min/max plus the margin), so that the hand-computed ranges below hold."""
 
 
 def test_in_range_since_is_the_start_of_the_last_in_range_run() -> None:
@@ -25,8 +29,8 @@ def test_in_range_since_is_the_start_of_the_last_in_range_run() -> None:
 def test_action_models_tell_stable_from_transient_preconditions_and_record_effects() -> None:
     aligned = align_actions(constructed())
     conditions = condition_ranges(aligned, {"A": ["pre_a"], "B": ["ramp"]}, {"A": ["post_a"], "B": ["ramp"]}, n_p=5,
-                                  margin=0.01)
-    models = {m.action: m for m in action_models(aligned, conditions, n_p=5)}
+                                  margin=0.01, **PAPER_RANGES)
+    models = {m.action: m for m in action_models(aligned, conditions, n_p=5, invariant_share=None, actor="")}
     assert list(models) == ["A", "B"]
     a = models["A"]
     assert [(p.condition.feature, p.stable) for p in a.pre] == [("pre_a", False)]  # noise after 5 samples
@@ -41,8 +45,8 @@ def test_action_models_tell_stable_from_transient_preconditions_and_record_effec
 
 def test_the_goal_is_the_last_actions_post_conditions() -> None:
     aligned = align_actions(constructed())
-    conditions = condition_ranges(aligned, {}, {"A": ["post_a"], "B": ["ramp"]}, n_p=5, margin=0.0)
-    goal = goal_conditions(aligned, conditions)
+    conditions = condition_ranges(aligned, {}, {"A": ["post_a"], "B": ["ramp"]}, n_p=5, margin=0.0, **PAPER_RANGES)
+    goal = goal_conditions(aligned, conditions, actor="")
     assert [g.condition.feature for g in goal] == ["ramp"]
     assert (goal[0].condition.min, goal[0].condition.max) == conditions["B"].post["ramp"]
     assert 0.0 < goal[0].order < 1.0  # in range only near the end: late in the demonstration
@@ -69,9 +73,12 @@ def _hand_demos() -> list[Demonstration]:
 def test_the_goal_leaves_the_hand_out_unless_the_last_action_only_moves_the_hand() -> None:
     aligned = align_actions(_hand_demos())
     # the cube lies on the box only after Release: a world condition the last action changes
-    conditions = condition_ranges(aligned, {}, {"Release": ["d_hand_cube", "dx_cube_box"]}, n_p=3, margin=0.01)
+    conditions = condition_ranges(aligned, {}, {"Release": ["d_hand_cube", "dx_cube_box"]}, n_p=3, margin=0.01,
+                                  **PAPER_RANGES)
     conditions["Release"].post["dx_cube_box"] = (-0.01, 0.01)
-    assert [g.condition.feature for g in goal_conditions(aligned, conditions)] == ["d_hand_cube", "dx_cube_box"]
+    # the paper's goal (no actor): every post-condition of the last action
+    assert [g.condition.feature for g in goal_conditions(aligned, conditions, actor="")] == ["d_hand_cube",
+                                                                                            "dx_cube_box"]
     # dx_cube_box already holds when Release starts (the carry put the cube there): Release only lets go, so its
     # effect stays in the goal as "the hand at least this far from the cube"
     goal = {g.condition.feature: g.condition for g in goal_conditions(aligned, conditions, actor="hand")}
@@ -89,9 +96,11 @@ def test_the_goal_leaves_the_hand_out_unless_the_last_action_only_moves_the_hand
 
 def test_a_precondition_the_motion_moves_is_checked_once_with_an_invariant_share() -> None:
     aligned = align_actions(_hand_demos())
-    conditions = condition_ranges(aligned, {"Carry": ["d_hand_cube", "dz_box_hand"]}, {}, n_p=3, margin=0.01)
+    conditions = condition_ranges(aligned, {"Carry": ["d_hand_cube", "dz_box_hand"]}, {}, n_p=3, margin=0.01,
+                                  **PAPER_RANGES)
     conditions["Carry"].pre["dz_box_hand"] = (0.05, 0.2)  # the wobble (up to 6 cm) stays in range
-    paper = {p.condition.feature: p.stable for p in action_models(aligned, conditions, n_p=3)[0].pre}
+    paper = {p.condition.feature: p.stable
+             for p in action_models(aligned, conditions, n_p=3, invariant_share=None)[0].pre}
     assert paper == {"d_hand_cube": True, "dz_box_hand": True}
     ours = {p.condition.feature: p.stable
             for p in action_models(aligned, conditions, n_p=3, invariant_share=0.25)[0].pre}

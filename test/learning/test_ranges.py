@@ -8,13 +8,17 @@ from constructed_demos import constructed
 
 from bt_learner_ros.learning.preprocessing import align_actions
 from bt_learner_ros.data.dataset import Demonstration
+from bt_learner_ros.learning.config import PAPER_STEPS
 from bt_learner_ros.learning.ranges import condition_ranges, tolerance_factor
+
+PAPER = {k: PAPER_STEPS[k] for k in ("relative_margin", "tolerance_interval")}
+"""The paper's ranges (eq. 1: min/max plus the margin); the defaults widen them."""
 
 
 def test_condition_ranges_are_min_max_over_the_phase_plus_margin():
     aligned = align_actions(constructed())
     ranges = condition_ranges(aligned, {"A": ["pre_a", "ramp"]}, {"A": ["post_a"], "B": ["ramp"]}, n_p=5,
-                              margin=0.01)
+                              margin=0.01, **PAPER)
     assert ranges["A"].pre["pre_a"] == pytest.approx((0.49, 0.51))
     # ramp in A's first 5 samples: 0.00 .. 0.08 plus offsets -0.04 / +0.04
     assert ranges["A"].pre["ramp"] == pytest.approx((-0.05, 0.13))
@@ -42,12 +46,14 @@ def test_relative_margin_grows_with_the_distance_between_the_objects():
         demos.append(Demonstration("p", f"d{i}", np.arange(40) * 0.1, np.array(["A"] * 20 + ["B"] * 20, dtype=object),
                                    ["d_a_b", "dz_a_b"], values))
     aligned = align_actions(demos)
-    paper = condition_ranges(aligned, {"A": ["d_a_b", "dz_a_b"]}, {}, n_p=5, margin=0.005)
+    paper = condition_ranges(aligned, {"A": ["d_a_b", "dz_a_b"]}, {}, n_p=5, margin=0.005, **PAPER)
     assert paper["A"].pre["d_a_b"] == pytest.approx((0.385, 0.415))
-    ours = condition_ranges(aligned, {"A": ["d_a_b", "dz_a_b"]}, {}, n_p=5, margin=0.005, relative_margin=0.25)
+    ours = condition_ranges(aligned, {"A": ["d_a_b", "dz_a_b"]}, {}, n_p=5, margin=0.005, relative_margin=0.25,
+                            tolerance_interval=False)
     assert ours["A"].pre["d_a_b"] == pytest.approx((0.29, 0.51))
     assert ours["A"].pre["dz_a_b"] == pytest.approx((-0.51, -0.29))  # scaled by d_a_b, not by |dz|
     # the tolerance interval of 3 demonstrations: mean 0.40 +- 5.85 * 0.01 (+ margin)
-    interval = condition_ranges(aligned, {"A": ["d_a_b"]}, {}, n_p=5, margin=0.005, tolerance_interval=True)
+    interval = condition_ranges(aligned, {"A": ["d_a_b"]}, {}, n_p=5, margin=0.005, relative_margin=0.0,
+                                tolerance_interval=True)
     assert interval["A"].pre["d_a_b"] == pytest.approx((0.40 - tolerance_factor(3) * 0.01 - 0.005,
                                                         0.40 + tolerance_factor(3) * 0.01 + 0.005))
