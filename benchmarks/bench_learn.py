@@ -5,8 +5,8 @@ Run: ``scripts/with_env.sh python benchmarks/bench_learn.py [--repeats 3]``
 
 The data are simulated stacking demonstrations of one participant (97 features; the simulator's
 demonstrations have 400-600 samples each). For every selector and pre-selection it prints the median
-learning time over the repeats (the pre-selection cache is cleared before each run, so every figure
-includes the pre-selection), for 6 and for 60 demonstrations, and the ratio.
+learning time over the repeats (no pre-selection cache is passed, so every figure includes the
+pre-selection), for 6 and for 60 demonstrations, and the ratio.
 Targets: under 1 s per learn at 6 demonstrations; 60 demonstrations at most 12 times 6.
 """
 
@@ -19,7 +19,6 @@ import statistics
 import sys
 import time
 
-import bt_learner_ros.learning.pipeline as pipeline
 from bt_learner_ros.learning.config import LearnConfig
 from bt_learner_ros.learning.pipeline import learn
 from bt_learner_ros.simulation.demonstrations import simulate_demonstration
@@ -34,7 +33,6 @@ paper's selectors and pre-selections at their default thresholds."""
 def _time(demos, config: LearnConfig, repeats: int) -> float:
     seconds = []
     for _ in range(repeats):
-        pipeline._PRESELECTION_CACHE.clear()
         started = time.perf_counter()
         learn(demos, config)
         seconds.append(time.perf_counter() - started)

@@ -241,7 +241,7 @@ def _run_one(method: Method, participant: str) -> ParticipantResult:
     settings: dict = _WORKER["settings"]
     config = _learn_config(method)
     try:
-        result = learn(demos, config)
+        result = learn(demos, config, preselection_cache=_WORKER["preselection_cache"])
     except (LearningError, DatasetError) as err:
         return ParticipantResult(participant, False, f"{type(err).__name__}: {err}", math.nan, 0, 0, 0.0)
     n_cs = necessary_condition_score(result, spec) if spec.necessary_conditions else math.nan
@@ -311,8 +311,12 @@ def _world(participant: str):
 
 
 def _init_worker(state: dict) -> None:
+    from bt_learner_ros.learning.pipeline import PreselectionCache
+
     _WORKER.clear()
     _WORKER.update(state)
+    # every method of the grid on one participant shares its dt / corr pre-selection: fitted once per worker
+    _WORKER["preselection_cache"] = PreselectionCache()
 
 
 def _job(args: tuple[int, str]) -> tuple[int, ParticipantResult]:

@@ -14,6 +14,9 @@
    every demonstration (:mod:`bt_learner_ros.learning.action_models`);
 6. backchaining (:mod:`bt_learner_ros.learning.backchain`).
 
+:func:`select_conditions` runs steps 1-4 up to the ranges and returns the fitted selector
+(:class:`Selection`): the plots of the criteria read it. Nothing is kept between calls; a caller that
+learns from the same demonstrations many times passes a :class:`PreselectionCache`.
 :func:`write_outputs` writes ``tree.xml`` (when built), ``conditions.json`` and ``report.json``.
 """
 
@@ -26,7 +29,7 @@ import time
 from collections import OrderedDict
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -47,7 +50,7 @@ from bt_learner_ros.learning.preprocessing import (
 from bt_learner_ros.learning.preselection import CorrelationPreselector, DecisionTreePreselector
 from bt_learner_ros.learning.ranges import ActionConditions, condition_ranges
 from bt_learner_ros.learning.relevance import TaskRelevancePreselector, feature_objects
-from bt_learner_ros.learning.selection import make_selector
+from bt_learner_ros.learning.selection import BaselineSelector, SSDSelector, VADSelector, VCASelector, make_selector
 
 
 @dataclass
@@ -85,6 +88,9 @@ class LearnResult:
             are left out), so that plots and rebuilds find the data again.
         order_dependent: action -> its pre-condition features left out of the tree because different
             actions made them true in demonstrations of different orders (:mod:`.action_models`).
+        scores: the fitted selector's criterion values, ``(action, "pre" | "post") -> feature -> score``
+            (m^2, :attr:`Selection.scores`); empty for the baseline and for a tree rebuilt from
+            conditions.
     """
 
     built: bool
@@ -111,6 +117,7 @@ class LearnResult:
     conflicts: list[tuple[str, str, float, float, float]] = field(default_factory=list)
     sources: list[str] = field(default_factory=list)
     order_dependent: dict[str, list[str]] = field(default_factory=dict)
+    scores: dict[tuple[str, str], dict[str, float]] = field(default_factory=dict)
 
     def conditions_json(self) -> dict:
         """``conditions.json``: ``{action: {"pre": {feature: [min, max]}, "post": {...}}}``."""
@@ -167,8 +174,51 @@ def _labelled_samples(aligned: AlignedDemonstrations) -> tuple[np.ndarray, np.nd
     return np.concatenate(xs), np.concatenate(ys)
 
 
-_PRESELECTION_CACHE: "OrderedDict[tuple, list[str]]" = OrderedDict()
-_PRESELECTION_CACHE_SIZE = 64
+PRESELECTION_CACHE_SIZE = 64
+"""F-hat sets a :class:`PreselectionCache` keeps: a whole evaluation grid (up to 19 participants x the
+``dt`` and ``corr`` pre-selections, 38 entries) fits, and an entry is a list of names."""
+
+
+class PreselectionCache:
+    """F-hat of the ``dt`` and ``corr`` pre-selections, keyed by a digest of their input data and parameters.
+
+    Pre-selection depends only on the demonstrations and its own parameters, not on the selector or its
+    threshold, so a caller that learns from the same demonstrations many times (an evaluation grid, a
+    threshold sweep: :func:`bt_learner_ros.evaluation.runner.evaluate`) passes one cache to every
+    :func:`learn` and fits each pre-selection once. :func:`learn` without a cache fits it every time:
+    no state outlives a call.
+
+    Args:
+        size: entries kept (least recently used dropped first).
+
+    Attributes:
+        hits, misses: lookups that found / did not find their entry.
+    """
+
+    def __init__(self, size: int = PRESELECTION_CACHE_SIZE) -> None:
+        self.size = size
+        self._entries: OrderedDict[tuple, list[str]] = OrderedDict()
+        self.hits = 0
+        self.misses = 0
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def get(self, key: tuple) -> list[str] | None:
+        """The F-hat stored under ``key`` (a copy), or None."""
+        if key not in self._entries:
+            self.misses += 1
+            return None
+        self.hits += 1
+        self._entries.move_to_end(key)
+        return list(self._entries[key])
+
+    def put(self, key: tuple, selected: Sequence[str]) -> None:
+        """Store F-hat under ``key``."""
+        self._entries[key] = list(selected)
+        self._entries.move_to_end(key)
+        while len(self._entries) > self.size:
+            self._entries.popitem(last=False)
 
 
 def _task_relevance(aligned: AlignedDemonstrations, config: LearnConfig) -> TaskRelevancePreselector:
@@ -177,13 +227,27 @@ def _task_relevance(aligned: AlignedDemonstrations, config: LearnConfig) -> Task
         [(d.demo.values, d.demo.actions) for d in aligned.demos], aligned.feature_names)
 
 
-def _scope(selector: object, recorded: AlignedDemonstrations, relevance: TaskRelevancePreselector) -> None:
-    """Keep each action's selected conditions to the objects it interacts with -- for post-conditions also
-    those the actions that follow it in some demonstration interact with (the carry brings the trash over
-    the trashcan the drop puts it in). The post-conditions of an action that ends a demonstration are
-    the goal: they keep the relations of the pairs that touch during the task (the paper in the trashcan,
+def scope_to_task(pre: Mapping[str, Sequence[str]], post: Mapping[str, Sequence[str]],
+                  recorded: AlignedDemonstrations, relevance: TaskRelevancePreselector
+                  ) -> tuple[dict[str, list[str]], dict[str, list[str]]]:
+    """The selected conditions kept to the objects each action interacts with (a pure function: the
+    selector's ``pre_`` / ``post_`` go in unchanged, the scoped copies come out). Not in the paper.
+
+    Each action's conditions keep the objects it interacts with -- for post-conditions also those the
+    actions that follow it in some demonstration interact with (the carry brings the trash over the
+    trashcan the drop puts it in). The post-conditions of an action that ends a demonstration are the
+    goal: they keep the relations of the pairs that touch during the task (the paper in the trashcan,
     the cup in the bin; not the paper's offset to the bin). A feature whose objects' distances are not
-    tracked stays."""
+    tracked stays.
+
+    Args:
+        pre, post: action -> selected feature names (a selector's ``pre_`` / ``post_``).
+        recorded: the recorded demonstrations on the per-action stretched axis.
+        relevance: the ``task`` pre-selection fitted on ``recorded``.
+
+    Returns:
+        The scoped ``pre`` and ``post``: action -> feature names, in the order given.
+    """
     followers: dict[str, set[str]] = {}
     last: set[str] = set()
     for demo in recorded.demos:
@@ -194,8 +258,11 @@ def _scope(selector: object, recorded: AlignedDemonstrations, relevance: TaskRel
     touching = {frozenset(pair) for pairs in relevance.contacts_.values() for pair in pairs}
 
     judged = set(relevance.task_objects_) | set(relevance.scenery_)
-    for kind, chosen in (("pre", selector.pre_), ("post", selector.post_)):  # type: ignore[attr-defined]
-        for action in chosen:
+    scoped: dict[str, dict[str, list[str]]] = {"pre": {}, "post": {}}
+    for kind, selected in (("pre", pre), ("post", post)):
+        chosen = scoped[kind]
+        for action, features in selected.items():
+            chosen[action] = list(features)
             objects = relevance.action_objects(action)
             if objects is None:
                 continue
@@ -209,15 +276,16 @@ def _scope(selector: object, recorded: AlignedDemonstrations, relevance: TaskRel
                     objects |= relevance.action_objects(following) or set()
             chosen[action] = [f for f in chosen[action]
                               if all(o in objects or o not in judged for o in feature_objects(f) or ())]
+    return scoped["pre"], scoped["post"]
 
 
 def _preselect(aligned: AlignedDemonstrations, config: LearnConfig,
-               relevance: TaskRelevancePreselector | None = None) -> list[str]:
+               relevance: TaskRelevancePreselector | None = None,
+               cache: PreselectionCache | None = None) -> list[str]:
     """F-hat, from the demonstrations as recorded (``aligned`` holds no jittered copies: pre-selection
     separates actions or groups features, and noisy copies of the same samples only make a decision tree
-    split on noise). Pre-selection depends only on the data and its own parameters, not on the selector
-    or its threshold, so results are cached (keyed by a digest of the data) for threshold sweeps.
-    ``relevance``: the ``task`` pre-selection already fitted on ``aligned``."""
+    split on noise). ``relevance``: the ``task`` pre-selection already fitted on ``aligned``; ``cache``:
+    where the ``dt`` / ``corr`` results of earlier calls are kept (see :class:`PreselectionCache`)."""
     names = aligned.feature_names
     if config.preselect == "none" or config.selector == "baseline":
         return list(names)
@@ -230,44 +298,71 @@ def _preselect(aligned: AlignedDemonstrations, config: LearnConfig,
     else:
         stretched = stretch_to_longest([d.values for d in aligned.demos])
         data, params = (stretched,), ("corr",)
-    digest = hashlib.sha1()
-    for array in data:
-        digest.update(np.ascontiguousarray(array).tobytes() if array.dtype != object else "\x1f".join(array).encode())
-        digest.update(str(array.shape).encode())
-    key = (*params, tuple(names), digest.hexdigest())
-    if key in _PRESELECTION_CACHE:
-        _PRESELECTION_CACHE.move_to_end(key)
-        return list(_PRESELECTION_CACHE[key])
+    key: tuple = ()
+    if cache is not None:
+        digest = hashlib.sha1()
+        for array in data:
+            digest.update(np.ascontiguousarray(array).tobytes() if array.dtype != object
+                          else "\x1f".join(array).encode())
+            digest.update(str(array.shape).encode())
+        key = (*params, tuple(names), digest.hexdigest())
+        found = cache.get(key)
+        if found is not None:
+            return found
     if config.preselect == "dt":
         selected = DecisionTreePreselector(max_depth=config.dt_max_depth, random_state=config.seed).fit(
             data[0], data[1], names).selected_
     else:
         selected = CorrelationPreselector().fit(data[0], names).selected_
-    _PRESELECTION_CACHE[key] = list(selected)
-    if len(_PRESELECTION_CACHE) > _PRESELECTION_CACHE_SIZE:
-        _PRESELECTION_CACHE.popitem(last=False)
+    if cache is not None:
+        cache.put(key, selected)
     return list(selected)
 
 
-def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> LearnResult:
-    """Learn action conditions and a Behavior Tree from demonstrations (one participant's).
+@dataclass
+class Selection:
+    """Steps 1-4 of :func:`learn` up to the ranges: what condition selection saw and chose.
+
+    Attributes:
+        recorded: the demonstrations as recorded, on the per-action stretched axis (ranges, models).
+        aligned: what the selector saw: ``recorded`` plus the jittered copies (``recorded`` itself
+            without jittering).
+        candidates: F-hat, the pre-selection's candidates (all features without one).
+        selector: the fitted selector; its ``pre_`` / ``post_`` / ``scores_`` / ``threshold_`` as fitted.
+        relevance: the fitted ``task`` pre-selection (None for the other pre-selections).
+        pre, post: action -> the features whose ranges are learned: the selector's, scoped to the
+            task's objects (:func:`scope_to_task`) when the configuration says so.
+    """
+
+    recorded: AlignedDemonstrations
+    aligned: AlignedDemonstrations
+    candidates: list[str]
+    selector: VADSelector | SSDSelector | VCASelector | BaselineSelector
+    relevance: TaskRelevancePreselector | None
+    pre: dict[str, list[str]]
+    post: dict[str, list[str]]
+
+    @property
+    def scores(self) -> dict[tuple[str, str], dict[str, float]]:
+        """The selector's criterion values, ``(action, "pre" | "post") -> feature -> score`` (m^2; see
+        :meth:`~bt_learner_ros.learning.selection._PhaseSelector.fit`); empty for the baseline."""
+        return dict(getattr(self.selector, "scores_", {}))
+
+
+def select_conditions(demos: Sequence[Demonstration], config: LearnConfig,
+                      preselection_cache: PreselectionCache | None = None) -> Selection:
+    """Steps 1-4 of :func:`learn` (figure 1) without the ranges: jittering, alignment, pre-selection,
+    condition selection, scoping. :func:`learn` calls it; so do the plots of the criteria
+    (:mod:`bt_learner_ros.learning.plots`), so that they show what learning selected by construction.
 
     Args:
-        demos: the demonstrations; same feature columns; the actions in any order, some possibly
-            showing only a subset; every action at least twice (but for the baseline); ending in a
-            common goal.
-        config: how; default :class:`LearnConfig()`.
-
-    Returns:
-        The result; ``built=False`` with ``reason`` when backchaining could not build a tree.
+        demos: the demonstrations (see :func:`learn`).
+        config: how (validated by the caller).
+        preselection_cache: see :class:`PreselectionCache`; None = fit the pre-selection.
 
     Raises:
-        DatasetError, LearningError: bad input, with a one-line message (inconsistent action
-            sequences, a feature never observed, too few demonstrations for the method, ...).
+        DatasetError, LearningError: as :func:`learn`.
     """
-    config = config if config is not None else LearnConfig()
-    config.validate()
-    started = time.perf_counter()
     demos = list(demos)
     if not demos:
         raise LearningError("no demonstrations given")
@@ -285,22 +380,54 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
     # the task pre-selection, fitted once: its candidates, its per-action contacts, its task objects
     relevance = (_task_relevance(recorded, config)
                  if config.preselect == "task" and config.selector != "baseline" else None)
-    candidates = _preselect(recorded, config, relevance)
+    candidates = _preselect(recorded, config, relevance, preselection_cache)
     selector = make_selector(config.selector, config.threshold, config.n_p, config.window, config.baseline_features,
                              n_sources=len(demos))
     selector.fit(aligned, candidates)
+    pre = {a: list(f) for a, f in selector.pre_.items()}
+    post = {a: list(f) for a, f in selector.post_.items()}
     if relevance is not None and config.scope_conditions:
-        _scope(selector, recorded, relevance)
+        pre, post = scope_to_task(pre, post, recorded, relevance)
+    return Selection(recorded, aligned, list(candidates), selector, relevance, pre, post)
+
+
+def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None, *,
+          preselection_cache: PreselectionCache | None = None) -> LearnResult:
+    """Learn action conditions and a Behavior Tree from demonstrations (one participant's).
+
+    Args:
+        demos: the demonstrations; same feature columns; the actions in any order, some possibly
+            showing only a subset; every action at least twice (but for the baseline); ending in a
+            common goal.
+        config: how; default :class:`LearnConfig()`.
+        preselection_cache: keeps the ``dt`` / ``corr`` pre-selections across calls on the same
+            demonstrations (:class:`PreselectionCache`); None = fit them in this call.
+
+    Returns:
+        The result; ``built=False`` with ``reason`` when backchaining could not build a tree.
+
+    Raises:
+        DatasetError, LearningError: bad input, with a one-line message (inconsistent action
+            sequences, a feature never observed, too few demonstrations for the method, ...).
+    """
+    config = config if config is not None else LearnConfig()
+    config.validate()
+    started = time.perf_counter()
+    demos = list(demos)
+    selection = select_conditions(demos, config, preselection_cache)
     # ranges from the demonstrations as recorded: jittered copies only widen them by their own noise
-    conditions = condition_ranges(recorded, selector.pre_, selector.post_, config.n_p, config.margin,
+    conditions = condition_ranges(selection.recorded, selection.pre, selection.post, config.n_p, config.margin,
                                   config.relative_margin, config.tolerance_interval)
-    task_objects = list(relevance.task_objects_) if relevance is not None else []
-    return build_from_conditions(recorded, conditions, config, candidates=candidates,
-                                 sources=[d.source for d in demos], started=started,
-                                 n_demonstrations=len(demos) * (1 + config.jitter_copies),
-                                 threshold=getattr(selector, "threshold_", None),
-                                 threshold_automatic=bool(getattr(selector, "automatic_", False)),
-                                 task_objects=task_objects)
+    selector = selection.selector
+    task_objects = list(selection.relevance.task_objects_) if selection.relevance is not None else []
+    result = build_from_conditions(selection.recorded, conditions, config, candidates=selection.candidates,
+                                   sources=[d.source for d in demos], started=started,
+                                   n_demonstrations=len(demos) * (1 + config.jitter_copies),
+                                   threshold=getattr(selector, "threshold_", None),
+                                   threshold_automatic=bool(getattr(selector, "automatic_", False)),
+                                   task_objects=task_objects)
+    result.scores = selection.scores
+    return result
 
 
 def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],

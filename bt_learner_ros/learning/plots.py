@@ -10,7 +10,10 @@ PNG and returns the data it drew, so that tests (and callers) check values, not 
   pre- and post-condition phases shaded.
 - :func:`plot_criteria` -- one PNG per action: every candidate feature's criterion value (VAD, SSD or
   VCA, mm^2) in the pre- and the post-condition phase against the threshold that was used; the
-  features that are conditions (in ``conditions.json``, so corrections show) are marked.
+  features that are conditions (in ``conditions.json``, so corrections show) are marked. The values are
+  the fitted selector's ``scores_`` (:func:`criterion_values`): the selector is fitted exactly as
+  :func:`~bt_learner_ros.learning.pipeline.learn` fits it (:func:`~bt_learner_ros.learning.pipeline.select_conditions`),
+  so the picture shows what learning selected, automatic threshold and jittering included.
 - :func:`write_plots` -- all of them, and the tree (:func:`bt_learner_ros.bt.pictures.plot_tree`), for a
   folder written by ``bt-learn learn`` (``bt-learn plot``).
 """
@@ -33,7 +36,7 @@ from matplotlib.patches import Patch  # noqa: E402
 from bt_learner_ros.bt.pictures import DrawnNode, plot_tree  # noqa: E402
 from bt_learner_ros.bt.tree import from_xml  # noqa: E402
 from bt_learner_ros.data.dataset import Demonstration  # noqa: E402
-from bt_learner_ros.learning.config import DEFAULT_THRESHOLDS, LearnConfig  # noqa: E402
+from bt_learner_ros.learning.config import DEFAULT_THRESHOLDS  # noqa: E402
 from bt_learner_ros.learning.corrections import (  # noqa: E402
     CONDITIONS_FILE,
     REPORT_FILE,
@@ -42,12 +45,10 @@ from bt_learner_ros.learning.corrections import (  # noqa: E402
     parse_conditions,
     report_demonstrations,
 )
-from bt_learner_ros.learning.criteria import max_clusters, vad, vwd  # noqa: E402
-from bt_learner_ros.learning.kmeans import kmeans_1d_wcss_by_k  # noqa: E402
+from bt_learner_ros.learning.pipeline import Selection, select_conditions  # noqa: E402
 from bt_learner_ros.learning.preprocessing import (  # noqa: E402
     AlignedDemonstrations,
     align_actions,
-    jitter,
     postcondition_phase,
     precondition_phase,
 )
@@ -176,11 +177,13 @@ class CriterionValues:
         action, phase: which (``pre`` or ``post``).
         selector: ``vad`` | ``ssd`` | ``vca``.
         threshold: the threshold M that was used, m^2.
-        features: the candidates.
-        values: shape (n_features,), m^2: VAD -- the largest VAD over the phase (selected iff below
-            M, eq. 3/4); SSD -- the smallest SSD(K), K = 1..K_max (selected iff below M, eq. 5); VCA --
-            the smallest VWD - VAD over the phase (selected iff above M, eq. 8).
-        passes: whether each value passes the threshold (the selector's verdict).
+        features: the candidates (F-hat), in column order.
+        values: shape (n_features,), m^2, the fitted selector's ``scores_``: VAD -- the largest VAD over
+            the phase (selected iff below M, eq. 3/4); SSD -- the smallest SSD(K), K = 1..K_max (selected
+            iff below M, eq. 5); VCA -- the smallest VWD - VAD over the phase (selected iff above M,
+            eq. 8; the selector's score with the sign turned).
+        passes: whether the selector selected each feature (its fitted ``pre_`` / ``post_``, before the
+            conditions were scoped to the task's objects).
         conditions: whether each feature is a condition in the conditions file (after corrections).
     """
 
@@ -194,35 +197,35 @@ class CriterionValues:
     conditions: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
 
 
-def criterion_values(aligned: AlignedDemonstrations, action: str, phase: str, features: Sequence[str],
-                     selector: str, threshold: float | None = None, n_p: int = 5,
-                     window: int = 10) -> CriterionValues:
-    """The criterion of ``selector`` for every feature of ``features`` (see :class:`CriterionValues`).
+def criterion_values(selection: Selection, action: str, phase: str) -> CriterionValues:
+    """The fitted selector's criterion for every candidate in one phase of one action (see
+    :class:`CriterionValues`): its ``scores_`` and ``threshold_`` as :func:`~.pipeline.learn` fitted them
+    (:func:`~.pipeline.select_conditions`), not computed again. VCA's score ``max(VAD - VWD)`` is shown
+    as ``min(VWD - VAD)`` against M (eq. 8).
+
+    Args:
+        selection: steps 1-4 of learning, as :func:`~.pipeline.select_conditions` returns them.
+        action: the action.
+        phase: ``pre`` or ``post``.
 
     Raises:
-        CorrectionError: ``selector`` is not ``vad``, ``ssd`` or ``vca`` (the baseline has no criterion).
+        CorrectionError: the selector has no criterion (the baseline), or no such action or phase.
     """
-    if selector not in DEFAULT_THRESHOLDS:
-        raise CorrectionError(f"selector {selector!r} has no criterion to plot (expected vad, ssd or vca)")
-    threshold = DEFAULT_THRESHOLDS[selector] if threshold is None else float(threshold)
-    block = aligned.aligned[action]
-    columns = [aligned.feature_names.index(f) for f in features]
-    values = block.values[:, :, columns]
-    span = precondition_phase(block.length, n_p) if phase == "pre" else postcondition_phase(block.length, n_p)
-    if selector == "vad":
-        crit = vad(values[:, span]).max(axis=0)
-        passes = crit < threshold
-    elif selector == "ssd":
-        points = values[:, span].reshape(-1, len(columns))
-        n = points.shape[0]
-        k_max = max_clusters(n)
-        ssd = kmeans_1d_wcss_by_k(points, k_max) / (np.arange(1, k_max + 1)[:, None] * n)
-        crit = ssd.min(axis=0)
-        passes = crit < threshold
-    else:
-        crit = (vwd(values.mean(axis=0), window)[span] - vad(values[:, span])).min(axis=0)
-        passes = crit > threshold
-    return CriterionValues(action, phase, selector, threshold, list(features), crit, passes)
+    selector = selection.selector
+    if selector.name not in DEFAULT_THRESHOLDS:
+        raise CorrectionError(f"selector {selector.name!r} has no criterion to plot (expected vad, ssd or vca)")
+    scores = selector.scores_.get((action, phase))  # type: ignore[union-attr]
+    if scores is None:
+        raise CorrectionError(f"no criterion of {action!r} in phase {phase!r}; the actions are "
+                              f"{', '.join(selection.recorded.actions)}, the phases pre and post")
+    features = list(scores)
+    values = np.array([scores[f] for f in features], dtype=float)
+    if selector.name == "vca":
+        values = -values
+    chosen = set((selector.pre_ if phase == "pre" else selector.post_)[action])
+    passes = np.array([f in chosen for f in features], dtype=bool)
+    return CriterionValues(action, phase, selector.name, float(selector.threshold_),  # type: ignore[union-attr]
+                           features, values, passes)
 
 
 def plot_criteria(pre: CriterionValues, post: CriterionValues, path: Path | str) -> tuple[CriterionValues, ...]:
@@ -279,15 +282,6 @@ class WrittenPlots:
     tree: list[DrawnNode] = field(default_factory=list)
 
 
-def _aligned(demos: Sequence[Demonstration],
-             config: LearnConfig) -> tuple[AlignedDemonstrations, AlignedDemonstrations]:
-    """The demonstrations as shown (without augmentation) and as the selector saw them (with it)."""
-    shown = align_actions(list(demos))
-    if not config.jitter_copies:
-        return shown, shown
-    return shown, align_actions(jitter(list(demos), config.jitter_copies, config.jitter_sigma, config.seed))
-
-
 def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target: Path | str | None = None,
                 demonstrations: Sequence[Demonstration] | None = None,
                 actions: Sequence[str] | None = None) -> WrittenPlots:
@@ -321,12 +315,12 @@ def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target
     config = config_from_report(report, str(report_path))
     demos = list(demonstrations) if demonstrations is not None else report_demonstrations(
         report, out, Path(demos_dir) if demos_dir else None, str(report_path))
-    shown, seen = _aligned(demos, config)
+    # the selector fitted as learning fitted it: the criteria drawn are its scores, by construction
+    selection = select_conditions(demos, config) if config.selector in DEFAULT_THRESHOLDS else None
+    shown = selection.recorded if selection is not None else align_actions(demos)
     conditions = parse_conditions(data, str(out / CONDITIONS_FILE), shown.actions, shown.feature_names)
     written = WrittenPlots()
-    candidates = [f for f in report.get("features_preselected") or shown.feature_names if f in shown.feature_names]
-    used = report.get("threshold")  # the threshold the selector used (chosen from the data by default)
-    used = float(used) if isinstance(used, (int, float)) else config.threshold
+    used = selection.selector.threshold_ if selection is not None else None  # type: ignore[union-attr]
     method = f"{config.selector.upper()}" + (f", M = {used:g} m²" if config.selector != "baseline" and used is not None
                                              else "")
     unknown = [a for a in actions or [] if a not in shown.actions]
@@ -341,11 +335,10 @@ def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target
             shown, c, config.n_p, path, title=f"{action}: {len(c.pre)} pre- and {len(c.post)} post-conditions "
             f"over {len(shown.aligned[action].instances)} demonstrations ({method})")
         written.files.append(path)
-        if config.selector in DEFAULT_THRESHOLDS:
+        if selection is not None:
             pair = []
             for phase in ("pre", "post"):
-                values = criterion_values(seen, action, phase, candidates, config.selector, used,
-                                          config.n_p, config.window)
+                values = criterion_values(selection, action, phase)
                 chosen = getattr(c, phase)
                 values.conditions = np.array([f in chosen for f in values.features], bool)
                 pair.append(values)

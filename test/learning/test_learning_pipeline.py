@@ -14,8 +14,15 @@ from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.data.task import NecessaryCondition, TaskSpec
 from bt_learner_ros.errors import DatasetError, LearningError
 from bt_learner_ros.evaluation.metrics import missing_conditions, necessary_condition_score
-from bt_learner_ros.learning.config import LearnConfig
-from bt_learner_ros.learning.pipeline import LearnResult, learn, write_outputs
+from bt_learner_ros.bt.tree import to_xml
+from bt_learner_ros.learning.action_models import action_models, goal_conditions
+from bt_learner_ros.learning.backchain import backchain
+from bt_learner_ros.learning.config import MIN_DEMONSTRATIONS, LearnConfig
+from bt_learner_ros.learning.pipeline import LearnResult, learn, scope_to_task, write_outputs
+from bt_learner_ros.learning.preprocessing import align_actions
+from bt_learner_ros.learning.ranges import condition_ranges
+from bt_learner_ros.learning.relevance import TaskRelevancePreselector
+from bt_learner_ros.learning.selection import VADSelector
 
 TASK_FEATURES = ["d_hand_cube", "dz_table_cube", "dx_cube_target"]
 
@@ -53,6 +60,42 @@ def test_selectors_find_the_task_features_and_the_tree_reaches_the_goal(demos, s
     world.cube_x, world.cube_z, world.holding = 0.05, 0.0, False
     assert tick_until(root, world) < 2000
     assert world.starts == {a: 2 for a in result.actions}
+
+
+def test_the_steps_called_with_their_defaults_give_what_learn_gives(demos):
+    """One set of defaults: every step of figure 1 called directly, with no option given, learns the
+    conditions and the tree that learn() learns with LearnConfig()."""
+    result = learn(demos)
+    recorded = align_actions(demos, min_instances=MIN_DEMONSTRATIONS)
+    relevance = TaskRelevancePreselector().fit([(d.values, d.actions) for d in demos], recorded.feature_names)
+    selector = VADSelector().fit(recorded, relevance.selected_)
+    pre, post = scope_to_task(selector.pre_, selector.post_, recorded, relevance)
+    conditions = condition_ranges(recorded, pre, post)
+    models = action_models(recorded, conditions)
+    goal = goal_conditions(recorded, conditions)
+    initial = dict(zip(recorded.feature_names, recorded.initial_values().tolist()))
+    chained = backchain(goal, models, initial, preceding=recorded.preceding())
+    assert result.built and chained.built
+    assert result.features_preselected == relevance.selected_
+    assert result.conditions == conditions
+    assert result.goal == [g.condition for g in goal]
+    assert to_xml(chained.tree) == to_xml(result.tree)
+    assert result.threshold == selector.threshold_ and result.scores == selector.scores_
+    # and the comparison can fail: the paper's steps (another set of values) learn other ranges and tree
+    paper = learn(demos, LearnConfig().as_in_paper())
+    assert paper.conditions != result.conditions and to_xml(paper.tree) != to_xml(result.tree)
+
+
+def test_scoping_leaves_the_fitted_selector_as_it_was(demos):
+    """scope_to_task is a pure function: the selector's own pre_ / post_ stay as fitted."""
+    recorded = align_actions(demos)
+    relevance = TaskRelevancePreselector().fit([(d.values, d.actions) for d in demos], recorded.feature_names)
+    selector = VADSelector(threshold=10.0).fit(recorded)  # every feature selected: something to scope
+    fitted = ({a: list(f) for a, f in selector.pre_.items()}, {a: list(f) for a, f in selector.post_.items()})
+    pre, post = scope_to_task(selector.pre_, selector.post_, recorded, relevance)
+    assert (selector.pre_, selector.post_) == fitted
+    assert (pre, post) != fitted  # the lamp the hand never touches is scoped out
+    assert all(set(pre[a]) <= set(fitted[0][a]) and set(post[a]) <= set(fitted[1][a]) for a in pre)
 
 
 def test_reactivity_recovers_from_a_dropped_cube(demos):

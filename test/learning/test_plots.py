@@ -15,9 +15,8 @@ from tiny_world import demonstrations
 from bt_learner_ros import cli
 from bt_learner_ros.data.dataset import Demonstration, write_demonstration
 from bt_learner_ros.learning.config import LearnConfig
-from bt_learner_ros.learning.pipeline import learn
-from bt_learner_ros.learning.plots import criterion_values, write_plots
-from bt_learner_ros.learning.preprocessing import align_actions
+from bt_learner_ros.learning.pipeline import learn, write_outputs
+from bt_learner_ros.learning.plots import write_plots
 
 def hand_made(value_a: float, offset_g: float, name: str) -> Demonstration:
     """Actions A then B, 10 samples each. ``d_hand_cube`` stays at ``value_a`` through A and rises
@@ -78,18 +77,32 @@ def test_an_edited_condition_shows_as_a_condition_the_criterion_did_not_select(l
     assert list(pre.passes) == [True, False] and list(pre.conditions) == [True, True]
 
 
-@pytest.mark.parametrize("selector", ["vad", "ssd", "vca"])
-def test_the_criterion_plotted_selects_what_the_selector_selected(selector: str) -> None:
+@pytest.mark.parametrize(("selector", "jitter_copies"), [("vad", 0), ("ssd", 0), ("ssd", 2), ("vca", 0)])
+def test_the_criteria_plotted_are_the_scores_learning_selected_with(selector: str, jitter_copies: int,
+                                                                   tmp_path: Path) -> None:
+    """The plot of a learned folder shows the very scores and threshold learn() used: the default
+    configuration (automatic threshold, task pre-selection), read back from the folder's report; with
+    jittered copies too (they change SSD's K_max, which a recomputation from the points would miss)."""
     demos = demonstrations(6, seed=0)
-    config = LearnConfig(selector=selector)
-    result = learn(demos, config)
-    aligned = align_actions(demos)
-    for action, conditions in result.conditions.items():
-        for phase in ("pre", "post"):
-            values = criterion_values(aligned, action, phase, aligned.feature_names, selector, None, config.n_p,
-                                      config.window)
-            chosen = {f for f, ok in zip(values.features, values.passes) if ok}
-            assert chosen == set(getattr(conditions, phase)), (action, phase)
+    result = learn(demos, LearnConfig(selector=selector, jitter_copies=jitter_copies))
+    assert result.threshold_automatic and result.scores
+    write_outputs(result, tmp_path)
+    drawn_actions = result.actions[:2]  # drawing is what takes the time; the data of two actions suffice
+    written = write_plots(tmp_path, demonstrations=demos, actions=drawn_actions)
+    assert list(written.criteria) == drawn_actions
+    sign = -1.0 if selector == "vca" else 1.0  # VCA is drawn as VWD - VAD against M (eq. 8)
+    cut = -result.threshold if selector == "vca" else result.threshold
+    for action, drawn in written.criteria.items():
+        for values in drawn:
+            scores = result.scores[(action, values.phase)]
+            assert values.features == list(scores) == result.features_preselected
+            assert values.threshold == result.threshold
+            assert values.values.tolist() == [sign * v for v in scores.values()]
+            assert values.passes.tolist() == [v < cut for v in scores.values()]
+            # scoping to the task's objects only removes: every learned condition passed the criterion
+            learned = getattr(result.conditions[action], values.phase)
+            assert values.conditions.tolist() == [f in learned for f in values.features]
+            assert set(learned) <= {f for f, ok in zip(values.features, values.passes) if ok}
 
 
 def test_plot_command_writes_the_pictures_and_names_a_missing_folder(learned: Path, tmp_path: Path, capsys) -> None:
