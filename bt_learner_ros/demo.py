@@ -41,7 +41,7 @@ from bt_learner_ros.bt.pictures import render_picture
 from bt_learner_ros.bt.tree import Condition, from_xml, iter_nodes, render_ascii
 from bt_learner_ros.evaluation.metrics import missing_from, score_from
 from bt_learner_ros.learning.config import PRESELECTORS, SELECTORS, LearnConfig
-from bt_learner_ros.learning.relevance import feature_objects
+from bt_learner_ros.data.features import feature_objects
 from bt_learner_ros.nodes.conversions import stamp_to_seconds
 from bt_learner_ros.nodes.services import call_service
 from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task

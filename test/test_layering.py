@@ -11,7 +11,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "bt_learner_ros"
 ALLOWED: dict[str, set[str]] = {
     "errors": set(),
     "data": {"errors"},
-    "bt": {"errors"},
+    "bt": {"errors", "data"},
     "learning": {"errors", "data", "bt"},
     "perception": {"errors", "data"},
     "simulation": {"errors", "data", "bt"},

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Sequence
 
 import matplotlib
 
@@ -27,32 +27,11 @@ from matplotlib.patches import Patch  # noqa: E402
 
 from bt_learner_ros.bt.behaviours import SkillState, build  # noqa: E402
 from bt_learner_ros.bt.tree import Action, Condition, Node, from_xml  # noqa: E402
+from bt_learner_ros.data.features import feature_objects  # noqa: E402
 
 STATUS_RUNNING, STATUS_SUCCESS, STATUS_FAILURE = 1, 2, 3  # as bt_learner_msgs/NodeStatus
 _STATUS_TEXT = {STATUS_RUNNING: "RUNNING", STATUS_SUCCESS: "SUCCESS", STATUS_FAILURE: "FAILURE"}
 _STATUS_COLOUR = {STATUS_RUNNING: "#1a9641", STATUS_SUCCESS: "#4d4d4d", STATUS_FAILURE: "#d7191c"}
-FEATURE_PREFIXES = ("d", "dx", "dy", "dz")
-
-
-def feature_objects(feature: str, objects: Iterable[str] | None = None) -> tuple[str, str] | None:
-    """The two objects of a pair feature ``d_<a>_<b>`` / ``dx_<a>_<b>`` / ... (``None`` for other names).
-
-    Args:
-        feature: the feature name.
-        objects: the known object names, to split names that contain ``_``; default: split at the
-            first ``_`` after the prefix.
-    """
-    prefix, _, rest = feature.partition("_")
-    if prefix not in FEATURE_PREFIXES or "_" not in rest:
-        return None
-    if objects is not None:
-        known = set(objects)
-        for i, char in enumerate(rest):
-            if char == "_" and rest[:i] in known and rest[i + 1:] in known:
-                return rest[:i], rest[i + 1:]
-    a, _, b = rest.partition("_")
-    return (a, b) if a and b else None
-
 
 
 @dataclass

@@ -30,6 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from bt_learner_ros.data.dataset import write_demonstration
+    from bt_learner_ros.data.features import feature_kind
     from bt_learner_ros.perception.config import load_camera, load_markers
     from bt_learner_ros.perception.pipeline import PerceptionPipeline
     from bt_learner_ros.perception.video import perceive_video
@@ -58,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
             writer.release()
     write_demonstration(demo, args.out)
     seen = [f"{name} {np.mean(~np.isnan(demo.values[:, i])):.0%}" for i, name in enumerate(demo.feature_names)
-            if name.startswith("d_")]
+            if feature_kind(name) == "d"]
     duration = demo.t[-1] if demo.n_samples else math.nan
     print(f"{args.video}: {demo.n_samples} frames ({duration:.2f} s) -> {args.out}; "
           f"observed: {', '.join(seen) or 'no features'}")

@@ -101,7 +101,7 @@ def distractor_share(result: "LearnResult", distractors: Sequence[str]) -> float
     """The fraction of the tree's ``FeatureInRange`` leaves whose feature involves a distractor (an
     object named in ``distractors``; the objects of ``d_<a>_<b>`` are ``a`` and ``b``). NaN without a
     tree or without conditions."""
-    from bt_learner_ros.learning.relevance import feature_objects
+    from bt_learner_ros.data.features import feature_objects
 
     if result.tree is None:
         return float("nan")

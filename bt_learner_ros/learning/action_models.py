@@ -19,12 +19,12 @@ from typing import Sequence
 import numpy as np
 
 from bt_learner_ros.bt.tree import Condition
+from bt_learner_ros.data.features import feature_kind, feature_objects
 from bt_learner_ros.learning.backchain import ActionModel, GoalCondition, PreCondition
 from bt_learner_ros.errors import LearningError
 from bt_learner_ros.learning.config import DEFAULT_ACTOR, DEFAULT_INVARIANT_SHARE, DEFAULT_N_P
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, where
 from bt_learner_ros.learning.ranges import ActionConditions
-from bt_learner_ros.learning.relevance import feature_objects
 
 
 def in_range_since(series: np.ndarray, index: int, low: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -124,7 +124,7 @@ def _last_action_goal(aligned: AlignedDemonstrations, action: str, learned: Acti
             start = block.values[:, 0, [index[f] for f in world]].mean(axis=0)
             changes = any(not learned.post[f][0] <= v <= learned.post[f][1] for f, v in zip(world, start))
             if not changes:
-                open_ended = {n for n in names if n not in world and n.startswith("d_")}
+                open_ended = {n for n in names if n not in world and feature_kind(n) == "d"}
             names = [n for n in names if n in world or n in open_ended]
     return [Condition(f, float(learned.post[f][0]), math.inf if f in open_ended else float(learned.post[f][1]))
             for f in names]

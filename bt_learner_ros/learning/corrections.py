@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from bt_learner_ros.data.dataset import Demonstration, read_dataset, read_demonstration
+from bt_learner_ros.data.features import mentions
 from bt_learner_ros.errors import BtLearnerError
 from bt_learner_ros.learning.config import LearnConfig
 from bt_learner_ros.learning.pipeline import LearnResult, build_from_conditions, write_outputs
@@ -42,7 +43,6 @@ CONDITIONS_FILE = "conditions.json"
 REPORT_FILE = "report.json"
 EDIT_KINDS = ("drop", "widen", "add", "forbid-object")
 PHASES = ("pre", "post")
-FEATURE_PREFIXES = ("d", "dx", "dy", "dz")
 
 
 class CorrectionError(BtLearnerError):
@@ -149,11 +149,6 @@ def parse_edit(text: str) -> Edit:
     return edit_from_option(kind, value)
 
 
-def _mentions(feature: str, obj: str) -> bool:
-    prefix, _, rest = feature.partition("_")
-    return prefix in FEATURE_PREFIXES and (rest.startswith(obj + "_") or rest.endswith("_" + obj))
-
-
 def _some(names: Sequence[str], limit: int = 6) -> str:
     """At most ``limit`` names, then how many there are in all."""
     shown = ", ".join(names[:limit]) or "none"
@@ -187,12 +182,12 @@ def apply_edits(conditions: Mapping[str, ActionConditions], edits: Sequence[Edit
     for edit in edits:
         changed: list[str] = []
         if edit.kind == "forbid-object":
-            if not any(_mentions(f, edit.obj) for f in feature_names):
+            if not any(mentions(f, edit.obj) for f in feature_names):
                 raise CorrectionError(f"edit {edit.text()!r}: no feature of the demonstrations is on object "
                                       f"{edit.obj!r}")
             for action, c in result.items():
                 for phase, ranges in (("pre", c.pre), ("post", c.post)):
-                    for feature in [f for f in ranges if _mentions(f, edit.obj)]:
+                    for feature in [f for f in ranges if mentions(f, edit.obj)]:
                         changed.append(f"{action} {phase} {feature} {_format_range(*ranges.pop(feature))} dropped")
             changes.append(changed)
             continue

@@ -35,6 +35,7 @@ import numpy as np
 
 from bt_learner_ros.bt.tree import Condition, Node, count_nodes, to_xml
 from bt_learner_ros.data.dataset import Demonstration
+from bt_learner_ros.data.features import feature_objects
 from bt_learner_ros.data.files import atomic_write_text, ensure_folder
 from bt_learner_ros.errors import LearningError
 from bt_learner_ros.learning.action_models import action_models, goal_conditions
@@ -49,7 +50,7 @@ from bt_learner_ros.learning.preprocessing import (
 )
 from bt_learner_ros.learning.preselection import CorrelationPreselector, DecisionTreePreselector
 from bt_learner_ros.learning.ranges import ActionConditions, condition_ranges
-from bt_learner_ros.learning.relevance import TaskRelevancePreselector, feature_objects
+from bt_learner_ros.learning.relevance import TaskRelevancePreselector
 from bt_learner_ros.learning.selection import BaselineSelector, SSDSelector, VADSelector, VCASelector, make_selector
 
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bt_learner_ros.data.features import parse_feature
 from bt_learner_ros.errors import LearningError
 from bt_learner_ros.learning.config import (
     DEFAULT_MARGIN,
@@ -19,7 +20,6 @@ from bt_learner_ros.learning.config import (
     DEFAULT_TOLERANCE_INTERVAL,
 )
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, precondition_phase
-from bt_learner_ros.learning.relevance import feature_objects
 
 
 @dataclass
@@ -101,8 +101,8 @@ def condition_ranges(aligned: AlignedDemonstrations, pre: dict[str, list[str]], 
             if relative_margin > 0:
                 scale = np.abs(window).mean(axis=(0, 1))
                 for k, name in enumerate(names):
-                    objects = feature_objects(name)
-                    distance = f"d_{objects[0]}_{objects[1]}" if objects else ""
+                    parsed = parse_feature(name)
+                    distance = parsed.distance if parsed is not None else ""
                     if distance in index:
                         scale[k] = float(block.values[:, phase, index[distance]].mean())
                 tolerance = np.maximum(tolerance, relative_margin * scale)

@@ -9,7 +9,8 @@ trees then check the trash's offset to the lamp, and fail when the lamp stands e
 tell them apart is *interaction*: the hand touches the trash, the trash lands in the trashcan, a cube
 lands on a cube; nothing ever comes near the lamp.
 
-The rule, on the feature names of the perception contract (``d_<a>_<b>``, ``dx_<a>_<b>``, ...):
+The rule, on the feature names of the perception contract (``d_<a>_<b>``, ``dx_<a>_<b>``, ...; read by
+:func:`bt_learner_ros.data.features.feature_objects`):
 
 1. a pair of objects (a, b) **moves** when its distance changes by more than ``min_motion`` within
    every demonstration (its 5th to 95th percentile); two static objects never do;
@@ -27,26 +28,17 @@ The distances come from ``d_<a>_<b>``, or from the three components when only th
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
+from bt_learner_ros.data.features import distance_name, feature_name, feature_objects
 from bt_learner_ros.errors import LearningError
 from bt_learner_ros.learning.config import DEFAULT_CONTACT_RADIUS
 
 DEFAULT_MIN_MOTION = 0.05
 """Metres a pair's distance must change within every demonstration for the pair to count as moving."""
-
-_FEATURE = re.compile(r"^(d|dx|dy|dz)_([^_]+)_([^_]+)$")
-
-
-def feature_objects(name: str) -> tuple[str, str] | None:
-    """The two objects of a contract feature name (``dz_hand_trash`` -> ``("hand", "trash")``), else None."""
-    match = _FEATURE.match(name)
-    return (match.group(2), match.group(3)) if match else None
-
 
 @dataclass(frozen=True)
 class Interaction:
@@ -137,9 +129,9 @@ class TaskRelevancePreselector:
     @staticmethod
     def _distance(values: np.ndarray, index: dict[str, int], a: str, b: str) -> np.ndarray | None:
         """The pair's distance series, metres, from ``d_a_b`` or the three components (None: neither)."""
-        if f"d_{a}_{b}" in index:
-            return values[:, index[f"d_{a}_{b}"]]
-        parts = [f"{c}_{a}_{b}" for c in ("dx", "dy", "dz")]
+        if distance_name(a, b) in index:
+            return values[:, index[distance_name(a, b)]]
+        parts = [feature_name(c, a, b) for c in ("dx", "dy", "dz")]
         if all(p in index for p in parts):
             return np.sqrt(sum(values[:, index[p]] ** 2 for p in parts))
         return None

@@ -22,6 +22,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from bt_learner_ros.data.features import feature_kind
 from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.perception.config import CameraModel, MarkerConfig, load_camera, make_camera, markers_from_dict
 from bt_learner_ros.perception.errors import ImageError
@@ -194,7 +195,7 @@ def measure_distances(photos: BoardPhotos, markers: MarkerConfig, camera: Camera
     if camera is None:
         raise ConfigError(f"{photos.directory}: no camera calibration; pass one")
     pipeline = PerceptionPipeline(markers, camera)
-    distance = [k for k, name in enumerate(pipeline.names) if name.startswith("d_")]
+    distance = [k for k, name in enumerate(pipeline.names) if feature_kind(name) == "d"]
     truth = photos.true_distances()
     measured, found, times = [], [], []
     for k, image in enumerate(photos.photos.values()):

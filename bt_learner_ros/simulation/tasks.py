@@ -83,7 +83,7 @@ from typing import Literal
 
 import numpy as np
 
-from bt_learner_ros.data.features import FeatureLayout, pair_feature_names
+from bt_learner_ros.data.features import FeatureLayout, pair_feature_names, parse_feature
 from bt_learner_ros.data.task import NecessaryCondition, TaskSpec
 from bt_learner_ros.errors import ConfigError
 
@@ -416,7 +416,7 @@ def _static_pair_features(objects: tuple[SceneObject, ...], keep_dz_with: str = 
     role = {o.name: o.role for o in objects}
     kept = []
     for name in pair_feature_names([o.name for o in objects]):
-        component, a, b = name.split("_")
+        component, a, b = parse_feature(name, role)  # type: ignore[misc]  # a name of these objects
         if role[a] != "static" or role[b] != "static" or component == "d":
             kept.append(name)
         elif component == "dz" and keep_dz_with in (a, b):

@@ -35,6 +35,7 @@ import numpy as np
 from bt_learner_ros.bt.behaviours import SkillState, build, halt
 from bt_learner_ros.bt.tree import Node
 from bt_learner_ros.data.dataset import Demonstration
+from bt_learner_ros.data.features import feature_objects
 from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.simulation.tasks import (
     GRASP_REACH,
@@ -488,9 +489,9 @@ def skill_geometry(task: TaskDefinition, demos: Sequence[Demonstration], n_p: in
             index = np.flatnonzero(demo.actions == spec.name)[-n_p:]
             if not index.size:
                 continue
-            suffixes = (f"_{a}_{b}", f"_{b}_{a}")
             try:
-                columns = {n: demo.feature(n)[index] for n in demo.feature_names if n.endswith(suffixes)}
+                columns = {n: demo.feature(n)[index] for n in demo.feature_names
+                           if feature_objects(n, task.object_names) in ((a, b), (b, a))}
                 samples.append(_relative(columns, a, b))
             except KeyError:
                 continue
