@@ -8,6 +8,7 @@ the CLI can print it as one line (exit status 2) and the nodes can log it and ke
     ├── ConfigError           a configuration (task.yaml, camera, markers, learning options) is malformed
     ├── LearningError         conditions could not be learned from the given demonstrations
     │   └── TreeBuildError    backchaining could not build a tree
+    ├── CorrectionError       an edit or an edited conditions file is not valid, or leaves no tree
     ├── InvalidTreeError      a tree (XML or model) is not a valid tree of the contract
     ├── LearnRequestError     a learn request names no usable demonstrations
     ├── RecordingError        a recording request cannot be honoured
@@ -37,6 +38,10 @@ class LearningError(BtLearnerError):
 
 class TreeBuildError(LearningError):
     """Backchaining could not build a tree (unachievable condition, cycle, empty goal)."""
+
+
+class CorrectionError(BtLearnerError):
+    """An edit or an edited conditions file is not valid, or leaves a tree that cannot be built."""
 
 
 class InvalidTreeError(BtLearnerError):

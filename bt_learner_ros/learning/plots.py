@@ -37,10 +37,10 @@ from bt_learner_ros.bt.pictures import DrawnNode, plot_tree  # noqa: E402
 from bt_learner_ros.bt.tree import from_xml  # noqa: E402
 from bt_learner_ros.data.dataset import Demonstration  # noqa: E402
 from bt_learner_ros.learning.config import DEFAULT_THRESHOLDS  # noqa: E402
-from bt_learner_ros.learning.corrections import (  # noqa: E402
+from bt_learner_ros.errors import CorrectionError  # noqa: E402
+from bt_learner_ros.learning.learned_files import (  # noqa: E402
     CONDITIONS_FILE,
     REPORT_FILE,
-    CorrectionError,
     config_from_report,
     parse_conditions,
     report_demonstrations,
