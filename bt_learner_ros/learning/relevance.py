@@ -40,6 +40,7 @@ from bt_learner_ros.learning.config import DEFAULT_CONTACT_RADIUS
 DEFAULT_MIN_MOTION = 0.05
 """Metres a pair's distance must change within every demonstration for the pair to count as moving."""
 
+
 @dataclass(frozen=True)
 class Interaction:
     """A pair of objects that comes into contact during ``action`` in every demonstration."""
