@@ -36,6 +36,18 @@ def test_objects_touched_in_every_demonstration_are_the_task_and_the_lamp_is_sce
     assert ("tray", "lamp") not in fitted.moving_pairs_ and ("hand", "lamp") in fitted.moving_pairs_
 
 
+def test_object_names_with_digits_read_alike_and_with_underscores_are_kept_as_unknown() -> None:
+    """The names are read by the contract's one parser (data/features.py): digits are part of a name; an
+    object name with ``_`` cannot be split without the object list, so its features are not judged."""
+    demos = [_demo(0.0), _demo(0.05), _demo(-0.04)]
+    digits = [n.replace("cup", "cup2").replace("lamp", "lamp1") for n in NAMES]
+    fitted = TaskRelevancePreselector().fit(demos, digits)
+    assert fitted.task_objects_ == ["hand", "cup2", "tray"] and fitted.scenery_ == ["lamp1"]
+    underscores = [n.replace("lamp", "desk_lamp") for n in NAMES]
+    kept = TaskRelevancePreselector().fit(demos, underscores)
+    assert kept.scenery_ == [] and "d_hand_desk_lamp" in kept.selected_
+
+
 def test_a_contact_in_only_some_demonstrations_does_not_count() -> None:
     near_lamp = _demo(0.0)
     near_lamp[0][:20, 4] = 0.05  # in one demonstration the hand passes by the lamp during Reach
