@@ -5,8 +5,8 @@ Run: ``scripts/with_env.sh python benchmarks/bench_learn.py [--repeats 3]``
 
 The data are simulated stacking demonstrations of one participant (97 features; the simulator's
 demonstrations have 400-600 samples each). For every selector and pre-selection it prints the median
-learning time over the repeats (the pre-selection cache is cleared before each run, so every figure
-includes the pre-selection), for 6 demonstrations as :func:`learn` runs by default -- with the replay of
+learning time over the repeats (no pre-selection cache is passed, so every figure includes the
+pre-selection), for 6 demonstrations as :func:`learn` runs by default -- with the replay of
 the tree on its demonstrations (:mod:`bt_learner_ros.learning.replay`) -- and without it
 (``replay=False``), and for 60 demonstrations without it, and the ratio of the two times without it;
 then, for the default, the time of leaving each demonstration out (``bt-learn learn``, ``check`` and
@@ -26,7 +26,6 @@ import statistics
 import sys
 import time
 
-import bt_learner_ros.learning.pipeline as pipeline
 from bt_learner_ros.learning.config import LearnConfig
 from bt_learner_ros.learning.pipeline import learn
 from bt_learner_ros.learning.replay import leave_one_out
@@ -42,7 +41,6 @@ paper's selectors and pre-selections at their default thresholds."""
 def _time(demos, config: LearnConfig, repeats: int, replay: bool = True) -> float:
     seconds = []
     for _ in range(repeats):
-        pipeline._PRESELECTION_CACHE.clear()
         started = time.perf_counter()
         learn(demos, config, replay=replay)
         seconds.append(time.perf_counter() - started)

@@ -269,7 +269,8 @@ def _run_one(method: Method, participant: str) -> ParticipantResult:
     settings: dict = _WORKER["settings"]
     config = _learn_config(method)
     try:
-        result = learn(demos, config, replay=False)  # the default is replayed leaving one out, below
+        result = learn(demos, config, replay=False,  # the default is replayed leaving one out, below
+                       preselection_cache=_WORKER["preselection_cache"])
     except (LearningError, DatasetError) as err:
         return ParticipantResult(participant, False, f"{type(err).__name__}: {err}", math.nan, 0, 0, 0.0)
     n_cs = necessary_condition_score(result, spec) if spec.necessary_conditions else math.nan
@@ -346,8 +347,12 @@ def _world(participant: str):
 
 
 def _init_worker(state: dict) -> None:
+    from bt_learner_ros.learning.pipeline import PreselectionCache
+
     _WORKER.clear()
     _WORKER.update(state)
+    # every method of the grid on one participant shares its dt / corr pre-selection: fitted once per worker
+    _WORKER["preselection_cache"] = PreselectionCache()
 
 
 def _job(args: tuple[int, str]) -> tuple[int, ParticipantResult]:
