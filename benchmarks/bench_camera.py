@@ -54,14 +54,14 @@ def cost_per_frame() -> None:
     from bt_learner_ros.perception.config import load_camera, load_markers
     from bt_learner_ros.perception.pipeline import PerceptionPipeline
     from bt_learner_ros.perception.webcam import SimulatedCamera
-    from bt_learner_ros.simulation.camera import MARKER_MOUNTS, replayed_scenes
+    from bt_learner_ros.simulation.camera import replayed_scenes
     from bt_learner_ros.simulation.tasks import get_task
 
     cv2.setNumThreads(1)  # one core
     task = get_task("trash")
     camera = load_camera(REPO / "config" / "sim_camera.yaml")
     markers = load_markers(REPO / "config" / "sim_markers_trash.yaml")
-    webcam = SimulatedCamera(camera, markers, task.object_names, mounts=MARKER_MOUNTS["trash"])
+    webcam = SimulatedCamera(camera, markers, task.object_names)
     pipeline = PerceptionPipeline(markers, camera)
     scenes = replayed_scenes(task, 3, 0)
     times: dict[str, list[float]] = {"render": [], "image message + (de)serialise": [], "perception": []}
@@ -180,7 +180,7 @@ def through_the_camera(participants: list[int]) -> None:
     from bt_learner_ros.perception.config import load_camera, load_markers
     from bt_learner_ros.perception.pipeline import PerceptionPipeline
     from bt_learner_ros.perception.webcam import SimulatedCamera
-    from bt_learner_ros.simulation.camera import MARKER_MOUNTS, replayed_scenes
+    from bt_learner_ros.simulation.camera import replayed_scenes
     from bt_learner_ros.simulation.demonstrations import demonstrated_scene, simulate_demonstration
     from bt_learner_ros.simulation.tasks import get_task
     from bt_learner_ros.simulation.world import World, run_simulated, skill_geometry
@@ -193,7 +193,7 @@ def through_the_camera(participants: list[int]) -> None:
           "against exact features")
     wins = {"camera": 0, "exact": 0}
     for participant in participants:
-        webcam = SimulatedCamera(camera, markers, task.object_names, seed=participant, mounts=MARKER_MOUNTS["trash"])
+        webcam = SimulatedCamera(camera, markers, task.object_names, seed=participant)
         perceived = []
         for demo in range(task.demos):
             scenes = replayed_scenes(task, participant, demo)

@@ -196,10 +196,6 @@ def run(args: argparse.Namespace) -> int:
     replay_speed = args.replay_speed
     if args.scene is None:
         args.scene = "new"
-    if args.contact_radius is None and camera:
-        # the simulated webcam's markers sit off the contact points (the hand's on a 6 cm post, the trashcan's
-        # beside the can): touching objects' markers are 10-15 cm apart, so contact is counted within 20 cm
-        args.contact_radius = CAMERA_CONTACT_RADIUS
     try:
         print(f"== 1. starting the nodes (logs in {out / 'logs'})")
         world_args = ["-p", f"task:={args.task}", "-p", f"seed:={args.seed}", "-p", f"participant:={args.participant}",
@@ -326,12 +322,6 @@ def _share_config(name: str) -> str:
     return str(Path(get_package_share_directory("bt_learner_ros")) / "config" / name)
 
 
-CAMERA_CONTACT_RADIUS = 0.20
-"""The learner's contact radius when the demonstrations are seen through the simulated webcam, metres: its
-marker mounts (``bt_learner_ros.simulation.camera.MARKER_MOUNTS``) put touching objects' markers 10-15 cm
-apart, beyond the default 10 cm."""
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="trash", choices=TASK_NAMES)
@@ -350,8 +340,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="playback speed of the demonstrations; through the camera they are seen at its 30 "
                              "frames/s (at 4x: every 4th sample)")
     parser.add_argument("--contact-radius", type=float, default=None,
-                        help="the learner's contact radius, metres (default 0.10, with the camera 0.20: its markers "
-                             "are mounted off the objects' contact points)")
+                        help="the learner's contact radius, metres (default: the learner's, 0.10, with the camera "
+                             "too: perception reports the objects' points, its markers files give where each "
+                             "marker sits on its object)")
     parser.add_argument("--features-only", action="store_true",
                         help="no camera and no perception node: the world publishes its exact features (faster)")
     parser.add_argument("--markers-file", default="", help="markers YAML of the simulated objects "

@@ -1,8 +1,11 @@
 # ArUco markers of the simulated stacking world (sim_world_node renders them, perception_node
-# tracks them; both read this file). Every object wears a marker flat on its top; the table's
-# marker is the reference, at the table frame's origin. The objects are in the task's order and
-# `features` is the task's layout (97 features), so the perceived features
-# have the names and columns of the simulated demonstrations (docs/perception.md: every key).
+# tracks them; both read this file). Every object wears a marker flat on its top (the hand's on a post);
+# `object_frames` says where each marker sits on its object (the static transform marker -> object,
+# bt_learner_ros/simulation/camera.py MARKER_MOUNTS), so the features are the objects' own, those of
+# the exact-feature simulation. The table's marker is the reference; its object frame is the table
+# frame. The objects are in the task's order and `features` is the task's layout (97 features), so the
+# perceived features have the names and columns of the simulated demonstrations (docs/perception.md:
+# every key).
 dictionary: DICT_4X4_50
 marker_length: 0.045         # metres: the cubes (5 cm)
 markers:
@@ -24,6 +27,9 @@ reference: 1
 hold_time: 0.5               # seconds an occluded object keeps its last position
 reference_hold_time: 5.0
 corner_refinement: lines
+object_frames:               # marker -> object (static transform, marker's frame, metres): the object's point
+  0: {translation: [0.02, 0.0, -0.06]}   # hand: the hand's marker on a 6 cm post, 2 cm behind the grip point
+  1: {translation: [0.45, 0.28, 0.0]}   # table: in a free corner; the table frame's origin from there
 features:
   - d_hand_table
   - dx_hand_table

@@ -36,7 +36,7 @@ from bt_learner_ros.nodes.services import call_service
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
 from bt_learner_ros.perception.config import load_camera, load_markers
 from bt_learner_ros.perception.webcam import ImageQuality, SimulatedCamera
-from bt_learner_ros.simulation.camera import MARKER_MOUNTS, replayed_scenes
+from bt_learner_ros.simulation.camera import replayed_scenes
 from bt_learner_ros.simulation.demonstrations import demonstrated_scene, simulate_demonstration
 from bt_learner_ros.simulation.scenes import new_scene
 from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task
@@ -194,8 +194,7 @@ class SimWorldNode(Node):
 
     def _make_camera(self) -> SimulatedCamera:
         return SimulatedCamera(load_camera(self.camera_file), load_markers(self.markers_file), self.task.object_names,
-                               quality=self.image_quality, seed=self.seed,
-                               mounts=MARKER_MOUNTS.get(self.task_name, {}))
+                               quality=self.image_quality, seed=self.seed)
 
     def _publish_image(self, positions: np.ndarray, stamp_seconds: float | None = None) -> None:
         """Render ``positions`` (n_objects, 3) and publish the image and camera_info, stamped ``stamp_seconds``

@@ -26,6 +26,9 @@ estimated from the raw image with the camera matrix and the distortion coefficie
     corner_refinement: lines         # lines | none | subpix | contour | apriltag
     edge_bias_correction: true       # lines only: correct the camera's edge bias (measured on the markers)
     detector_parameters: {}          # optional cv2.aruco.DetectorParameters fields
+    object_frames:                   # optional: where each marker sits on its object
+      0: {translation: [0.02, 0.0, -0.06]}                    # marker -> object point, marker frame, metres
+      10: {translation: [-0.30, 0.22, 0.0], rotation: [0, 0, 0, 1]}   # quaternion x, y, z, w (or rpy: [r, p, y])
 
 Every problem raises :class:`~bt_learner_ros.errors.ConfigError` naming the file and the key.
 """
@@ -68,7 +71,10 @@ DISTORTION_MODELS: dict[str, tuple[int, ...]] = {
 MARKER_KEYS = (
     "dictionary", "marker_length", "markers", "marker_lengths", "reference", "hold_time",
     "reference_hold_time", "features", "corner_refinement", "edge_bias_correction", "detector_parameters",
+    "object_frames",
 )
+#: Keys of one ``object_frames`` entry.
+OBJECT_FRAME_KEYS = ("translation", "rotation", "rpy")
 
 
 def dictionary_names() -> list[str]:
@@ -207,6 +213,74 @@ def load_camera(path: str | Path) -> CameraModel:
     return camera_from_dict(_load_yaml_mapping(path, "camera"), str(path))
 
 
+@dataclass(frozen=True, eq=False)
+class ObjectFrame:
+    """Where a marker sits on its object: the static transform marker -> object, as a ROS static transform
+    (``tf2_ros`` ``static_transform_publisher`` with the marker's frame as parent and the object's as child).
+
+    A point ``p`` given in the object's frame is ``rotation @ p + translation`` in the marker's frame, so the
+    object's reference point (its origin) is at ``translation`` in the marker's frame.
+
+    Attributes:
+        translation: the object's reference point in the marker's frame (x right, y up as printed, z out of
+            the printed side), shape (3,), metres.
+        rotation: the object frame's axes in the marker's frame (object -> marker rotation), shape (3, 3).
+    """
+
+    translation: np.ndarray
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+
+    @classmethod
+    def at(cls, x: float, y: float, z: float) -> "ObjectFrame":
+        """An object frame with the marker's axes whose origin is at (x, y, z) in the marker's frame, metres."""
+        return cls(np.array([x, y, z], dtype=float), np.eye(3))
+
+    def in_camera(self, rotation: np.ndarray, translation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The object's pose in the camera frame from its marker's pose there (marker -> camera).
+
+        Args:
+            rotation: marker -> camera rotation, shape (3, 3).
+            translation: the marker's centre in the camera frame, shape (3,), metres.
+
+        Returns:
+            object -> camera rotation, shape (3, 3), and the object's reference point in the camera frame,
+            shape (3,), metres: ``rotation @ self.rotation`` and ``rotation @ self.translation + translation``.
+        """
+        rotation = np.asarray(rotation, dtype=float)
+        return rotation @ self.rotation, rotation @ self.translation + np.asarray(translation, dtype=float)
+
+    def __eq__(self, other: object) -> bool:
+        return (isinstance(other, ObjectFrame) and np.allclose(self.translation, other.translation, atol=1e-12)
+                and np.allclose(self.rotation, other.rotation, atol=1e-12))
+
+    def __repr__(self) -> str:
+        return f"ObjectFrame(translation={self.translation.tolist()}, rotation={self.rotation.tolist()})"
+
+
+#: The frame of a marker that gives no ``object_frames`` entry: the object's point is the marker's centre.
+MARKER_CENTRE = ObjectFrame.at(0.0, 0.0, 0.0)
+
+
+def quaternion_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """The rotation of the unit quaternion (x, y, z, w) (ROS ``geometry_msgs/Quaternion`` order), shape (3, 3)."""
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """The rotation of fixed-axis roll, pitch, yaw (radians; ROS ``tf2`` ``setRPY``: Rz(yaw) Ry(pitch) Rx(roll)),
+    shape (3, 3)."""
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw),
+                              math.sin(yaw))
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    return rz @ ry @ rx
+
+
 @dataclass(frozen=True)
 class MarkerConfig:
     """What the markers file says (see the module docstring and ``docs/perception.md``).
@@ -224,6 +298,8 @@ class MarkerConfig:
         edge_bias_correction: with ``lines``, move the located edges by the camera's edge bias measured on
             the markers' borders (:func:`bt_learner_ros.perception.detector.measure_edge_bias`).
         detector_parameters: extra ``cv2.aruco.DetectorParameters`` fields, by name.
+        object_frames: per marker id, where it sits on its object (:class:`ObjectFrame`); a marker without
+            one stands for its object at its centre.
     """
 
     dictionary: str
@@ -237,6 +313,11 @@ class MarkerConfig:
     corner_refinement: str = DEFAULT_CORNER_REFINEMENT
     detector_parameters: dict[str, Any] = field(default_factory=dict)
     edge_bias_correction: bool = True
+    object_frames: dict[int, ObjectFrame] = field(default_factory=dict)
+
+    def object_frame(self, marker_id: int) -> ObjectFrame:
+        """Where marker ``marker_id`` sits on its object (the marker's centre when the file gives nothing)."""
+        return self.object_frames.get(marker_id, MARKER_CENTRE)
 
     @property
     def objects(self) -> tuple[str, ...]:
@@ -373,14 +454,64 @@ def markers_from_dict(data: Mapping, source: str = "markers") -> MarkerConfig:
     correction = data.get("edge_bias_correction", True)
     if not isinstance(correction, bool):
         raise ConfigError(f"{source}: key 'edge_bias_correction': expected true or false, got {correction!r}")
+    wanted = set(markers) | ({reference} if reference is not None else set())
     config = MarkerConfig(dictionary, marker_length, markers, marker_lengths, reference, hold_time,
                           reference_hold_time, features, refinement,
-                          _detector_parameters(data.get("detector_parameters"), source), correction)
+                          _detector_parameters(data.get("detector_parameters"), source), correction,
+                          _object_frames(data.get("object_frames"), source, size, dictionary, wanted))
     try:
         config.layout()
     except ConfigError as err:
         raise ConfigError(f"{source}: key 'features': {err}") from err
     return config
+
+
+def _vector(value: Any, key: str, source: str, n: int, what: str) -> np.ndarray:
+    ok = isinstance(value, Sequence) and not isinstance(value, str) and len(value) == n and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+    if not ok:
+        raise ConfigError(f"{source}: key {key!r}: expected {what}, got {value!r}")
+    return np.asarray(value, dtype=float)
+
+
+def _object_frames(value: Any, source: str, size: int, dictionary: str, wanted: set[int]) -> dict[int, ObjectFrame]:
+    """The ``object_frames`` mapping ``id: {translation: [x, y, z], rotation: [qx, qy, qz, qw] | rpy: [r, p, y]}``."""
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{source}: key 'object_frames': expected a mapping id: {{translation: [x, y, z]}}, "
+                          f"got {value!r}")
+    frames: dict[int, ObjectFrame] = {}
+    for raw_id, entry in value.items():
+        key = f"object_frames.{raw_id}"
+        marker_id = _marker_id(raw_id, key, source, size, dictionary)
+        if marker_id not in wanted:
+            raise ConfigError(f"{source}: key {key!r}: marker {marker_id} is neither in 'markers' nor the 'reference'")
+        if not isinstance(entry, Mapping):
+            raise ConfigError(f"{source}: key {key!r}: expected {{translation: [x, y, z]}} (metres, in the marker's "
+                              f"frame), got {entry!r}")
+        unknown = [str(k) for k in entry if k not in OBJECT_FRAME_KEYS]
+        if unknown:
+            raise ConfigError(f"{source}: key '{key}.{unknown[0]}': unknown (expected translation and rotation "
+                              "or rpy)")
+        if "translation" not in entry:
+            raise ConfigError(f"{source}: key '{key}.translation' is missing (the object's point in the marker's "
+                              "frame, [x, y, z] metres)")
+        translation = _vector(entry["translation"], f"{key}.translation", source, 3, "[x, y, z] in metres")
+        if "rotation" in entry and "rpy" in entry:
+            raise ConfigError(f"{source}: key {key!r}: give the rotation as 'rotation' (quaternion) or 'rpy', "
+                              "not both")
+        rotation = np.eye(3)
+        if "rotation" in entry:
+            q = _vector(entry["rotation"], f"{key}.rotation", source, 4, "a unit quaternion [x, y, z, w]")
+            if abs(float(np.linalg.norm(q)) - 1.0) > 1e-3:
+                raise ConfigError(f"{source}: key '{key}.rotation': expected a unit quaternion [x, y, z, w], "
+                                  f"got norm {np.linalg.norm(q):.4g}")
+            rotation = quaternion_matrix(*(q / np.linalg.norm(q)))
+        elif "rpy" in entry:
+            rotation = rpy_matrix(*_vector(entry["rpy"], f"{key}.rpy", source, 3, "[roll, pitch, yaw] in radians"))
+        frames[marker_id] = ObjectFrame(translation, rotation)
+    return frames
 
 
 def _length(value: Any, marker_id: Any, source: str) -> float:

@@ -1,7 +1,8 @@
 """One image in, one feature frame out: the code path shared by the perception node and ``bt-learn perceive``.
 
-``image (any supported encoding) -> grey -> ArUco markers -> poses (camera frame) -> positions in the
-reference frame -> occlusion hold -> FeatureLayout.compute -> feature values``.
+``image (any supported encoding) -> grey -> ArUco markers -> marker poses (camera frame) -> composed with
+each marker's object frame (marker -> object static transform) -> object points in the reference object's
+frame -> occlusion hold -> FeatureLayout.compute -> feature values``.
 """
 
 from __future__ import annotations
@@ -59,7 +60,8 @@ class FeatureFrameResult:
     Attributes:
         t: the image's time, seconds.
         values: feature values in :attr:`PerceptionPipeline.names` order, shape (F,), metres, NaN = unseen.
-        positions: object positions in the reference frame after the hold, shape (n_objects, 3), metres.
+        positions: the objects' reference points in the reference object's frame after the hold, shape
+            (n_objects, 3), metres.
         seen: whether each object's marker was detected in this image (not held), shape (n_objects,).
         observations: the detected configured markers (objects and reference), by id, camera frame.
         reference_known: whether the reference pose was known (seen or held); True without a reference.
@@ -107,16 +109,30 @@ class PerceptionPipeline:
 
     def _reference_pose(self, t: float, observations: dict[int, MarkerObservation]
                         ) -> tuple[np.ndarray, np.ndarray] | None:
-        """The reference's (rotation, translation) in the camera frame at ``t``, seen or held; None if unknown."""
+        """The reference object's frame (rotation, origin) in the camera frame at ``t``, seen or held; None if
+        unknown. The reference marker's pose composed with its object frame (:class:`ObjectFrame`)."""
         reference = self.markers.reference
         observation = observations.get(reference) if reference is not None else None
         rows = np.full((2, 3), np.nan)
         if observation is not None:
-            rows[0], rows[1] = observation.rvec, observation.translation
+            rotation, origin = self.markers.object_frame(reference).in_camera(observation.rotation,
+                                                                              observation.translation)
+            rows[0], rows[1] = cv2.Rodrigues(rotation)[0].reshape(3), origin
         rows = self._reference_hold.update(t, rows)
         if np.isnan(rows).any():
             return None
         return cv2.Rodrigues(rows[0])[0], rows[1]
+
+    def object_points(self, observations: dict[int, MarkerObservation]) -> np.ndarray:
+        """The objects' reference points in the camera frame, shape (n_objects, 3), metres (NaN = unseen):
+        each marker's pose composed with its object frame (``object_frames``; the marker's centre without)."""
+        points = np.full((len(self.markers.ids), 3), np.nan)
+        for row, marker_id in enumerate(self.markers.ids):
+            observation = observations.get(marker_id)
+            if observation is not None:
+                points[row] = self.markers.object_frame(marker_id).in_camera(observation.rotation,
+                                                                             observation.translation)[1]
+        return points
 
     def process(self, image: np.ndarray, encoding: str, t: float) -> FeatureFrameResult:
         """Features of one image.
@@ -145,10 +161,7 @@ class PerceptionPipeline:
             raise PerceptionError("no camera intrinsics yet (waiting for camera_info or a camera file)")
         observations = self.detector.detect(gray, self.camera)
         ids = self.markers.ids
-        camera_positions = np.full((len(ids), 3), np.nan)
-        for row, marker_id in enumerate(ids):
-            if marker_id in observations:
-                camera_positions[row] = observations[marker_id].translation
+        camera_positions = self.object_points(observations)
         seen = ~np.isnan(camera_positions).any(axis=1)
         reference_known = True
         if self.markers.reference is None:

@@ -2,9 +2,11 @@
 
 The objects carry the ArUco markers a perception configuration (a markers YAML,
 :class:`~bt_learner_ros.perception.config.MarkerConfig`) names: every tracked object's marker lies
-flat on top of it (marker x = table x, marker y = table y, printed side up), at the object's position
-plus its mount offset (table frame: z up, metres), and the reference marker is the ``table`` object's,
-so the features perceived in the reference frame are the table frame's (up to the mount offsets). A
+flat (marker x = table x, marker y = table y, printed side up) where the configuration's object frame
+(``object_frames``: the static transform marker -> object) puts it: the object's point is at the object
+frame's origin, so the marker's centre is that origin moved back by the transform. The reference marker
+is the ``table`` object's, so the features perceived in the reference object's frame are the table
+frame's, and the perceived features are the object features of the exact-feature simulation. A
 fixed camera (:class:`CameraPlacement`) looks at the table from the demonstrator's side;
 :class:`SimulatedCamera` renders a state through :class:`~bt_learner_ros.perception.render.RegionRenderer`
 (the camera's lens distortion included) with what a real webcam adds:
@@ -18,8 +20,9 @@ fixed camera (:class:`CameraPlacement`) looks at the table from the demonstrator
 - optional extra random occlusions: a dark blob (another hand, an arm) over one object for a short
   while, ``occlusion_rate`` times per second.
 
-The simulated tasks' mounts are in :data:`bt_learner_ros.simulation.camera.MARKER_MOUNTS`, and
-sim_world_node puts the two together. Opt-in like :mod:`.render`: the rest of perception never imports
+The simulated tasks' mounts are declared in :data:`bt_learner_ros.simulation.camera.MARKER_MOUNTS` and
+written in their markers files (``config/sim_markers_<task>.yaml``, ``object_frames``), which both the
+world and perception read. Opt-in like :mod:`.render`: the rest of perception never imports
 this module. Everything in metres, seconds and pixels; nothing here imports rclpy.
 """
 
@@ -112,9 +115,9 @@ class SimulatedCamera:
         placement: the camera's pose over the table.
         quality: blur, noise, compression, extra occlusions.
         seed: seed of the noise and of the extra occlusions.
-        mounts: where each object's marker is fixed relative to the object's position, by object name,
-            shape (3,), table frame, metres (objects not in it: at the position; the simulated tasks':
-            :data:`bt_learner_ros.simulation.camera.MARKER_MOUNTS`).
+
+    Where each marker is drawn comes from ``markers.object_frames`` (a marker without one is centred on its
+    object's point). The objects' frames have the table frame's axes.
 
     Raises:
         ConfigError: an object of ``markers`` that the task does not have, or a reference marker that is
@@ -123,7 +126,7 @@ class SimulatedCamera:
 
     def __init__(self, camera: CameraModel, markers: MarkerConfig, objects: Sequence[str],
                  placement: CameraPlacement | None = None, quality: ImageQuality | None = None,
-                 seed: int = 0, mounts: dict[str, Sequence[float]] | None = None) -> None:
+                 seed: int = 0) -> None:
         self.camera = camera
         self.markers = markers
         self.objects = list(objects)
@@ -135,12 +138,17 @@ class SimulatedCamera:
         if markers.reference is not None and markers.markers.get(markers.reference) != "table":
             raise ConfigError(f"markers: the reference marker {markers.reference} must be the 'table' object's "
                               "(the simulated table frame's origin)")
-        mounts = mounts or {}
-        #: (row in the positions, marker id, side length in metres, mount offset (3,)) of every marker
-        self._drawn = [(self.objects.index(name), marker_id, markers.length_of(marker_id),
-                        np.asarray(mounts.get(name, (0.0, 0.0, 0.0)), dtype=float).reshape(3))
-                       for marker_id, name in markers.markers.items()]
         self.rotation, self.translation = self.placement.extrinsics()
+        #: (row in the positions, marker id, side length in metres, marker -> camera rotation (3, 3), the
+        #: marker's centre relative to the object's point (3,), table frame, metres) of every marker
+        self._drawn = []
+        for marker_id, name in markers.markers.items():
+            frame = markers.object_frame(marker_id)
+            # object -> table is the identity: marker -> table is frame.rotation^T, and the object's point is
+            # at frame.translation in the marker's frame, so the marker's centre is -R^T t from the object's
+            to_marker = -frame.rotation.T @ frame.translation
+            self._drawn.append((self.objects.index(name), marker_id, markers.length_of(marker_id),
+                                self.rotation @ frame.rotation.T, to_marker))
         self.renderer = RegionRenderer(camera, markers.dictionary, supersample=int(self.quality.supersample),
                                        black=25, white=215)
         self.rng = np.random.default_rng(np.random.SeedSequence([int(seed), 11]))
@@ -172,10 +180,10 @@ class SimulatedCamera:
         are not drawn), flat and printed side up, in the camera frame."""
         positions = np.asarray(positions, dtype=float)
         poses = []
-        for row, marker_id, length, mount in self._drawn:
+        for row, marker_id, length, rotation, mount in self._drawn:
             if np.isnan(positions[row]).any():
                 continue
-            poses.append(MarkerPose(marker_id, self.rotation, self.to_camera(positions[row] + mount), length))
+            poses.append(MarkerPose(marker_id, rotation, self.to_camera(positions[row] + mount), length))
         return poses
 
     def render(self, positions: np.ndarray, t: float | None = None) -> np.ndarray:
@@ -212,13 +220,13 @@ class SimulatedCamera:
         if self._occlusion is not None and t >= self._occlusion[0]:
             self._occlusion = None
         if self._occlusion is None and dt > 0 and self.rng.uniform() < 1.0 - math.exp(-quality.occlusion_rate * dt):
-            rows = [row for row, marker_id, _, _ in self._drawn if marker_id != self.markers.reference]
+            rows = [row for row, marker_id, *_ in self._drawn if marker_id != self.markers.reference]
             if rows:
                 self._occlusion = (t + quality.occlusion_seconds, int(self.rng.choice(rows)))
         if self._occlusion is None or np.isnan(positions[self._occlusion[1]]).any():
             return
         row = self._occlusion[1]
-        length, mount = next((length, mount) for r, _, length, mount in self._drawn if r == row)
+        length, mount = next((length, mount) for r, _, length, _, mount in self._drawn if r == row)
         centre = self.project(positions[row] + mount)[0]
         depth = float(self.to_camera(positions[row] + mount)[2])
         radius = int(round(0.8 * length * self.camera.matrix[0, 0] / max(depth, 1e-3)))

@@ -3,7 +3,8 @@ a replayed demonstration to render frame by frame.
 
 The webcam itself (rendering, lens, blur, noise, compression, occlusion) is
 :class:`bt_learner_ros.perception.webcam.SimulatedCamera`; sim_world_node gives it a task's objects and
-:data:`MARKER_MOUNTS`. Metres and seconds, in the table frame of :mod:`.tasks`; nothing here imports rclpy.
+its markers file, whose ``object_frames`` are :data:`MARKER_MOUNTS`. Metres and seconds, in the table
+frame of :mod:`.tasks`; nothing here imports rclpy.
 """
 
 from __future__ import annotations
@@ -15,18 +16,25 @@ import numpy as np
 from bt_learner_ros.simulation.demonstrations import demo_name, participant_name, simulate_trajectory
 from bt_learner_ros.simulation.tasks import TaskDefinition
 
-#: Where the markers of the simulated tasks' objects are fixed, relative to the object's position (table
-#: frame, metres). The hand's marker stands on a short post 6 cm above the back of the hand (at the grip
-#: point it would hide a held object's marker from any camera that sees the hand); the trashcan's is on
-#: the table beside the can (at its bottom the trash hides it); the table's reference marker lies in a
-#: free corner of the table, where no object is put down. What the camera measures is these markers, so
-#: through the camera the features of these objects are offset by these constants -- in the
-#: demonstrations and in execution alike. (Stacking: a cube's marker on its top is covered once another
-#: cube stands on it -- what a camera would see, and why stacking through the camera loses the lower
-#: cubes while they are stacked.)
-MARKER_MOUNTS: dict[str, dict[str, tuple[float, float, float]]] = {
-    "trash": {"hand": (-0.02, 0.0, 0.06), "trashcan": (0.15, -0.02, 0.0), "table": (0.30, -0.22, 0.0)},
-    "stacking": {"hand": (-0.02, 0.0, 0.06), "table": (-0.45, -0.28, 0.0)},
+#: Where the markers of the simulated tasks' objects sit on them, as the static transform marker -> object
+#: that the markers files declare (``object_frames`` of ``config/sim_markers_<task>.yaml``, which the world
+#: and perception both read): the object's reference point in the marker's frame, metres. Every marker
+#: lies flat with the table's axes (marker x = table x, y = table y, z up), so the object point is the
+#: marker's centre plus the translation, in table axes too. The hand's marker stands on a short post 6 cm
+#: above the back of the hand, 2 cm behind the grip point (at the grip point it would hide a held object's
+#: marker from any camera that sees the hand); the trashcan's lies on the table beside the can, 15 cm to
+#: its -x side (at its bottom the trash hides it); the table's reference marker lies in a free corner of
+#: the table, where no object is put down, and the table frame's origin is 30 cm and 22 cm away from it.
+#: The other objects' markers are on their points (no entry). Perception composes each marker's pose with
+#: its transform, so the perceived features are the object features of the exact-feature simulation
+#: (hand grip point to trash centre, not marker to marker). (Stacking: a cube's marker on its top is
+#: covered once another cube stands on it -- what a camera would see, and why stacking through the camera
+#: loses the lower cubes while they are stacked.)
+#: Each entry is an ``object_frames`` entry of the markers file, by object name.
+MARKER_MOUNTS: dict[str, dict[str, dict[str, tuple[float, float, float]]]] = {
+    "trash": {"hand": {"translation": (0.02, 0.0, -0.06)}, "trashcan": {"translation": (-0.15, 0.02, 0.0)},
+              "table": {"translation": (-0.30, 0.22, 0.0)}},
+    "stacking": {"hand": {"translation": (0.02, 0.0, -0.06)}, "table": {"translation": (0.45, 0.28, 0.0)}},
 }
 
 

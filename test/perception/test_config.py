@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bt_learner_ros.errors import ConfigError
-from bt_learner_ros.perception.config import load_camera, load_markers, make_camera
+from bt_learner_ros.perception.config import ObjectFrame, load_camera, load_markers, make_camera, quaternion_matrix
 from perception_scenes import CAMERA_YAML, MARKERS_WITH_REFERENCE_YAML, write
 
 REPO = Path(__file__).resolve().parents[2]
@@ -95,6 +95,23 @@ BAD_MARKERS = {
     "detector type": (GOOD + "detector_parameters: {adaptiveThreshWinSizeMax: fast}\n",
                       "key 'detector_parameters.adaptiveThreshWinSizeMax'"),
     "unknown key": (GOOD + "marker_size: 0.06\n", "unknown key 'marker_size'"),
+    "frames not a mapping": (GOOD + "object_frames: [0.1, 0, 0]\n", "key 'object_frames': expected a mapping"),
+    "frame of no marker": (GOOD + "object_frames: {7: {translation: [0, 0, 0]}}\n",
+                           "key 'object_frames.7': marker 7 is neither in 'markers' nor the 'reference'"),
+    "frame id": (GOOD + "object_frames: {hand: {translation: [0, 0, 0]}}\n", "key 'object_frames.hand'"),
+    "frame without translation": (GOOD + "object_frames: {0: {rpy: [0, 0, 1]}}\n",
+                                  "key 'object_frames.0.translation' is missing"),
+    "translation of two": (GOOD + "object_frames: {0: {translation: [0.1, 0]}}\n",
+                           "key 'object_frames.0.translation': expected [x, y, z] in metres, got [0.1, 0]"),
+    "translation text": (GOOD + "object_frames: {1: {translation: [a, 0, 0]}}\n", "key 'object_frames.1.translation'"),
+    "frame a list": (GOOD + "object_frames: {0: [0.1, 0, 0]}\n", "key 'object_frames.0': expected {translation"),
+    "quaternion not unit": (GOOD + "object_frames: {0: {translation: [0, 0, 0], rotation: [0, 0, 1, 1]}}\n",
+                            "key 'object_frames.0.rotation': expected a unit quaternion [x, y, z, w], got norm 1.414"),
+    "quaternion of three": (GOOD + "object_frames: {0: {translation: [0, 0, 0], rotation: [0, 0, 1]}}\n",
+                            "key 'object_frames.0.rotation'"),
+    "both rotations": (GOOD + "object_frames: {0: {translation: [0, 0, 0], rotation: [0, 0, 0, 1], rpy: [0, 0, 0]}}\n",
+                       "key 'object_frames.0': give the rotation as 'rotation' (quaternion) or 'rpy', not both"),
+    "frame key": (GOOD + "object_frames: {0: {offset: [0, 0, 0]}}\n", "key 'object_frames.0.offset': unknown"),
     "not yaml": (GOOD + "markers: {0: hand\n", "not valid YAML"),
 }
 
@@ -108,3 +125,26 @@ def test_malformed_markers_file_names_file_and_key(tmp_path: Path, case: str) ->
     message = str(err.value)
     assert message.startswith(f"{path}: ") and expected in message, message
     assert "\n" not in message
+
+
+def test_object_frame_of_a_marker_turned_a_quarter_gives_the_hand_computed_point() -> None:
+    # the marker is turned 90 degrees about the camera's z: its x axis is the camera's y, its y the camera's -x
+    rotation = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    frame = ObjectFrame.at(0.05, 0.0, -0.02)  # 5 cm along the marker's x, 2 cm behind its printed side
+    object_rotation, point = frame.in_camera(rotation, np.array([0.1, 0.0, 1.0]))
+    np.testing.assert_allclose(point, [0.1, 0.05, 0.98], atol=1e-12)  # 5 cm along the camera's y
+    np.testing.assert_allclose(object_rotation, rotation, atol=1e-12)
+
+
+def test_object_frames_are_read_with_quaternions_and_rpy(tmp_path: Path) -> None:
+    text = (GOOD + "reference: 10\nobject_frames:\n  0: {translation: [0.02, 0, -0.06]}\n"
+            "  1: {translation: [0, 0, 0.01], rotation: [0, 0, 0.7071068, 0.7071068]}\n"
+            "  10: {translation: [-0.3, 0.22, 0], rpy: [0, 0, 1.5707963]}\n")
+    markers = load_markers(write(tmp_path / "m.yaml", text))
+    np.testing.assert_allclose(markers.object_frame(0).translation, [0.02, 0.0, -0.06])
+    np.testing.assert_allclose(markers.object_frame(0).rotation, np.eye(3))
+    quarter = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]  # 90 degrees about z either way
+    np.testing.assert_allclose(markers.object_frame(1).rotation, quarter, atol=1e-6)
+    np.testing.assert_allclose(markers.object_frame(10).rotation, quarter, atol=1e-6)
+    assert markers.object_frame(2) == ObjectFrame.at(0.0, 0.0, 0.0)  # no entry: the marker's centre
+    np.testing.assert_allclose(quaternion_matrix(0.0, 0.0, 0.0, 1.0), np.eye(3))

@@ -73,6 +73,38 @@ def test_reference_object_is_the_origin(camera: CameraModel, renderer: MarkerRen
     assert pipeline.frame_id == "table"
 
 
+def test_object_frames_move_the_points_to_the_objects(camera: CameraModel, renderer: MarkerRenderer) -> None:
+    # the hand's marker is spun a quarter turn about its normal: its x axis points up in the image (camera -y),
+    # its z (out of the print) towards the camera (camera -z); the object point is 5 cm along its x and 3 cm
+    # out of the print, so at (0.10, -0.05, 0.87) in the camera frame, by hand
+    frames = {"0": {"translation": [0.05, 0.0, 0.03]}, "1": {"translation": [0.0, 0.0, 0.0]}}
+    markers = make_markers(markers={0: "hand", 1: "trash"}, hold_time=0.0,
+                           object_frames={int(k): v for k, v in frames.items()})
+    poses = [facing_pose(0, [0.10, 0.0, 0.90], 0.06, spin=np.pi / 2), facing_pose(1, [-0.10, 0.04, 0.85], 0.06)]
+    result = PerceptionPipeline(markers, camera).process(renderer.render(poses, 0.6, 2.0, np.random.default_rng(1)),
+                                                         "bgr8", 0.0)
+    np.testing.assert_allclose(result.positions[0], [0.10, -0.05, 0.87], atol=0.003)
+    np.testing.assert_allclose(result.positions[1], [-0.10, 0.04, 0.85], atol=0.003)
+    plain = PerceptionPipeline(make_markers(markers={0: "hand", 1: "trash"}, hold_time=0.0), camera)
+    np.testing.assert_allclose(plain.process(renderer.render(poses), "bgr8", 0.0).positions[0], [0.10, 0.0, 0.90],
+                               atol=0.003)  # without an object frame: the marker's centre
+
+
+def test_features_are_in_the_reference_objects_frame(camera: CameraModel, renderer: MarkerRenderer) -> None:
+    # the table's frame is 30 cm along the reference marker's -x and turned a quarter about the marker's z
+    # (rpy yaw 90 degrees): the table's x is the marker's y, its y the marker's -x
+    table = {"translation": [-0.30, 0.0, 0.0], "rpy": [0.0, 0.0, np.pi / 2]}
+    markers = make_markers(marker_lengths={10: 0.10}, reference=10, hold_time=0.0, object_frames={10: table})
+    poses = reference_scene()
+    result = PerceptionPipeline(markers, camera).process(renderer.render(poses, 0.6, 2.0, np.random.default_rng(0)),
+                                                         "bgr8", 0.0)
+    in_marker = true_positions(poses, markers)  # the objects in the reference marker's frame
+    shifted = in_marker - [-0.30, 0.0, 0.0]
+    expected = np.stack([shifted[:, 1], -shifted[:, 0], shifted[:, 2]], axis=1)  # into the table's axes
+    np.testing.assert_allclose(result.positions[:2], expected[:2], atol=0.005)
+    assert np.isnan(result.positions[2]).all()
+
+
 def test_unseen_reference_makes_everything_unseen(camera: CameraModel, renderer: MarkerRenderer) -> None:
     markers = make_markers(marker_lengths={10: 0.10}, reference=10, hold_time=0.0, reference_hold_time=0.0)
     pipeline = PerceptionPipeline(markers, camera)

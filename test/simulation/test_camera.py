@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from bt_learner_ros.errors import ConfigError
-from bt_learner_ros.perception.config import load_camera, load_markers
+from bt_learner_ros.perception.config import load_camera, load_markers, markers_from_dict
 from bt_learner_ros.perception.pipeline import PerceptionPipeline
 from bt_learner_ros.perception.render import MarkerRenderer, RegionRenderer, facing_pose
 from bt_learner_ros.bt.behaviours import SkillState
@@ -27,17 +27,19 @@ def markers(task: str):  # noqa: ANN201 - a MarkerConfig
     return load_markers(REPO / "config" / f"sim_markers_{task}.yaml")
 
 
-def seen_positions(task_name: str, positions: np.ndarray) -> np.ndarray:
-    """Where the markers are: the objects' positions plus their mounts, shape (n_objects, 3)."""
-    task = get_task(task_name)
-    mounts = np.array([MARKER_MOUNTS[task_name].get(name, (0.0, 0.0, 0.0)) for name in task.object_names])
-    return positions + mounts
-
-
 def webcam(task_name: str, config=None, **kwargs) -> SimulatedCamera:  # noqa: ANN001 - a MarkerConfig
-    """The simulated task's webcam, its markers mounted as the world mounts them."""
-    return SimulatedCamera(CAMERA, config or markers(task_name), get_task(task_name).object_names,
-                           mounts=MARKER_MOUNTS[task_name], **kwargs)
+    """The simulated task's webcam, its markers mounted where the markers file's object frames say."""
+    return SimulatedCamera(CAMERA, config or markers(task_name), get_task(task_name).object_names, **kwargs)
+
+
+@pytest.mark.parametrize("task_name", ["trash", "stacking"])
+def test_the_markers_files_declare_the_simulated_mounts(task_name: str) -> None:
+    config, task = markers(task_name), get_task(task_name)
+    ids = {name: marker_id for marker_id, name in config.markers.items()}
+    declared = {ids[name]: frame for name, frame in MARKER_MOUNTS[task_name].items()}
+    base = {"dictionary": config.dictionary, "marker_length": config.marker_length, "markers": config.markers}
+    assert config.object_frames == markers_from_dict({**base, "object_frames": declared}).object_frames
+    assert set(ids) <= set(task.object_names)
 
 
 def perceive(camera: SimulatedCamera, pipeline: PerceptionPipeline, positions: np.ndarray, t: float):  # noqa: ANN201
@@ -56,7 +58,8 @@ def test_perceived_features_are_the_worlds_to_millimetres(task_name: str) -> Non
     for k in range(10):
         result = perceive(camera, pipeline, positions, k / 30)
         assert result.seen.all(), dict(zip(task.object_names, result.seen))
-        errors.append(result.values - task.layout.compute(seen_positions(task_name, positions)))
+        # the objects' own features: the markers' offsets on their objects are composed away
+        errors.append(result.values - task.layout.compute(positions))
     errors = np.abs(np.array(errors))
     assert np.median(errors) < 0.003 and errors.max() < 0.015, (np.median(errors), errors.max())
 
