@@ -17,6 +17,14 @@ are testable without ROS:
   ``stop_on_success=True`` stops ticking at the first SUCCESS until a new tree is set.
 - **Snapshots.** The per-node statuses in depth-first order (parents first, ids as in
   ``ExecutorStatus.nodes``) and a text picture of the tree.
+- **Done means seen.** A skill whose result has come is reported done (SUCCEEDED or FAILED) to its
+  ``RunAction`` only once a feature frame *stamped* after the result is in the cache (the frame's header
+  stamp against the result's stamp, both on the ROS clock, seconds): until then it stays RUNNING, so the
+  tree never judges an action's outcome on a frame taken before the action ended (through a camera, an
+  older image's features can still arrive after the result). A skill runner that stamps its results
+  (:class:`StampedResults`, the node's action client) gets this; if no such frame comes within
+  ``feature_timeout_s`` of the result (frames stamped with another clock, a replayed bag), the result
+  counts anyway -- by then the features are stale and the skills gated off if no frame came at all.
 - **Stuck.** When no action has run and the root has not succeeded for ``stuck_timeout_s``, or one
   action was started ``stuck_restarts`` times without the root succeeding in between, the tick
   report names the condition that blocks (:func:`blocking_condition`), with its range and live value:
@@ -32,7 +40,7 @@ import threading
 import time
 import typing
 from dataclasses import dataclass
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Mapping, Protocol, Sequence, runtime_checkable
 
 import py_trees
 
@@ -229,11 +237,19 @@ class FeatureCache:
         self._lock = threading.Lock()
         self._values: Mapping[str, float] = {}
         self._received = -math.inf
+        self._stamp = math.nan
 
-    def update(self, values: Mapping[str, float], received: float) -> None:
-        """Replace the values (metres, NaN = unseen) with a frame that arrived at ``received`` (monotonic s)."""
+    def update(self, values: Mapping[str, float], received: float, stamp: float = math.nan) -> None:
+        """Replace the values (metres, NaN = unseen) with a frame that arrived at ``received`` (monotonic s),
+        stamped ``stamp`` (its header stamp, ROS clock seconds; NaN = not stamped)."""
         with self._lock:
-            self._values, self._received = values, received
+            self._values, self._received, self._stamp = values, received, stamp
+
+    @property
+    def stamp(self) -> float:
+        """The latest frame's header stamp, ROS clock seconds (NaN before the first or when unstamped)."""
+        with self._lock:
+            return self._stamp
 
     def fresh_values(self, now: float) -> Mapping[str, float] | None:
         """The latest values, or None when there are none or they are older than the timeout at ``now``."""
@@ -248,33 +264,66 @@ class FeatureCache:
             return now - self._received
 
 
+@runtime_checkable
+class StampedResults(Protocol):
+    """A skill runner that knows when each skill's result came (see "Done means seen" in the module doc)."""
+
+    def result_stamp(self, action: str) -> float:
+        """When the latest result of ``action``'s skill came, ROS clock seconds (NaN = no result, not known)."""
+
+
 class GatedSkills:
     """A :class:`SkillRunner` that can be switched off: off, running skills are cancelled, none starts.
 
-    While off, ``start`` sends nothing and ``poll`` answers FAILED, so ``RunAction`` leaves fail.
+    While off, ``start`` sends nothing and ``poll`` answers FAILED, so ``RunAction`` leaves fail. A
+    finished skill of a :class:`StampedResults` runner stays RUNNING until ``features`` has a frame stamped
+    after its result, or ``settle_timeout_s`` (monotonic ``clock`` seconds) after the result was first
+    polled.
     """
 
-    def __init__(self, inner: SkillRunner) -> None:
+    def __init__(self, inner: SkillRunner, features: FeatureCache | None = None,
+                 clock: Callable[[], float] = time.monotonic, settle_timeout_s: float = 0.5) -> None:
         self.inner = inner
         self.enabled = True
         self._active: set[str] = set()
+        self._features = features
+        self._clock = clock
+        self.settle_timeout_s = settle_timeout_s
+        self._finished_at: dict[str, float] = {}  # action -> monotonic time its result was first polled
+
+    def _seen(self, action: str) -> bool:
+        """Whether a feature frame stamped after ``action``'s result is in (or there is nothing to wait for)."""
+        if self._features is None or not isinstance(self.inner, StampedResults):
+            return True
+        result = self.inner.result_stamp(action)
+        if math.isnan(result):
+            return True
+        if self._features.stamp > result:  # NaN (unstamped frames) compares False
+            return True
+        first = self._finished_at.setdefault(action, self._clock())
+        return self._clock() - first >= self.settle_timeout_s
 
     def start(self, action: str) -> None:
         if self.enabled:
             self.inner.start(action)
             self._active.add(action)
+            self._finished_at.pop(action, None)
 
     def poll(self, action: str) -> SkillState:
         if not self.enabled or action not in self._active:
             return SkillState.FAILED
         state = self.inner.poll(action)
         if state is not SkillState.RUNNING:
+            if not self._seen(action):
+                return SkillState.RUNNING  # done, but no frame shows it yet
             self._active.discard(action)
+            self._finished_at.pop(action, None)
         return state
 
     def cancel(self, action: str) -> None:
         if action in self._active:
             self._active.discard(action)
+            self._finished_at.pop(action, None)
             self.inner.cancel(action)
 
     def disable(self) -> list[str]:
@@ -338,8 +387,8 @@ class TreeExecutor:
         self._starts: dict[str, int] = {}  # action -> starts since the last root SUCCESS
         self._blocking: BlockingCondition | None = None
         self._flat: tuple[list[Node], list[int]] | None = None
-        self.skills = GatedSkills(skills)
         self.features = FeatureCache(feature_timeout_s)
+        self.skills = GatedSkills(skills, self.features, clock, settle_timeout_s=feature_timeout_s)
         self.stop_on_success = stop_on_success
         self.clock = clock
         self.tree: Node | None = None
@@ -475,7 +524,7 @@ class TreeExecutor:
 
 __all__ = [
     "BlockingCondition", "blocking_condition", "condition_owner",
-    "FeatureCache", "GatedSkills", "TickReport", "TreeExecutor", "TreeNodeInfo", "parse_tree",
+    "FeatureCache", "GatedSkills", "StampedResults", "TickReport", "TreeExecutor", "TreeNodeInfo", "parse_tree",
     "STATUS_INVALID", "STATUS_RUNNING", "STATUS_SUCCESS", "STATUS_FAILURE",
     "STATE_NO_TREE", "STATE_RUNNING", "STATE_SUCCESS", "STATE_FAILURE",
 ]

@@ -24,6 +24,7 @@ from bt_learner_ros.nodes.conversions import (
     frame_values,
     node_status_msgs,
     post_conditions_by_action,
+    stamp_to_seconds,
     update_node_status_msgs,
 )
 from bt_learner_ros.nodes.params import declare, parameter
@@ -57,6 +58,7 @@ class _Goal:
     handle: ClientGoalHandle | None = None
     cancelled: bool = False
     message: str = ""
+    result_stamp: float = float("nan")  # ROS clock seconds when the result arrived
 
 
 class ActionSkillRunner:
@@ -64,17 +66,20 @@ class ActionSkillRunner:
 
     ``start`` sends a goal (asynchronously), ``poll`` answers RUNNING until its result arrives, ``cancel``
     cancels the goal -- also a goal the server accepts only after the tree halted it. Never blocks.
+    Each result is stamped with ``now`` (ROS clock seconds) as it arrives
+    (:class:`~bt_learner_ros.bt.executor.StampedResults`): the tree counts the skill done once a feature frame
+    stamped after that has come.
     """
 
     def __init__(self, client: ActionClient, post_conditions: Callable[[str], list], on_change: Callable[[], None],
-                 log: Callable[[str], None]) -> None:
+                 log: Callable[[str], None], now: Callable[[], float]) -> None:
         self.client = client
         self.post_conditions = post_conditions
         self.on_change = on_change
         self.log = log
+        self.now = now
         self._goals: dict[str, _Goal] = {}
         self._lock = threading.Lock()
-        self.result_time = -float("inf")  # monotonic time of the last skill result
 
     def start(self, action: str) -> None:
         with self._lock:
@@ -111,8 +116,13 @@ class ActionSkillRunner:
         else:
             goal.state = SkillState.FAILED
             goal.message = response.result.message if response is not None else "no result"
-        self.result_time = time.monotonic()
+        goal.result_stamp = self.now()
         self.on_change()
+
+    def result_stamp(self, action: str) -> float:
+        """When the latest result of ``action``'s goal arrived, ROS clock seconds (NaN: none yet)."""
+        goal = self._goals.get(action)
+        return goal.result_stamp if goal is not None else float("nan")
 
     def poll(self, action: str) -> SkillState:
         goal = self._goals.get(action)
@@ -149,7 +159,9 @@ class ExecutorNode(Node):
     Parameters:
         tick_rate_hz (double, 20.0): timer tick rate.
         feature_timeout_s (double, 0.5): features older than this (since arrival) are unknown: conditions
-            fail, running skills are cancelled and no skill starts until fresh features arrive.
+            fail, running skills are cancelled and no skill starts until fresh features arrive. A skill whose
+            result came counts as done once a feature frame stamped after the result has arrived (at most
+            this long after it).
         stop_on_success (bool, false): stop ticking at the first root SUCCESS; by default the tree keeps
             being ticked so that a later perturbation is recovered (the tree is reactive).
         tick_on_events (bool, true): also tick right after a new feature frame, tree or skill result (the
@@ -183,7 +195,8 @@ class ExecutorNode(Node):
         self._client = ActionClient(self, ExecuteSkill, "execute_skill")
         self._event = self.create_guard_condition(self._tick) if self.config.tick_on_events else None
         self.skills = ActionSkillRunner(self._client, self._post_conditions_of, self._trigger,
-                                        lambda text: self.get_logger().warning(text, throttle_duration_sec=5.0))
+                                        lambda text: self.get_logger().warning(text, throttle_duration_sec=5.0),
+                                        lambda: self.get_clock().now().nanoseconds * 1e-9)
         self.tree_executor = TreeExecutor(self.skills, self.config.feature_timeout_s, self.config.stop_on_success,
                                           stuck_timeout_s=self.config.stuck_timeout_s,
                                           stuck_restarts=self.config.stuck_restarts)
@@ -214,7 +227,7 @@ class ExecutorNode(Node):
         except MessageError as err:
             self.get_logger().warning(f"feature frame ignored: {err}", throttle_duration_sec=5.0)
             return
-        self.tree_executor.features.update(values, time.monotonic())
+        self.tree_executor.features.update(values, time.monotonic(), stamp_to_seconds(msg.header.stamp))
         self._trigger()
 
     def _on_tree(self, msg: LearnedTree) -> None:
@@ -258,14 +271,6 @@ class ExecutorNode(Node):
 
     def _tick(self) -> None:
         self._take_pending_tree()
-        # A skill just finished: the frame that shows its effect is still on its way. Ticking on the
-        # older frame would see the action's post-conditions unmet and start some other action for a
-        # moment; wait (at most one feature timeout) for a frame that arrived after the result.
-        now = time.monotonic()
-        since_result = now - self.skills.result_time
-        if 0 <= since_result < self.config.feature_timeout_s and \
-                self.tree_executor.features.age(now) > since_result:
-            return
         report = self.tree_executor.tick()
         status = self._status
         status.header.stamp = self.get_clock().now().to_msg()

@@ -217,17 +217,6 @@ class SimWorldNode(Node):
             positions = self.world.positions.copy()
         self._publish_image(positions)
 
-    def _wait_for_next_frame(self, timeout: float = 0.2) -> None:
-        """With the camera: return once an image of the current state is out (at most ``timeout`` s), so that
-        a skill's result (success, or failure: e.g. the object knocked out of the hand) does not overtake the
-        image that shows its effect (perception takes a frame's time)."""
-        if self.camera is None or not self.camera_connected:
-            return
-        published = self.frames_published
-        deadline = time.monotonic() + timeout
-        while self.frames_published == published and time.monotonic() < deadline:
-            time.sleep(0.002)
-
     def _on_camera_connected(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         self.camera_connected = bool(request.data)
         response.success = True
@@ -295,12 +284,10 @@ class SimWorldNode(Node):
                 goal_handle.abort()
                 return ExecuteSkill.Result(success=False, message="preempted by a newer goal")
             if state is SkillState.SUCCEEDED:
-                self._wait_for_next_frame()
                 goal_handle.succeed()
                 self.get_logger().info(f"skill {action} succeeded")
                 return ExecuteSkill.Result(success=True, message="")
             if state is SkillState.FAILED:
-                self._wait_for_next_frame()
                 goal_handle.abort()
                 self.get_logger().warning(f"skill {action} failed")
                 return ExecuteSkill.Result(success=False, message=f"{action} failed in the world")

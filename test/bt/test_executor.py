@@ -132,3 +132,69 @@ def test_feature_cache_staleness() -> None:
     assert cache.fresh_values(10.5) == {"a": 1.0} and cache.fresh_values(10.51) is None
     with pytest.raises(ConfigError, match="must be > 0"):
         FeatureCache(0.0)
+
+
+class StampedSkills(RecordingSkills):
+    """RecordingSkills whose results carry the time they came (ROS clock seconds), as the node's client's do."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.stamps: dict[str, float] = {}
+
+    def finish_at(self, action: str, stamp: float, ok: bool = True) -> None:
+        self.finish(action, ok)
+        self.stamps[action] = stamp
+
+    def result_stamp(self, action: str) -> float:
+        return self.stamps.get(action, math.nan)
+
+
+def test_a_finished_skill_counts_only_once_a_frame_stamped_after_its_result_came() -> None:
+    skills = StampedSkills()
+    executor, clock = make(skills)
+    executor.features.update({"d_hand_trash": 0.3, "d_trash_bin": 1.0}, 0.0, stamp=9.9)
+    assert executor.tick().current_action == "Grasp"
+    skills.finish_at("Grasp", stamp=10.0)
+    # an image taken before the skill ended arrives after its result: the hand not at the trash yet
+    clock[0] = 0.05
+    executor.features.update({"d_hand_trash": 0.3, "d_trash_bin": 1.0}, 0.05, stamp=9.98)
+    report = executor.tick()
+    assert (report.state, report.current_action) == (STATE_RUNNING, "Grasp")  # not judged on that frame
+    assert skills.calls == [("start", "Grasp")]
+    # the first frame stamped after the result shows the grasp's effect
+    clock[0] = 0.08
+    executor.features.update({"d_hand_trash": 0.01, "d_trash_bin": 1.0}, 0.08, stamp=10.02)
+    assert executor.tick().state == STATE_SUCCESS
+    assert [call for call in skills.calls if call[0] == "start"] == [("start", "Grasp")]
+
+
+def test_a_failed_skill_seen_on_a_later_frame_is_restarted_there() -> None:
+    skills = StampedSkills()
+    executor, clock = make(skills)
+    executor.features.update({"d_hand_trash": 0.3, "d_trash_bin": 1.0}, 0.0, stamp=5.0)
+    executor.tick()
+    skills.finish_at("Grasp", stamp=5.5, ok=False)
+    clock[0] = 0.02
+    executor.features.update({"d_hand_trash": 0.3, "d_trash_bin": 1.0}, 0.02, stamp=5.4)
+    assert executor.tick().state == STATE_RUNNING  # still RUNNING: the failure is not seen yet
+    clock[0] = 0.04
+    executor.features.update({"d_hand_trash": 0.3, "d_trash_bin": 1.0}, 0.04, stamp=5.6)
+    assert executor.tick().state == STATE_FAILURE  # now the failure counts: the sequence fails
+    clock[0] = 0.06
+    executor.tick()
+    assert skills.calls.count(("start", "Grasp")) == 2  # and the next tick tries again
+
+
+def test_frames_on_another_clock_let_a_result_count_after_the_feature_timeout() -> None:
+    skills = StampedSkills()
+    executor, clock = make(skills)
+    executor.features.update({"d_hand_trash": 0.3, "d_trash_bin": 1.0}, 0.0, stamp=1.0)  # a bag's old stamps
+    executor.tick()
+    skills.finish_at("Grasp", stamp=1000.0)
+    for step in range(1, 10):  # 0.05 s apart: the result waits ...
+        clock[0] = 0.05 * step
+        executor.features.update({"d_hand_trash": 0.3, "d_trash_bin": 1.0}, clock[0], stamp=1.0 + clock[0])
+        assert executor.tick().state == STATE_RUNNING, clock[0]
+    clock[0] = 0.56  # ... at most the feature timeout (0.5 s) after it was first polled
+    executor.features.update({"d_hand_trash": 0.3, "d_trash_bin": 1.0}, clock[0], stamp=1.56)
+    assert executor.tick().state == STATE_SUCCESS
