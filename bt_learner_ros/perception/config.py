@@ -35,6 +35,7 @@ Every problem raises :class:`~bt_learner_ros.errors.ConfigError` naming the file
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -71,7 +72,7 @@ DISTORTION_MODELS: dict[str, tuple[int, ...]] = {
 MARKER_KEYS = (
     "dictionary", "marker_length", "markers", "marker_lengths", "reference", "hold_time",
     "reference_hold_time", "features", "corner_refinement", "edge_bias_correction", "detector_parameters",
-    "object_frames",
+    "object_frames", "pose_checks",
 )
 #: Keys of one ``object_frames`` entry.
 OBJECT_FRAME_KEYS = ("translation", "rotation", "rpy")
@@ -257,6 +258,42 @@ class ObjectFrame:
         return f"ObjectFrame(translation={self.translation.tolist()}, rotation={self.rotation.tolist()})"
 
 
+@dataclass(frozen=True)
+class PoseChecks:
+    """Limits of the poses published as measurements (:mod:`bt_learner_ros.perception.trust`); None = that
+    check off.
+
+    Attributes:
+        edge_straightness: reject a marker whose least straight edge scatters more than this many times
+            the camera's typical value about its fitted line (``lines`` refinement). 3: the rendered
+            sequences' good markers reach 2.7 times their median (p99.9), the real photos' 1.4 times;
+            the partly hidden markers that are centimetres off read 3-13 times.
+        max_reprojection_error: reject a pose whose corners reproject farther than this, RMS pixels.
+            1 px: the real photos' markers reach 0.64 px, the rendered sequences' good ones 0.2 px (p99.9).
+        ambiguity: reject a pose whose IPPE alternative fits nearly as well (best error / other error above
+            this) when the two put the object's point apart (``trust.AMBIGUITY_TOLERANCE``). 0.6: the
+            rendered sequences' good poses stay under 0.56 (p99.9).
+        max_speed: reject a measurement that moved faster than this since the last accepted one, m/s
+            (plus ``trust.JUMP_TOLERANCE``). 3 m/s: an object dropped from 45 cm (a hand's height above
+            the table) lands at 3 m/s; a reaching hand peaks at 1-1.5 m/s (the simulated tasks' hand: 0.5
+            m/s, the trash dropped into the can: 2.1 m/s).
+    """
+
+    edge_straightness: float | None = 3.0
+    max_reprojection_error: float | None = 1.0
+    ambiguity: float | None = 0.6
+    max_speed: float | None = 3.0
+
+    @classmethod
+    def off(cls) -> "PoseChecks":
+        """Every check off: every detected pose is a measurement."""
+        return cls(None, None, None, None)
+
+
+#: Keys of ``pose_checks``.
+POSE_CHECK_KEYS = ("edge_straightness", "max_reprojection_error", "ambiguity", "max_speed")
+
+
 #: The frame of a marker that gives no ``object_frames`` entry: the object's point is the marker's centre.
 MARKER_CENTRE = ObjectFrame.at(0.0, 0.0, 0.0)
 
@@ -300,6 +337,7 @@ class MarkerConfig:
         detector_parameters: extra ``cv2.aruco.DetectorParameters`` fields, by name.
         object_frames: per marker id, where it sits on its object (:class:`ObjectFrame`); a marker without
             one stands for its object at its centre.
+        pose_checks: the limits of poses published as measurements (:class:`PoseChecks`).
     """
 
     dictionary: str
@@ -314,6 +352,7 @@ class MarkerConfig:
     detector_parameters: dict[str, Any] = field(default_factory=dict)
     edge_bias_correction: bool = True
     object_frames: dict[int, ObjectFrame] = field(default_factory=dict)
+    pose_checks: PoseChecks = field(default_factory=PoseChecks)
 
     def object_frame(self, marker_id: int) -> ObjectFrame:
         """Where marker ``marker_id`` sits on its object (the marker's centre when the file gives nothing)."""
@@ -458,7 +497,8 @@ def markers_from_dict(data: Mapping, source: str = "markers") -> MarkerConfig:
     config = MarkerConfig(dictionary, marker_length, markers, marker_lengths, reference, hold_time,
                           reference_hold_time, features, refinement,
                           _detector_parameters(data.get("detector_parameters"), source), correction,
-                          _object_frames(data.get("object_frames"), source, size, dictionary, wanted))
+                          _object_frames(data.get("object_frames"), source, size, dictionary, wanted),
+                          _pose_checks(data.get("pose_checks", True), source))
     try:
         config.layout()
     except ConfigError as err:
@@ -512,6 +552,31 @@ def _object_frames(value: Any, source: str, size: int, dictionary: str, wanted: 
             rotation = rpy_matrix(*_vector(entry["rpy"], f"{key}.rpy", source, 3, "[roll, pitch, yaw] in radians"))
         frames[marker_id] = ObjectFrame(translation, rotation)
     return frames
+
+
+def _pose_checks(value: Any, source: str) -> PoseChecks:
+    """``pose_checks``: true (the defaults), false (all off) or a mapping of limits (null = that check off)."""
+    if value is True:
+        return PoseChecks()
+    if value is False or value is None:
+        return PoseChecks.off()
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{source}: key 'pose_checks': expected true, false or a mapping of "
+                          f"{', '.join(POSE_CHECK_KEYS)}, got {value!r}")
+    unknown = [str(k) for k in value if k not in POSE_CHECK_KEYS]
+    if unknown:
+        raise ConfigError(f"{source}: key 'pose_checks.{unknown[0]}': unknown (expected {', '.join(POSE_CHECK_KEYS)})")
+    limits: dict[str, float | None] = {}
+    for key in POSE_CHECK_KEYS:
+        if key not in value:
+            continue
+        limit = value[key]
+        ok = limit is None or (isinstance(limit, (int, float)) and not isinstance(limit, bool)
+                               and math.isfinite(limit) and limit > 0)
+        if not ok:
+            raise ConfigError(f"{source}: key 'pose_checks.{key}': expected a number > 0 or null (off), got {limit!r}")
+        limits[key] = None if limit is None else float(limit)
+    return dataclasses.replace(PoseChecks(), **limits)
 
 
 def _length(value: Any, marker_id: Any, source: str) -> float:

@@ -134,15 +134,22 @@ def _fit_corners(points: np.ndarray) -> np.ndarray:
     Returns:
         shape (M, 4, 2), pixels: corner k is the intersection of the lines of sides k-1 and k.
     """
+    return _fit_lines(points)[0]
+
+
+def _fit_lines(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_fit_corners` and each side's RMS distance of its points from its line, shape (M, 4), pixels."""
     centre = points.mean(axis=2)  # (M, 4, 2)
     spread = points - centre[:, :, None, :]
-    _, vectors = np.linalg.eigh(np.einsum("mksi,mksj->mkij", spread, spread))
+    values, vectors = np.linalg.eigh(np.einsum("mksi,mksj->mkij", spread, spread))
+    # the smaller eigenvalue of the scatter is the sum of squared distances from the fitted line
+    residual = np.sqrt(np.maximum(values[..., 0], 0.0) / points.shape[2])
     line = vectors[..., :, 1]  # principal direction of each side's points
     p1, d1 = np.roll(centre, 1, axis=1), np.roll(line, 1, axis=1)  # p1 + t d1 = centre + u line
     w = centre - p1
     cross = d1[..., 0] * line[..., 1] - d1[..., 1] * line[..., 0]
     t = (w[..., 0] * line[..., 1] - w[..., 1] * line[..., 0]) / cross
-    return p1 + t[..., None] * d1
+    return p1 + t[..., None] * d1, residual
 
 
 def refine_corners_lines(gray: np.ndarray, corners: np.ndarray, bits: int, samples: int = 24,
@@ -171,20 +178,36 @@ def refine_corners_lines(gray: np.ndarray, corners: np.ndarray, bits: int, sampl
         shape (M, 4, 2), pixels; a marker whose fit fails or moves a corner more than a bit (clipped to
         3-8 pixels) keeps its initial corners.
     """
+    return fit_marker_lines(gray, corners, bits, samples, iterations)[0]
+
+
+def fit_marker_lines(gray: np.ndarray, corners: np.ndarray, bits: int, samples: int = 24,
+                     iterations: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`refine_corners_lines` and how straight each marker's edges were found.
+
+    Returns:
+        the corners, shape (M, 4, 2), pixels, and each marker's *straightness*: the largest over its four
+        sides of the RMS distance of the last fit's edge points from their line, shape (M,), pixels (NaN
+        when a fit failed). A print's edges are straight; an edge partly covered (a hand, another
+        marker's margin over it) or cut by the image's border is not.
+    """
     initial = np.asarray(corners, dtype=np.float64).reshape(-1, 4, 2)
     if initial.shape[0] == 0:
-        return initial.copy()
+        return initial.copy(), np.zeros(0)
     along = np.linspace(0.12, 0.88, samples)
     offsets = _profile_offsets(initial, bits)
     c = initial
+    residual = np.full((initial.shape[0], 4), np.nan)
     with np.errstate(invalid="ignore", divide="ignore"):
         for _ in range(iterations):
             base, normal, shift = _edge_profiles(gray, c, along, offsets)
-            c = _fit_corners(base + shift[..., None] * normal[:, :, None, :])
+            c, residual = _fit_lines(base + shift[..., None] * normal[:, :, None, :])
     moved = np.linalg.norm(c - initial, axis=2).max(axis=1)
     bad = ~np.isfinite(moved) | (moved > 2.0 * offsets[:, -1])
     c[bad] = initial[bad]
-    return c
+    straightness = residual.max(axis=1)
+    straightness[bad] = np.nan
+    return c, straightness
 
 
 def measure_edge_bias(gray: np.ndarray, corners: np.ndarray, codes: np.ndarray,
@@ -304,6 +327,12 @@ class MarkerObservation:
         rotation: the same rotation as a matrix, shape (3, 3).
         translation: the marker's centre in the camera frame, shape (3,), metres.
         reprojection_error: RMS distance of the reprojected corners to the detected ones, pixels.
+        straightness: with the ``lines`` refinement, the RMS distance of the edge points from their fitted
+            line on the marker's least straight side, pixels (NaN otherwise; :func:`fit_marker_lines`).
+        ambiguity: the reprojection error of IPPE's best pose over that of its other pose (0..1; near 1:
+            the corners cannot tell the two apart -- a small or nearly frontal marker; NaN with one pose).
+        alternative_rotation: the other pose's rotation marker -> camera, shape (3, 3) (None with one pose).
+        alternative_translation: the other pose's marker centre in the camera frame, shape (3,), metres.
     """
 
     marker_id: int
@@ -312,6 +341,10 @@ class MarkerObservation:
     rotation: np.ndarray
     translation: np.ndarray
     reprojection_error: float
+    straightness: float = float("nan")
+    ambiguity: float = float("nan")
+    alternative_rotation: np.ndarray | None = None
+    alternative_translation: np.ndarray | None = None
 
 
 def build_aruco_detector(config: MarkerConfig) -> cv2.aruco.ArucoDetector:
@@ -355,42 +388,62 @@ class MarkerDetector:
 
     def detect_corners(self, gray: np.ndarray) -> tuple[list[np.ndarray], list[int]]:
         """Corners (each shape (4, 2), pixels) and ids of the configured markers found in ``gray`` (uint8, HxW)."""
+        corners, ids, _ = self.detect_corners_straightness(gray)
+        return corners, ids
+
+    def detect_corners_straightness(self, gray: np.ndarray) -> tuple[list[np.ndarray], list[int], list[float]]:
+        """:meth:`detect_corners` and each marker's edge straightness (pixels; NaN without ``lines``)."""
         corners, ids, _rejected = self._aruco.detectMarkers(gray)
         if ids is None:
-            return [], []
+            return [], [], []
         found = [(c.reshape(4, 2), int(i)) for c, i in zip(corners, ids.reshape(-1)) if int(i) in self._wanted]
         if not found:
-            return [], []
+            return [], [], []
         refined = [c.astype(np.float64) for c, _ in found]
+        straightness = [float("nan")] * len(found)
         if self._refine_lines:
-            lines = refine_corners_lines(gray, np.stack(refined), self._bits)
+            lines, straight = fit_marker_lines(gray, np.stack(refined), self._bits)
+            straightness = [float(v) for v in straight]
             if self._correct_bias:
                 bias, weight = measure_edge_bias(gray, lines, np.stack([self._codes[i] for _, i in found]))
                 estimate = self.edge_bias.update(bias, weight)
                 if abs(estimate) >= EDGE_BIAS_RESOLUTION:
                     lines = move_edges_out(lines, estimate)
             refined = list(lines)
-        return refined, [i for _, i in found]
+        return refined, [i for _, i in found], straightness
 
-    def estimate_pose(self, marker_id: int, corners: np.ndarray, camera: CameraModel) -> MarkerObservation | None:
-        """The pose of one marker from its image corners (shape (4, 2), pixels); None when PnP fails."""
+    def estimate_pose(self, marker_id: int, corners: np.ndarray, camera: CameraModel,
+                      straightness: float = float("nan")) -> MarkerObservation | None:
+        """The pose of one marker from its image corners (shape (4, 2), pixels); None when PnP fails.
+
+        ``cv2.solvePnPGeneric(..., SOLVEPNP_IPPE_SQUARE)`` gives IPPE's two poses, best first (the one
+        ``cv2.solvePnP`` returns); the other is kept with the ratio of their reprojection errors.
+        """
         image_points = np.ascontiguousarray(corners, dtype=np.float64).reshape(4, 1, 2)
         object_points = self._object_points[marker_id]
-        ok, rvec, tvec = cv2.solvePnP(object_points, image_points, camera.matrix, camera.distortion,
-                                      flags=cv2.SOLVEPNP_IPPE_SQUARE)
-        if not ok or not np.all(np.isfinite(tvec)):
+        count, rvecs, tvecs, errors = cv2.solvePnPGeneric(object_points, image_points, camera.matrix,
+                                                          camera.distortion, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        if not count or not np.all(np.isfinite(tvecs[0])):
             return None
+        rvec, tvec = rvecs[0], tvecs[0]
         projected, _ = cv2.projectPoints(object_points, rvec, tvec, camera.matrix, camera.distortion)
         error = float(np.sqrt(np.mean(np.sum((projected.reshape(4, 2) - corners) ** 2, axis=1))))
+        ambiguity, other_rotation, other_translation = float("nan"), None, None
+        errors = np.asarray(errors, dtype=float).reshape(-1)
+        if count > 1 and np.all(np.isfinite(tvecs[1])):
+            ambiguity = float(errors[0] / errors[1]) if errors[1] > 0 else 1.0
+            other_rotation = cv2.Rodrigues(rvecs[1])[0]
+            other_translation = tvecs[1].reshape(3).astype(float)
         rvec = rvec.reshape(3)
         return MarkerObservation(marker_id, np.asarray(corners, dtype=float), rvec, cv2.Rodrigues(rvec)[0],
-                                 tvec.reshape(3).astype(float), error)
+                                 tvec.reshape(3).astype(float), error, float(straightness), ambiguity,
+                                 other_rotation, other_translation)
 
     def detect(self, gray: np.ndarray, camera: CameraModel) -> dict[int, MarkerObservation]:
         """Poses of the configured markers visible in ``gray`` (uint8, HxW), by id."""
         observations: dict[int, MarkerObservation] = {}
-        for corners, marker_id in zip(*self.detect_corners(gray)):
-            observation = self.estimate_pose(marker_id, corners, camera)
+        for corners, marker_id, straightness in zip(*self.detect_corners_straightness(gray)):
+            observation = self.estimate_pose(marker_id, corners, camera, straightness)
             if observation is None:
                 continue
             previous = observations.get(marker_id)
@@ -432,6 +485,16 @@ class OcclusionHold:
         self._last[:] = np.nan
         self._last_t[:] = -np.inf
         self._previous_t = -np.inf
+
+    @property
+    def last_seen(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each row's last seen value, shape (n_rows, 3) (NaN: none), and when, shape (n_rows,), seconds."""
+        return self._last.copy(), self._last_t.copy()
+
+    @property
+    def previous_time(self) -> float:
+        """The time of the latest :meth:`update`, seconds (-inf before any)."""
+        return self._previous_t
 
     def update(self, t: float, values: np.ndarray) -> np.ndarray:
         """The values of time ``t`` (seconds) with unseen rows filled from their last sighting when recent enough.

@@ -2,12 +2,13 @@
 
 ``image (any supported encoding) -> grey -> ArUco markers -> marker poses (camera frame) -> composed with
 each marker's object frame (marker -> object static transform) -> object points in the reference object's
-frame -> occlusion hold -> FeatureLayout.compute -> feature values``.
+frame -> untrustworthy poses dropped (:mod:`.trust`) -> occlusion hold -> FeatureLayout.compute -> feature
+values``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -16,6 +17,7 @@ from bt_learner_ros.data.features import FeatureLayout
 from bt_learner_ros.perception.config import CameraModel, MarkerConfig
 from bt_learner_ros.perception.detector import MarkerDetector, MarkerObservation, OcclusionHold, to_reference
 from bt_learner_ros.perception.errors import ImageError, PerceptionError
+from bt_learner_ros.perception.trust import AMBIGUITY_TOLERANCE, PoseScreen
 
 #: Supported image encodings (ROS ``sensor_msgs/Image`` names) and their channel counts.
 ENCODINGS: dict[str, int] = {"mono8": 1, "bgr8": 3, "rgb8": 3, "bgra8": 4, "rgba8": 4}
@@ -65,6 +67,8 @@ class FeatureFrameResult:
         seen: whether each object's marker was detected in this image (not held), shape (n_objects,).
         observations: the detected configured markers (objects and reference), by id, camera frame.
         reference_known: whether the reference pose was known (seen or held); True without a reference.
+        rejected: the detected markers not used as measurements, by id, with the reason
+            (:class:`~bt_learner_ros.perception.trust.PoseScreen`); their objects count as unseen.
     """
 
     t: float
@@ -73,6 +77,7 @@ class FeatureFrameResult:
     seen: np.ndarray
     observations: dict[int, MarkerObservation]
     reference_known: bool
+    rejected: dict[int, str] = field(default_factory=dict)
 
 
 class PerceptionPipeline:
@@ -91,6 +96,7 @@ class PerceptionPipeline:
         self.detector = MarkerDetector(markers)
         self._hold = OcclusionHold(len(markers.objects), markers.hold_time)
         self._reference_hold = OcclusionHold(2, markers.reference_hold_time)  # rows: rvec, tvec
+        self.screen = PoseScreen(markers.pose_checks)
 
     @property
     def frame_id(self) -> str:
@@ -106,6 +112,7 @@ class PerceptionPipeline:
         self._hold.reset()
         self.detector.reset()
         self._reference_hold.reset()
+        self.screen.reset()
 
     def _reference_pose(self, t: float, observations: dict[int, MarkerObservation]
                         ) -> tuple[np.ndarray, np.ndarray] | None:
@@ -122,6 +129,42 @@ class PerceptionPipeline:
         if np.isnan(rows).any():
             return None
         return cv2.Rodrigues(rows[0])[0], rows[1]
+
+    def _alternative_points(self, observations: dict[int, MarkerObservation]
+                            ) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """Per object marker with two IPPE poses, its object's point (camera frame, metres) under each."""
+        points = {}
+        for marker_id in self.markers.ids:
+            observation = observations.get(marker_id)
+            if observation is None or observation.alternative_rotation is None \
+                    or marker_id == self.markers.reference:
+                continue
+            frame = self.markers.object_frame(marker_id)
+            points[marker_id] = (frame.in_camera(observation.rotation, observation.translation)[1],
+                                 frame.in_camera(observation.alternative_rotation,
+                                                 observation.alternative_translation)[1])
+        return points
+
+    def _reference_ambiguous(self, observations: dict[int, MarkerObservation], camera_points: np.ndarray) -> str:
+        """Why the reference's pose is too ambiguous for the features (``""`` when it is not): its two IPPE
+        poses fit nearly equally well and put the objects seen (else its own origin) more than
+        ``trust.AMBIGUITY_TOLERANCE`` apart in the features' frame."""
+        reference = self.markers.reference
+        observation = observations.get(reference) if reference is not None else None
+        limit = self.markers.pose_checks.ambiguity
+        if observation is None or limit is None or observation.alternative_rotation is None \
+                or not observation.ambiguity > limit:
+            return ""
+        frame = self.markers.object_frame(reference)
+        best = frame.in_camera(observation.rotation, observation.translation)
+        other = frame.in_camera(observation.alternative_rotation, observation.alternative_translation)
+        points = camera_points[~np.isnan(camera_points).any(axis=1)]
+        if points.size == 0:
+            points = best[1][None, :] + best[0][:, 2][None, :] * 0.5  # half a metre above its origin
+        apart = float(np.max(np.linalg.norm(to_reference(points, *best) - to_reference(points, *other), axis=1)))
+        if apart <= AMBIGUITY_TOLERANCE:
+            return ""
+        return f"ambiguous reference pose (error ratio {observation.ambiguity:.2f}, features {1000 * apart:.0f} mm apart)"
 
     def object_points(self, observations: dict[int, MarkerObservation]) -> np.ndarray:
         """The objects' reference points in the camera frame, shape (n_objects, 3), metres (NaN = unseen):
@@ -161,13 +204,20 @@ class PerceptionPipeline:
             raise PerceptionError("no camera intrinsics yet (waiting for camera_info or a camera file)")
         observations = self.detector.detect(gray, self.camera)
         ids = self.markers.ids
-        camera_positions = self.object_points(observations)
-        seen = ~np.isnan(camera_positions).any(axis=1)
+        rejected = self.screen.screen(observations, self._alternative_points(observations))
+        trusted = {i: o for i, o in observations.items() if i not in rejected}
+        camera_positions = self.object_points(trusted)
+        reason = self._reference_ambiguous(trusted, camera_positions)
+        if reason:
+            rejected[self.markers.reference] = reason
+            trusted.pop(self.markers.reference)
+            if self.markers.reference in ids:
+                camera_positions[ids.index(self.markers.reference)] = np.nan
         reference_known = True
         if self.markers.reference is None:
             positions = camera_positions
         else:
-            pose = self._reference_pose(t, observations)
+            pose = self._reference_pose(t, trusted)
             reference_known = pose is not None
             if pose is None:
                 positions = np.full_like(camera_positions, np.nan)
@@ -175,9 +225,25 @@ class PerceptionPipeline:
                 positions = to_reference(camera_positions, *pose)
                 if self.markers.reference in self.markers.markers:  # the reference object is the origin
                     positions[ids.index(self.markers.reference)] = 0.0
+        self._drop_jumps(t, positions, rejected)
+        seen = ~np.isnan(positions).any(axis=1)
         positions = self._hold.update(t, positions)
         values = self.layout.compute(positions)
-        return FeatureFrameResult(float(t), values, positions, seen, observations, reference_known)
+        return FeatureFrameResult(float(t), values, positions, seen, observations, reference_known, rejected)
+
+    def _drop_jumps(self, t: float, positions: np.ndarray, rejected: dict[int, str]) -> None:
+        """Set to NaN (and give the reason in ``rejected``) the rows of ``positions`` (reference frame, metres)
+        that moved farther since their last accepted measurement than ``pose_checks.max_speed`` allows."""
+        if t < self._hold.previous_time:
+            return  # time went back: the hold starts afresh
+        last, when = self._hold.last_seen
+        for row, marker_id in enumerate(self.markers.ids):
+            if marker_id == self.markers.reference or np.isnan(positions[row]).any():
+                continue
+            if self.screen.jumped(positions[row], last[row], t - when[row]):
+                moved = float(np.linalg.norm(positions[row] - last[row]))
+                rejected[marker_id] = f"jumped {1000 * moved:.0f} mm in {t - when[row]:.3f} s"
+                positions[row] = np.nan
 
     def draw(self, image: np.ndarray, encoding: str, result: FeatureFrameResult) -> np.ndarray:
         """A BGR copy of ``image`` with the detected markers outlined and their axes drawn (half a side long)."""

@@ -31,15 +31,17 @@ def test_features_of_rendered_images_match_ground_truth(camera: CameraModel, ren
     markers = make_markers(hold_time=0.0)
     pipeline = PerceptionPipeline(markers, camera)
     distance_columns = [i for i, n in enumerate(pipeline.names) if n.startswith("d_")]
-    errors, detected = [], 0
+    errors, detected, rejected = [], 0, 0
     for k, (poses, image) in enumerate(random_scenes(camera, renderer, 12)):
         result = pipeline.process(image, "bgr8", float(k))
         truth = pipeline.layout.compute(true_positions(poses, markers))
-        detected += int(result.seen.sum())
+        detected += len(result.observations)  # found, trusted or not
+        rejected += len(result.rejected)
         error = np.abs(result.values - truth)[distance_columns]
         errors.extend(error[~np.isnan(error)])
     errors = np.asarray(errors)
     assert detected >= 0.9 * 36
+    assert rejected <= 1  # one marker of 36 is rejected (its edges not straight: 5.5 mm off, the others 0.5 mm)
     assert np.median(errors) < 0.002  # metres: the accuracy target
     assert np.max(errors) < 0.01
 
