@@ -279,7 +279,7 @@ class PoseChecks:
             m/s, the trash dropped into the can: 2.1 m/s).
     """
 
-    edge_straightness: float | None = 3.0
+    edge_straightness: float | None = 2.0
     max_reprojection_error: float | None = 1.0
     ambiguity: float | None = 0.6
     max_speed: float | None = 3.0

@@ -381,6 +381,10 @@ class MarkerDetector:
         self._codes = {i: marker_code_bits(dictionary, i) for i in self._wanted}
         self._correct_bias = self._refine_lines and config.edge_bias_correction
         self.edge_bias = EdgeBiasEstimate()
+        # IPPE's second pose matters only where its other tilt can move what the features are made of: a
+        # marker off its object's point, and the reference (its tilt turns the features' axes)
+        self._both_poses = set() if config.pose_checks.ambiguity is None else \
+            set(config.object_frames) | ({config.reference} if config.reference is not None else set())
 
     def reset(self) -> None:
         """Forget the edge bias measured so far."""
@@ -416,13 +420,20 @@ class MarkerDetector:
                       straightness: float = float("nan")) -> MarkerObservation | None:
         """The pose of one marker from its image corners (shape (4, 2), pixels); None when PnP fails.
 
+        For a marker with an object frame and for the reference (with the ambiguity check on),
         ``cv2.solvePnPGeneric(..., SOLVEPNP_IPPE_SQUARE)`` gives IPPE's two poses, best first (the one
-        ``cv2.solvePnP`` returns); the other is kept with the ratio of their reprojection errors.
+        ``cv2.solvePnP`` returns), and the other is kept with the ratio of their reprojection errors; for
+        the others ``cv2.solvePnP`` (a third faster) gives the best alone.
         """
         image_points = np.ascontiguousarray(corners, dtype=np.float64).reshape(4, 1, 2)
         object_points = self._object_points[marker_id]
-        count, rvecs, tvecs, errors = cv2.solvePnPGeneric(object_points, image_points, camera.matrix,
-                                                          camera.distortion, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        if marker_id in self._both_poses:
+            count, rvecs, tvecs, errors = cv2.solvePnPGeneric(object_points, image_points, camera.matrix,
+                                                              camera.distortion, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        else:
+            ok, rvec, tvec = cv2.solvePnP(object_points, image_points, camera.matrix, camera.distortion,
+                                          flags=cv2.SOLVEPNP_IPPE_SQUARE)
+            count, rvecs, tvecs, errors = int(ok), [rvec], [tvec], [np.nan]
         if not count or not np.all(np.isfinite(tvecs[0])):
             return None
         rvec, tvec = rvecs[0], tvecs[0]

@@ -17,7 +17,7 @@ from bt_learner_ros.data.features import FeatureLayout
 from bt_learner_ros.perception.config import CameraModel, MarkerConfig
 from bt_learner_ros.perception.detector import MarkerDetector, MarkerObservation, OcclusionHold, to_reference
 from bt_learner_ros.perception.errors import ImageError, PerceptionError
-from bt_learner_ros.perception.trust import AMBIGUITY_TOLERANCE, PoseScreen
+from bt_learner_ros.perception.trust import AMBIGUITY_TOLERANCE, PoseScreen, jumps
 
 #: Supported image encodings (ROS ``sensor_msgs/Image`` names) and their channel counts.
 ENCODINGS: dict[str, int] = {"mono8": 1, "bgr8": 3, "rgb8": 3, "bgra8": 4, "rgba8": 4}
@@ -132,12 +132,16 @@ class PerceptionPipeline:
 
     def _alternative_points(self, observations: dict[int, MarkerObservation]
                             ) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-        """Per object marker with two IPPE poses, its object's point (camera frame, metres) under each."""
-        points = {}
+        """Per object marker whose two IPPE poses are ambiguous (error ratio above ``pose_checks.ambiguity``),
+        its object's point (camera frame, metres) under each."""
+        points: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        limit = self.markers.pose_checks.ambiguity
+        if limit is None:
+            return points
         for marker_id in self.markers.ids:
             observation = observations.get(marker_id)
             if observation is None or observation.alternative_rotation is None \
-                    or marker_id == self.markers.reference:
+                    or marker_id == self.markers.reference or not observation.ambiguity > limit:
                 continue
             frame = self.markers.object_frame(marker_id)
             points[marker_id] = (frame.in_camera(observation.rotation, observation.translation)[1],
@@ -164,17 +168,21 @@ class PerceptionPipeline:
         apart = float(np.max(np.linalg.norm(to_reference(points, *best) - to_reference(points, *other), axis=1)))
         if apart <= AMBIGUITY_TOLERANCE:
             return ""
-        return f"ambiguous reference pose (error ratio {observation.ambiguity:.2f}, features {1000 * apart:.0f} mm apart)"
+        return (f"ambiguous reference pose (error ratio {observation.ambiguity:.2f}, features {1000 * apart:.0f} mm "
+                "apart)")
 
     def object_points(self, observations: dict[int, MarkerObservation]) -> np.ndarray:
         """The objects' reference points in the camera frame, shape (n_objects, 3), metres (NaN = unseen):
         each marker's pose composed with its object frame (``object_frames``; the marker's centre without)."""
         points = np.full((len(self.markers.ids), 3), np.nan)
+        frames = self.markers.object_frames
         for row, marker_id in enumerate(self.markers.ids):
             observation = observations.get(marker_id)
-            if observation is not None:
-                points[row] = self.markers.object_frame(marker_id).in_camera(observation.rotation,
-                                                                             observation.translation)[1]
+            if observation is None:
+                continue
+            frame = frames.get(marker_id)
+            points[row] = observation.translation if frame is None else \
+                frame.in_camera(observation.rotation, observation.translation)[1]
         return points
 
     def process(self, image: np.ndarray, encoding: str, t: float) -> FeatureFrameResult:
@@ -236,11 +244,12 @@ class PerceptionPipeline:
         that moved farther since their last accepted measurement than ``pose_checks.max_speed`` allows."""
         if t < self._hold.previous_time:
             return  # time went back: the hold starts afresh
+        if self.markers.pose_checks.max_speed is None:
+            return
         last, when = self._hold.last_seen
-        for row, marker_id in enumerate(self.markers.ids):
-            if marker_id == self.markers.reference or np.isnan(positions[row]).any():
-                continue
-            if self.screen.jumped(positions[row], last[row], t - when[row]):
+        for row in np.flatnonzero(jumps(positions, last, t - when, self.markers.pose_checks.max_speed)):
+            marker_id = self.markers.ids[row]
+            if marker_id != self.markers.reference:
                 moved = float(np.linalg.norm(positions[row] - last[row]))
                 rejected[marker_id] = f"jumped {1000 * moved:.0f} mm in {t - when[row]:.3f} s"
                 positions[row] = np.nan

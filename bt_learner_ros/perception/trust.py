@@ -112,9 +112,19 @@ class PoseScreen:
             self._weight = self.decay * self._weight + len(accepted)
         return rejected
 
-    def jumped(self, point: np.ndarray, last: np.ndarray, elapsed: float) -> bool:
-        """Whether ``point`` (shape (3,), metres) is farther from the last accepted ``last`` than anything
-        moves in ``elapsed`` seconds (``max_speed``; never with ``max_speed`` off or no last point)."""
-        if self.checks.max_speed is None or not np.all(np.isfinite(last)) or not math.isfinite(elapsed):
-            return False
-        return float(np.linalg.norm(point - last)) > self.checks.max_speed * max(elapsed, 0.0) + JUMP_TOLERANCE
+
+def jumps(points: np.ndarray, last: np.ndarray, elapsed: np.ndarray, max_speed: float) -> np.ndarray:
+    """Which points moved farther from their last accepted position than anything moves in the time between.
+
+    Args:
+        points: this image's points, shape (n, 3), metres (NaN rows: unseen, never a jump).
+        last: each point's last accepted position, shape (n, 3), metres (NaN rows: none, never a jump).
+        elapsed: seconds since each last acceptance, shape (n,).
+        max_speed: metres per second; a point may move ``max_speed * elapsed + JUMP_TOLERANCE``.
+
+    Returns:
+        shape (n,), bool.
+    """
+    allowed = max_speed * np.maximum(np.asarray(elapsed, dtype=float), 0.0) + JUMP_TOLERANCE
+    with np.errstate(invalid="ignore"):
+        return np.linalg.norm(np.asarray(points, dtype=float) - last, axis=1) > allowed  # NaN compares False

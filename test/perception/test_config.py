@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 
 from bt_learner_ros.errors import ConfigError
-from bt_learner_ros.perception.config import ObjectFrame, load_camera, load_markers, make_camera, quaternion_matrix
+from bt_learner_ros.perception.config import (
+    ObjectFrame,
+    PoseChecks,
+    load_camera,
+    load_markers,
+    make_camera,
+    quaternion_matrix,
+)
 from perception_scenes import CAMERA_YAML, MARKERS_WITH_REFERENCE_YAML, write
 
 REPO = Path(__file__).resolve().parents[2]
@@ -111,6 +118,11 @@ BAD_MARKERS = {
                             "key 'object_frames.0.rotation'"),
     "both rotations": (GOOD + "object_frames: {0: {translation: [0, 0, 0], rotation: [0, 0, 0, 1], rpy: [0, 0, 0]}}\n",
                        "key 'object_frames.0': give the rotation as 'rotation' (quaternion) or 'rpy', not both"),
+    "checks not a mapping": (GOOD + "pose_checks: [1, 2]\n", "key 'pose_checks': expected true, false or a mapping"),
+    "check unknown": (GOOD + "pose_checks: {max_jump: 1}\n", "key 'pose_checks.max_jump': unknown"),
+    "check negative": (GOOD + "pose_checks: {max_speed: -1}\n",
+                       "key 'pose_checks.max_speed': expected a number > 0 or null (off), got -1"),
+    "check text": (GOOD + "pose_checks: {ambiguity: high}\n", "key 'pose_checks.ambiguity'"),
     "frame key": (GOOD + "object_frames: {0: {offset: [0, 0, 0]}}\n", "key 'object_frames.0.offset': unknown"),
     "not yaml": (GOOD + "markers: {0: hand\n", "not valid YAML"),
 }
@@ -148,3 +160,12 @@ def test_object_frames_are_read_with_quaternions_and_rpy(tmp_path: Path) -> None
     np.testing.assert_allclose(markers.object_frame(10).rotation, quarter, atol=1e-6)
     assert markers.object_frame(2) == ObjectFrame.at(0.0, 0.0, 0.0)  # no entry: the marker's centre
     np.testing.assert_allclose(quaternion_matrix(0.0, 0.0, 0.0, 1.0), np.eye(3))
+
+
+def test_pose_checks_default_on_and_can_be_switched_off_one_by_one(tmp_path: Path) -> None:
+    default = load_markers(write(tmp_path / "a.yaml", GOOD)).pose_checks
+    assert default == PoseChecks() and default.max_speed == 3.0 and default.edge_straightness == 2.0
+    assert load_markers(write(tmp_path / "b.yaml", GOOD + "pose_checks: false\n")).pose_checks == PoseChecks.off()
+    some = load_markers(write(tmp_path / "c.yaml", GOOD + "pose_checks: {max_speed: null, ambiguity: 0.8}\n"))
+    assert some.pose_checks == PoseChecks(edge_straightness=2.0, max_reprojection_error=1.0, ambiguity=0.8,
+                                          max_speed=None)

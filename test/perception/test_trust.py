@@ -1,0 +1,75 @@
+"""Poses that can be trusted: each check rejects what it should, and a rejected marker's object is held."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from bt_learner_ros.perception.config import PoseChecks, load_camera, load_markers
+from bt_learner_ros.perception.detector import MarkerObservation
+from bt_learner_ros.perception.pipeline import PerceptionPipeline
+from bt_learner_ros.perception.trust import JUMP_TOLERANCE, PoseScreen, jumps
+from bt_learner_ros.perception.webcam import SimulatedCamera
+from bt_learner_ros.simulation.camera import replayed_scenes
+from bt_learner_ros.simulation.tasks import get_task
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def observation(marker_id: int, reprojection: float = 0.03, straightness: float = 0.05,
+                ambiguity: float = float("nan")) -> MarkerObservation:
+    return MarkerObservation(marker_id, np.zeros((4, 2)), np.zeros(3), np.eye(3), np.array([0.0, 0.0, 1.0]),
+                             reprojection, straightness, ambiguity, np.eye(3), np.array([0.0, 0.0, 1.0]))
+
+
+def test_a_jump_is_farther_than_max_speed_allows_in_the_time_since() -> None:
+    last = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [np.nan] * 3, [0.0, 0.0, 0.0]])
+    points = np.array([[0.2, 0.0, 0.0], [0.1, 0.0, 0.0], [5.0, 0.0, 0.0], [np.nan] * 3])
+    # 3 m/s for 1/30 s = 0.10 m, plus the tolerance 0.02 m: 0.20 m is a jump, 0.10 m is not; no last or unseen: never
+    assert jumps(points, last, np.full(4, 1 / 30), 3.0).tolist() == [True, False, False, False]
+    assert not jumps(points[:1], last[:1], np.array([0.2 / 3.0]), 3.0)[0]  # the same 0.2 m after 67 ms is fine
+    assert JUMP_TOLERANCE == 0.02
+
+
+def test_bent_edges_and_corners_that_are_no_square_are_rejected_with_the_reason() -> None:
+    screen = PoseScreen(PoseChecks())
+    typical = {i: observation(i) for i in range(5)}
+    assert screen.screen(typical, {}) == {}
+    assert abs(screen.typical_straightness - 0.05) < 1e-9
+    rejected = screen.screen({**typical, 7: observation(7, straightness=0.25), 8: observation(8, reprojection=1.4)},
+                             {})
+    assert rejected == {7: "edges not straight (0.25 px > 0.10 px)", 8: "reprojection error 1.40 px > 1 px"}
+
+
+def test_an_ambiguous_pose_is_rejected_only_when_its_alternative_moves_the_object() -> None:
+    screen = PoseScreen(PoseChecks())
+    observations = {0: observation(0, ambiguity=0.9), 1: observation(1, ambiguity=0.9),
+                    2: observation(2, ambiguity=0.3)}
+    here = np.zeros(3)
+    points = {0: (here, np.array([0.0, 0.02, 0.0])), 1: (here, np.array([0.0, 0.001, 0.0])),
+              2: (here, np.array([0.0, 0.05, 0.0]))}
+    rejected = screen.screen(observations, points)
+    assert list(rejected) == [0] and "ambiguous pose (error ratio 0.90, the other pose 20 mm away)" == rejected[0]
+
+
+def test_the_hand_passing_over_the_box_does_not_publish_its_bad_pose() -> None:
+    # trash, participant 0, demonstration 0: at frame 203 the hand's marker covers an edge of the box's marker;
+    # without the checks the box is measured 88 mm off
+    task = get_task("trash")
+    camera = load_camera(REPO / "config" / "sim_camera.yaml")
+    markers = load_markers(REPO / "config" / "sim_markers_trash.yaml")
+    webcam = SimulatedCamera(camera, markers, task.object_names, seed=0)
+    scenes = replayed_scenes(task, 0, 0)
+    box = task.index("box")
+    checked = PerceptionPipeline(markers, camera)
+    unchecked = PerceptionPipeline(dataclasses.replace(markers, pose_checks=PoseChecks.off()), camera)
+    for k in range(196, 204):
+        image = webcam.render(scenes.positions[k], float(scenes.t[k]))
+        result = checked.process(image, "bgr8", float(scenes.t[k]))
+        plain = unchecked.process(image, "bgr8", float(scenes.t[k]))
+    truth = scenes.positions[203, box]
+    assert np.linalg.norm(plain.positions[box] - truth) > 0.05  # the bad pose, as published without checks
+    assert 5 in result.rejected and not result.seen[box], result.rejected
+    assert np.linalg.norm(result.positions[box] - truth) < 0.005  # held: the last good value
