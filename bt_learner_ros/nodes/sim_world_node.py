@@ -351,7 +351,9 @@ class SimWorldNode(Node):
         """Publish the demonstration's samples at ``speed`` times its pace: its features, or (with the
         camera) each sample's scene rendered as an image -- at most ``camera_rate_hz`` images per second
         of wall time, as a real camera would see a person moving ``speed`` times faster (samples in
-        between are not seen)."""
+        between are not seen), and always an action's last sample: a fast replay would otherwise skip
+        the few samples that show an action's end (the trash landing in the can), which a camera at
+        the person's own pace sees."""
         base = stamp_to_seconds(self.get_clock().now().to_msg())
         wall_start = time.monotonic()
         label = None
@@ -368,7 +370,8 @@ class SimWorldNode(Node):
             stamp = base + t - demo.t[0]  # the demonstration's own time, whatever the playback speed
             if scenes is None:
                 self.features_pub.publish(feature_frame(demo.feature_names, values, seconds_to_stamp(stamp)))
-            elif time.monotonic() - last_frame >= frame_period or index == len(demo.t) - 1:
+            elif time.monotonic() - last_frame >= frame_period or index == len(demo.t) - 1 \
+                    or demo.actions[index + 1] != action:  # an action's last sample: its end state is seen
                 last_frame = time.monotonic()
                 self._publish_image(scenes.positions[index], stamp)
         time.sleep(0.2 if scenes is None else 0.5)  # let the last frames arrive before the recorder is told to stop
