@@ -1,12 +1,14 @@
 """One image in, one feature frame out: the code path shared by the perception node and ``bt-learn perceive``.
 
-``image (any supported encoding) -> grey -> ArUco markers -> poses (camera frame) -> positions in the
-reference frame -> occlusion hold -> FeatureLayout.compute -> feature values``.
+``image (any supported encoding) -> grey -> ArUco markers -> marker poses (camera frame) -> composed with
+each marker's object frame (marker -> object static transform) -> object points in the reference object's
+frame -> untrustworthy poses dropped (:mod:`.trust`) -> occlusion hold -> FeatureLayout.compute -> feature
+values``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -15,6 +17,7 @@ from bt_learner_ros.data.features import FeatureLayout
 from bt_learner_ros.perception.config import CameraModel, MarkerConfig
 from bt_learner_ros.perception.detector import MarkerDetector, MarkerObservation, OcclusionHold, to_reference
 from bt_learner_ros.perception.errors import ImageError, PerceptionError
+from bt_learner_ros.perception.trust import AMBIGUITY_TOLERANCE, PoseScreen, jumps
 
 #: Supported image encodings (ROS ``sensor_msgs/Image`` names) and their channel counts.
 ENCODINGS: dict[str, int] = {"mono8": 1, "bgr8": 3, "rgb8": 3, "bgra8": 4, "rgba8": 4}
@@ -59,10 +62,13 @@ class FeatureFrameResult:
     Attributes:
         t: the image's time, seconds.
         values: feature values in :attr:`PerceptionPipeline.names` order, shape (F,), metres, NaN = unseen.
-        positions: object positions in the reference frame after the hold, shape (n_objects, 3), metres.
+        positions: the objects' reference points in the reference object's frame after the hold, shape
+            (n_objects, 3), metres.
         seen: whether each object's marker was detected in this image (not held), shape (n_objects,).
         observations: the detected configured markers (objects and reference), by id, camera frame.
         reference_known: whether the reference pose was known (seen or held); True without a reference.
+        rejected: the detected markers not used as measurements, by id, with the reason
+            (:class:`~bt_learner_ros.perception.trust.PoseScreen`); their objects count as unseen.
     """
 
     t: float
@@ -71,6 +77,7 @@ class FeatureFrameResult:
     seen: np.ndarray
     observations: dict[int, MarkerObservation]
     reference_known: bool
+    rejected: dict[int, str] = field(default_factory=dict)
 
 
 class PerceptionPipeline:
@@ -89,6 +96,7 @@ class PerceptionPipeline:
         self.detector = MarkerDetector(markers)
         self._hold = OcclusionHold(len(markers.objects), markers.hold_time)
         self._reference_hold = OcclusionHold(2, markers.reference_hold_time)  # rows: rvec, tvec
+        self.screen = PoseScreen(markers.pose_checks)
 
     @property
     def frame_id(self) -> str:
@@ -104,19 +112,78 @@ class PerceptionPipeline:
         self._hold.reset()
         self.detector.reset()
         self._reference_hold.reset()
+        self.screen.reset()
 
     def _reference_pose(self, t: float, observations: dict[int, MarkerObservation]
                         ) -> tuple[np.ndarray, np.ndarray] | None:
-        """The reference's (rotation, translation) in the camera frame at ``t``, seen or held; None if unknown."""
+        """The reference object's frame (rotation, origin) in the camera frame at ``t``, seen or held; None if
+        unknown. The reference marker's pose composed with its object frame (:class:`ObjectFrame`)."""
         reference = self.markers.reference
         observation = observations.get(reference) if reference is not None else None
         rows = np.full((2, 3), np.nan)
         if observation is not None:
-            rows[0], rows[1] = observation.rvec, observation.translation
+            rotation, origin = self.markers.object_frame(reference).in_camera(observation.rotation,
+                                                                              observation.translation)
+            rows[0], rows[1] = cv2.Rodrigues(rotation)[0].reshape(3), origin
         rows = self._reference_hold.update(t, rows)
         if np.isnan(rows).any():
             return None
         return cv2.Rodrigues(rows[0])[0], rows[1]
+
+    def _alternative_points(self, observations: dict[int, MarkerObservation]
+                            ) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """Per object marker whose two IPPE poses are ambiguous (error ratio above ``pose_checks.ambiguity``),
+        its object's point (camera frame, metres) under each."""
+        points: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        limit = self.markers.pose_checks.ambiguity
+        if limit is None:
+            return points
+        for marker_id in self.markers.ids:
+            observation = observations.get(marker_id)
+            if observation is None or observation.alternative_rotation is None \
+                    or marker_id == self.markers.reference or not observation.ambiguity > limit:
+                continue
+            frame = self.markers.object_frame(marker_id)
+            points[marker_id] = (frame.in_camera(observation.rotation, observation.translation)[1],
+                                 frame.in_camera(observation.alternative_rotation,
+                                                 observation.alternative_translation)[1])
+        return points
+
+    def _reference_ambiguous(self, observations: dict[int, MarkerObservation], camera_points: np.ndarray) -> str:
+        """Why the reference's pose is too ambiguous for the features (``""`` when it is not): its two IPPE
+        poses fit nearly equally well and put the objects seen (else its own origin) more than
+        ``trust.AMBIGUITY_TOLERANCE`` apart in the features' frame."""
+        reference = self.markers.reference
+        observation = observations.get(reference) if reference is not None else None
+        limit = self.markers.pose_checks.ambiguity
+        if observation is None or limit is None or observation.alternative_rotation is None \
+                or not observation.ambiguity > limit:
+            return ""
+        frame = self.markers.object_frame(reference)
+        best = frame.in_camera(observation.rotation, observation.translation)
+        other = frame.in_camera(observation.alternative_rotation, observation.alternative_translation)
+        points = camera_points[~np.isnan(camera_points).any(axis=1)]
+        if points.size == 0:
+            points = best[1][None, :] + best[0][:, 2][None, :] * 0.5  # half a metre above its origin
+        apart = float(np.max(np.linalg.norm(to_reference(points, *best) - to_reference(points, *other), axis=1)))
+        if apart <= AMBIGUITY_TOLERANCE:
+            return ""
+        return (f"ambiguous reference pose (error ratio {observation.ambiguity:.2f}, features {1000 * apart:.0f} mm "
+                "apart)")
+
+    def object_points(self, observations: dict[int, MarkerObservation]) -> np.ndarray:
+        """The objects' reference points in the camera frame, shape (n_objects, 3), metres (NaN = unseen):
+        each marker's pose composed with its object frame (``object_frames``; the marker's centre without)."""
+        points = np.full((len(self.markers.ids), 3), np.nan)
+        frames = self.markers.object_frames
+        for row, marker_id in enumerate(self.markers.ids):
+            observation = observations.get(marker_id)
+            if observation is None:
+                continue
+            frame = frames.get(marker_id)
+            points[row] = observation.translation if frame is None else \
+                frame.in_camera(observation.rotation, observation.translation)[1]
+        return points
 
     def process(self, image: np.ndarray, encoding: str, t: float) -> FeatureFrameResult:
         """Features of one image.
@@ -145,16 +212,20 @@ class PerceptionPipeline:
             raise PerceptionError("no camera intrinsics yet (waiting for camera_info or a camera file)")
         observations = self.detector.detect(gray, self.camera)
         ids = self.markers.ids
-        camera_positions = np.full((len(ids), 3), np.nan)
-        for row, marker_id in enumerate(ids):
-            if marker_id in observations:
-                camera_positions[row] = observations[marker_id].translation
-        seen = ~np.isnan(camera_positions).any(axis=1)
+        rejected = self.screen.screen(observations, self._alternative_points(observations))
+        trusted = {i: o for i, o in observations.items() if i not in rejected}
+        camera_positions = self.object_points(trusted)
+        reason = self._reference_ambiguous(trusted, camera_positions)
+        if reason:
+            rejected[self.markers.reference] = reason
+            trusted.pop(self.markers.reference)
+            if self.markers.reference in ids:
+                camera_positions[ids.index(self.markers.reference)] = np.nan
         reference_known = True
         if self.markers.reference is None:
             positions = camera_positions
         else:
-            pose = self._reference_pose(t, observations)
+            pose = self._reference_pose(t, trusted)
             reference_known = pose is not None
             if pose is None:
                 positions = np.full_like(camera_positions, np.nan)
@@ -162,9 +233,26 @@ class PerceptionPipeline:
                 positions = to_reference(camera_positions, *pose)
                 if self.markers.reference in self.markers.markers:  # the reference object is the origin
                     positions[ids.index(self.markers.reference)] = 0.0
+        self._drop_jumps(t, positions, rejected)
+        seen = ~np.isnan(positions).any(axis=1)
         positions = self._hold.update(t, positions)
         values = self.layout.compute(positions)
-        return FeatureFrameResult(float(t), values, positions, seen, observations, reference_known)
+        return FeatureFrameResult(float(t), values, positions, seen, observations, reference_known, rejected)
+
+    def _drop_jumps(self, t: float, positions: np.ndarray, rejected: dict[int, str]) -> None:
+        """Set to NaN (and give the reason in ``rejected``) the rows of ``positions`` (reference frame, metres)
+        that moved farther since their last accepted measurement than ``pose_checks.max_speed`` allows."""
+        if t < self._hold.previous_time:
+            return  # time went back: the hold starts afresh
+        if self.markers.pose_checks.max_speed is None:
+            return
+        last, when = self._hold.last_seen
+        for row in np.flatnonzero(jumps(positions, last, t - when, self.markers.pose_checks.max_speed)):
+            marker_id = self.markers.ids[row]
+            if marker_id != self.markers.reference:
+                moved = float(np.linalg.norm(positions[row] - last[row]))
+                rejected[marker_id] = f"jumped {1000 * moved:.0f} mm in {t - when[row]:.3f} s"
+                positions[row] = np.nan
 
     def draw(self, image: np.ndarray, encoding: str, result: FeatureFrameResult) -> np.ndarray:
         """A BGR copy of ``image`` with the detected markers outlined and their axes drawn (half a side long)."""
