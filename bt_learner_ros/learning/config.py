@@ -88,7 +88,8 @@ MIN_DEMONSTRATIONS = 2
 """VAD, SSD and VCA compare demonstrations: each action needs at least this many instances."""
 
 
-PAPER_STEPS: dict[str, object] = {"relative_margin": 0.0, "tolerance_interval": False, "actor": "",
+PAPER_STEPS: dict[str, object] = {"relative_margin": 0.0, "tolerance_interval": False, "discriminate": False,
+                                  "check_effects": False, "actor": "",
                                   "invariant_share": None, "recovery_budget": 1.0,
                                   "scope_conditions": False}
 """The :class:`LearnConfig` values that turn our additions off, for the paper's methods."""
@@ -122,6 +123,13 @@ class LearnConfig:
             paper's ranges, min/max plus ``margin``), see :func:`bt_learner_ros.learning.ranges.condition_ranges`.
         tolerance_interval: widen ranges to the tolerance interval of the demonstrations (default; see
             :func:`bt_learner_ros.learning.ranges.condition_ranges`).
+        discriminate: widen a range only as far as it still excludes the feature's values before the action
+            that achieves it started (default; the maximum-margin boundary half-way to the nearest of them),
+            see :mod:`bt_learner_ros.learning.ranges`.
+        check_effects: every action's post-conditions, as a set, fail at its start in every demonstration
+            (where selection left only conditions that already held, the feature the action changes most
+            consistently is added), and the goal fails at the start of every demonstration; otherwise a
+            :class:`LearningError` (default), see :mod:`bt_learner_ros.learning.effects`.
         invariant_share: re-check a pre-condition while its action runs only when the feature stays put
             (moves by at most this share of its range; default 0.25; None = the paper's layout: in range
             is enough), see :func:`bt_learner_ros.learning.action_models.action_models`.
@@ -156,6 +164,8 @@ class LearnConfig:
     margin: float = DEFAULT_MARGIN
     relative_margin: float = DEFAULT_RELATIVE_MARGIN
     tolerance_interval: bool = True
+    discriminate: bool = True
+    check_effects: bool = True
     invariant_share: float | None = DEFAULT_INVARIANT_SHARE
     actor: str = DEFAULT_ACTOR
     contact_radius: float = DEFAULT_CONTACT_RADIUS

@@ -293,7 +293,7 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
         _scope(selector, recorded, relevance)
     # ranges from the demonstrations as recorded: jittered copies only widen them by their own noise
     conditions = condition_ranges(recorded, selector.pre_, selector.post_, config.n_p, config.margin,
-                                  config.relative_margin, config.tolerance_interval)
+                                  config.relative_margin, config.tolerance_interval, config.discriminate)
     task_objects = list(relevance.task_objects_) if relevance is not None else []
     return build_from_conditions(recorded, conditions, config, candidates=candidates,
                                  sources=[d.source for d in demos], started=started,

@@ -3,6 +3,29 @@
 :class:`ActionConditions` holds one action's learned pre- and post-conditions; :func:`condition_ranges`
 computes them from the features the selector chose, widened by a margin (metres) that tolerates sensor
 noise at run time.
+
+**Ranges that discriminate** (``discriminate=True``, the default of :class:`~.config.LearnConfig`; not in
+the paper). A condition exists to tell two states apart. The demonstrations show the state it must
+*not* accept for free: every start of the action that achieves it is an example of "not yet done".
+
+- For a post-condition of action ``a`` the counter-examples are the feature's values at the start of
+  ``a`` (its pre-condition phase, the median of each instance).
+- For a pre-condition of ``a`` they are the values at the start of the action that brought the feature
+  into the demonstrated range before ``a`` (:func:`achiever_starts`: the latest earlier segment of the
+  same demonstration that starts outside that range), in every instance of ``a``.
+
+The widening for robot/human differences (``relative_margin``, ``tolerance_interval``) may then reach
+at most half-way from the demonstrated extreme to the nearest counter-example on that side: the
+maximum-margin boundary between the demonstrated values and the nearest "not yet" (the boundary a
+linear support-vector machine puts between the two sets in one dimension; either side is equally far
+from what was shown, so neither the person's outcome nor the state before the action is favoured). It
+applies to every feature kind (``d``, ``dx``, ``dy``, ``dz``) and to pre- and post-conditions alike.
+Counter-examples inside the demonstrated ``[min, max]`` (a feature the action leaves where it was)
+say nothing and are ignored; the noise ``margin`` stays (the range is never narrower than the paper's
+``[min - margin, max + margin]``). Where the widening rules and discrimination disagree, discrimination
+wins: three grasps 7 mm apart widen "held" (the hand 4 cm from the trash) to +-4 cm by the tolerance
+interval of three instances, which also accepts the hand still 8.5 cm above the trash at the grasp's
+start -- clipped half-way, "held" ends at 6.6 cm and the tree no longer skips the grasp.
 """
 
 from __future__ import annotations
@@ -45,9 +68,69 @@ def tolerance_factor(n: int, coverage: float = TOLERANCE_COVERAGE, confidence: f
     return float(np.sqrt((n - 1) * (1.0 + 1.0 / n) * z * z / lower))
 
 
+def _start_value(values: np.ndarray, start: int, stop: int, n_p: int) -> np.ndarray:
+    """The value of each column at the start of a segment: the median of its first ``n_p`` samples, (m,)."""
+    return np.median(values[start:start + max(1, min(n_p, stop - start))], axis=0)
+
+
+def action_starts(aligned: AlignedDemonstrations, action: str, columns: list[int], n_p: int) -> np.ndarray:
+    """The counter-examples of ``action``'s post-conditions: each instance's state at its start (the median of
+    its pre-condition phase on the stretched axis), shape (n_instances, m), metres."""
+    block = aligned.aligned[action].values
+    return np.median(block[:, precondition_phase(block.shape[1], n_p)][:, :, columns], axis=1)
+
+
+def earlier_starts(aligned: AlignedDemonstrations, action: str, columns: list[int], n_p: int) -> np.ndarray:
+    """The counter-examples of ``action``'s pre-conditions: for every instance of ``action``, the state at the
+    start of every earlier segment of the same demonstration (before the actions that brought the
+    features to where ``action`` found them ran), shape (n, m), metres."""
+    rows = []
+    for d, segment in aligned.aligned[action].instances:
+        prepared = aligned.demos[d]
+        rows.extend(_start_value(prepared.values[:, columns], s.start, s.stop, n_p)
+                    for s in prepared.segments if s.stop <= segment.start)
+    return np.array(rows, dtype=float).reshape(len(rows), len(columns))
+
+
+def exclude_counter_examples(low: np.ndarray, high: np.ndarray, shown_low: np.ndarray, shown_high: np.ndarray,
+                             counter_examples: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """Clip the widened ranges ``[low, high]`` (shape (m,)) of one condition set until no counter-example
+    state (rows of shape (n, m)) lies inside all of them (module doc).
+
+    A counter-example the set already excludes is left alone. Otherwise the feature on which it lies
+    farthest beyond the demonstrated range ``[shown_low, shown_high]``, relative to the widening on that
+    side, is clipped to half-way between the demonstrated extreme and the counter-example (the
+    maximum-margin boundary; that choice gives up the smallest share of a widening), but never closer
+    than ``margin`` to the demonstrated extreme. A counter-example within ``margin`` of the demonstrated
+    range on every feature cannot be excluded and is left (the set does not discriminate it, see
+    :mod:`~bt_learner_ros.learning.effects`). Metres; returns new arrays.
+    """
+    low, high = np.array(low, dtype=float), np.array(high, dtype=float)
+    for state in np.asarray(counter_examples, dtype=float):
+        if not np.all((state >= low) & (state <= high)):
+            continue  # already excluded (NaN counts as excluded)
+        above = state - shown_high
+        below = shown_low - state
+        ratio = np.full(state.shape, -np.inf)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            up = above > margin
+            ratio[up] = above[up] / np.maximum(high[up] - shown_high[up], 1e-12)
+            down = below > margin
+            ratio[down] = below[down] / np.maximum(shown_low[down] - low[down], 1e-12)
+        if not np.isfinite(ratio).any():
+            continue
+        k = int(np.argmax(ratio))
+        if above[k] > margin:
+            high[k] = max(shown_high[k] + 0.5 * above[k], shown_high[k] + margin)
+        else:
+            low[k] = min(shown_low[k] - 0.5 * below[k], shown_low[k] - margin)
+    return low, high
+
+
 def condition_ranges(aligned: AlignedDemonstrations, pre: dict[str, list[str]], post: dict[str, list[str]],
                      n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN,
-                     relative_margin: float = 0.0, tolerance_interval: bool = False) -> dict[str, ActionConditions]:
+                     relative_margin: float = 0.0, tolerance_interval: bool = False,
+                     discriminate: bool = False) -> dict[str, ActionConditions]:
     """The ranges of eq. (1): ``[min - m, max + m]`` of each selected feature over its phase.
 
     ``m = max(margin, relative_margin * s)``: with ``relative_margin = 0`` (the paper's ranges) a fixed
@@ -68,6 +151,8 @@ def condition_ranges(aligned: AlignedDemonstrations, pre: dict[str, list[str]], 
             instances' phase means (:func:`tolerance_factor` of the number of instances): the range a
             few demonstrations support for the outcomes of the action *in general* (the paper's min/max
             of three demonstrations covers those three). Not in the paper.
+        discriminate: widen only as far as the range still excludes the counter-examples (module doc:
+            the values before the achieving action started). Not in the paper.
 
     Returns:
         action -> its conditions, in demonstrated order.
@@ -104,6 +189,11 @@ def condition_ranges(aligned: AlignedDemonstrations, pre: dict[str, list[str]], 
                 spread = tolerance_factor(window.shape[0]) * means.std(axis=0, ddof=1)
                 lows = np.minimum(lows, centre - spread - margin)
                 highs = np.maximum(highs, centre + spread + margin)
+            if discriminate:
+                counter = (action_starts(aligned, action, columns, n_p) if target is conditions.post
+                           else earlier_starts(aligned, action, columns, n_p))
+                lows, highs = exclude_counter_examples(lows, highs, window.min(axis=(0, 1)),
+                                                       window.max(axis=(0, 1)), counter, margin)
             for name, low, high in zip(names, lows, highs):
                 target[name] = (float(low), float(high))
         result[action] = conditions

@@ -8,7 +8,7 @@ from constructed_demos import constructed
 
 from bt_learner_ros.learning.preprocessing import align_actions
 from bt_learner_ros.data.dataset import Demonstration
-from bt_learner_ros.learning.ranges import condition_ranges, tolerance_factor
+from bt_learner_ros.learning.ranges import condition_ranges, exclude_counter_examples, tolerance_factor
 
 
 def test_condition_ranges_are_min_max_over_the_phase_plus_margin():
@@ -51,3 +51,62 @@ def test_relative_margin_grows_with_the_distance_between_the_objects():
     interval = condition_ranges(aligned, {"A": ["d_a_b"]}, {}, n_p=5, margin=0.005, tolerance_interval=True)
     assert interval["A"].pre["d_a_b"] == pytest.approx((0.40 - tolerance_factor(3) * 0.01 - 0.005,
                                                         0.40 + tolerance_factor(3) * 0.01 + 0.005))
+
+
+def _held_demos() -> list[Demonstration]:
+    """Reach (hand from 0.3 m down to 0.085 m over the cube), Grasp (a pause, down to the cube: 0.033 /
+    0.040 / 0.047 m, closing),
+    Carry (held); ``dz_hand_cube`` ends at -0.04 and starts the grasp at -0.045 (within the 5 mm noise
+    margin of the held values: it cannot tell "held" from "above")."""
+    demos = []
+    for i, held in enumerate((0.033, 0.040, 0.047)):
+        d = np.concatenate([np.linspace(0.3, 0.085, 20), np.full(5, 0.085), np.linspace(0.085, held, 10),
+                            np.full(25, held)])
+        dz = np.concatenate([np.linspace(-0.3, -0.045, 20), np.full(5, -0.045), np.linspace(-0.045, -0.04, 10),
+                             np.full(25, -0.04)])
+        labels = np.array(["Reach"] * 20 + ["Grasp"] * 20 + ["Carry"] * 20, dtype=object)
+        demos.append(Demonstration("p", f"d{i}", np.arange(60) * 0.1, labels, ["d_hand_cube", "dz_hand_cube"],
+                                   np.stack([d, dz], axis=1)))
+    return demos
+
+
+def test_a_widened_pre_condition_stops_half_way_to_the_state_before_the_action_that_achieved_it():
+    # Carry's "held": d_hand_cube 0.033 .. 0.047; the tolerance interval of three instances (mean 0.040, s 0.007,
+    # k 5.85) widens it to 0.040 +- 0.041 + 0.005 -- past the 0.085 of the grasp's start, where the hand is
+    # only above the cube. dz_hand_cube (-0.045 there) cannot exclude that state, so d is clipped half-way
+    # between the demonstrated 0.047 and 0.085: 0.066. The low side (no counter-example below) keeps its widening.
+    aligned = align_actions(_held_demos())
+    wide = condition_ranges(aligned, {"Carry": ["d_hand_cube", "dz_hand_cube"]}, {}, n_p=5, margin=0.005,
+                            relative_margin=0.25, tolerance_interval=True)
+    assert wide["Carry"].pre["d_hand_cube"][1] == pytest.approx(0.040 + tolerance_factor(3) * 0.007 + 0.005)
+    assert wide["Carry"].pre["d_hand_cube"][1] > 0.085
+    apart = condition_ranges(aligned, {"Carry": ["d_hand_cube", "dz_hand_cube"]}, {}, n_p=5, margin=0.005,
+                             relative_margin=0.25, tolerance_interval=True, discriminate=True)
+    assert apart["Carry"].pre["d_hand_cube"][1] == pytest.approx(0.5 * (0.047 + 0.085))
+    assert apart["Carry"].pre["d_hand_cube"][0] == pytest.approx(wide["Carry"].pre["d_hand_cube"][0])
+    assert apart["Carry"].pre["dz_hand_cube"] == pytest.approx(wide["Carry"].pre["dz_hand_cube"])
+
+
+def test_a_widened_post_condition_excludes_the_state_at_the_start_of_its_action():
+    # Grasp's post-condition is the same "held"; its counter-example is the grasp's own start (0.085)
+    aligned = align_actions(_held_demos())
+    ranges = condition_ranges(aligned, {}, {"Grasp": ["d_hand_cube"]}, n_p=5, margin=0.005,
+                              relative_margin=0.25, tolerance_interval=True, discriminate=True)
+    assert ranges["Grasp"].post["d_hand_cube"][1] == pytest.approx(0.5 * (0.047 + 0.085))
+
+
+def test_exclude_counter_examples_clips_the_feature_with_the_largest_share_of_its_widening():
+    # two features widened by 0.10 on each side of [0, 0.1]; the state (0.15, 0.12) lies inside both: it is
+    # 0.05 beyond feature 0 (half its widening) and 0.02 beyond feature 1 -- feature 0 is clipped to 0.125
+    low, high = np.array([-0.1, -0.1]), np.array([0.2, 0.2])
+    shown_low, shown_high = np.array([0.0, 0.0]), np.array([0.1, 0.1])
+    new_low, new_high = exclude_counter_examples(low, high, shown_low, shown_high, np.array([[0.15, 0.12]]), 0.005)
+    assert new_high.tolist() == pytest.approx([0.125, 0.2])
+    assert new_low.tolist() == pytest.approx([-0.1, -0.1])
+    # a state the set already excludes, or one within the margin of the demonstrated values, changes nothing
+    for state in ([0.3, 0.05], [0.104, 0.05]):
+        same_low, same_high = exclude_counter_examples(low, high, shown_low, shown_high, np.array([state]), 0.005)
+        assert same_high.tolist() == high.tolist() and same_low.tolist() == low.tolist()
+    # below the range, and never closer than the margin: -0.008 is 0.008 below -> clipped to -0.005, not -0.004
+    new_low, _ = exclude_counter_examples(low, high, shown_low, shown_high, np.array([[-0.008, 0.05]]), 0.005)
+    assert new_low.tolist() == pytest.approx([-0.005, -0.1])
