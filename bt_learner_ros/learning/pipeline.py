@@ -37,6 +37,7 @@ from bt_learner_ros.errors import LearningError
 from bt_learner_ros.learning.action_models import action_models, goal_conditions
 from bt_learner_ros.learning.backchain import BackchainResult, backchain
 from bt_learner_ros.learning.config import MIN_DEMONSTRATIONS, LearnConfig
+from bt_learner_ros.learning.effects import check_goal, ensure_effects
 from bt_learner_ros.learning.preprocessing import (
     AlignedDemonstrations,
     align_actions,
@@ -85,6 +86,10 @@ class LearnResult:
             are left out), so that plots and rebuilds find the data again.
         order_dependent: action -> its pre-condition features left out of the tree because different
             actions made them true in demonstrations of different orders (:mod:`.action_models`).
+        effects_added: action -> the features added to its post-conditions because the selected ones
+            already held at its start (:func:`~bt_learner_ros.learning.effects.ensure_effects`).
+        effects_unseparated: action -> the demonstrations at whose start its post-conditions still hold (its
+            start there lies within the noise margin of where other demonstrations of it end).
     """
 
     built: bool
@@ -111,6 +116,8 @@ class LearnResult:
     conflicts: list[tuple[str, str, float, float, float]] = field(default_factory=list)
     sources: list[str] = field(default_factory=list)
     order_dependent: dict[str, list[str]] = field(default_factory=dict)
+    effects_added: dict[str, list[str]] = field(default_factory=dict)
+    effects_unseparated: dict[str, list[str]] = field(default_factory=dict)
 
     def conditions_json(self) -> dict:
         """``conditions.json``: ``{action: {"pre": {feature: [min, max]}, "post": {...}}}``."""
@@ -152,6 +159,8 @@ class LearnResult:
             "transient_preconditions": {a: list(f) for a, f in self.transient.items()},
             "scene_conditions": [{"of": owner, "feature": f} for owner, f in self.scene_conditions],
             "order_dependent_preconditions": {a: list(f) for a, f in self.order_dependent.items() if f},
+            "effects_added": {a: list(f) for a, f in self.effects_added.items()},
+            "effects_unseparated": {a: list(d) for a, d in self.effects_unseparated.items()},
             "config": asdict(self.config),
             "demonstrations": list(self.sources),
         }
@@ -294,20 +303,28 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None) -> 
     # ranges from the demonstrations as recorded: jittered copies only widen them by their own noise
     conditions = condition_ranges(recorded, selector.pre_, selector.post_, config.n_p, config.margin,
                                   config.relative_margin, config.tolerance_interval, config.discriminate)
+    # every action's post-conditions must fail at its start (else the tree skips it): add its effect where not
+    # (not to the baseline's: its feature list is given)
+    effects, unseparated = (ensure_effects(recorded, conditions, candidates, config.n_p, config.margin,
+                                           config.relative_margin, config.tolerance_interval, config.discriminate)
+                            if config.check_effects and config.selector != "baseline" else ({}, {}))
     task_objects = list(relevance.task_objects_) if relevance is not None else []
     return build_from_conditions(recorded, conditions, config, candidates=candidates,
                                  sources=[d.source for d in demos], started=started,
                                  n_demonstrations=len(demos) * (1 + config.jitter_copies),
                                  threshold=getattr(selector, "threshold_", None),
                                  threshold_automatic=bool(getattr(selector, "automatic_", False)),
-                                 task_objects=task_objects)
+                                 task_objects=task_objects, effects_added=effects,
+                                 effects_unseparated=unseparated)
 
 
 def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
                           config: LearnConfig, *, candidates: Sequence[str] | None = None,
                           sources: Sequence[str] = (), started: float | None = None,
                           n_demonstrations: int | None = None, threshold: float | None = None,
-                          threshold_automatic: bool = False, task_objects: Sequence[str] = ()) -> LearnResult:
+                          threshold_automatic: bool = False, task_objects: Sequence[str] = (),
+                          effects_added: dict[str, list[str]] | None = None,
+                          effects_unseparated: dict[str, list[str]] | None = None) -> LearnResult:
     """The steps after condition selection: action models, goal, backchaining (figure 1, steps 5-6).
 
     Shared by :func:`learn` and by rebuilding a tree from edited conditions
@@ -321,11 +338,18 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
         sources: the files of the demonstrations (before augmentation), for the report.
         started: ``time.perf_counter()`` when learning started (default: now), for ``seconds``.
         n_demonstrations: demonstrations used, jittered copies included (default: those of ``aligned``).
-        threshold, threshold_automatic, task_objects: what selection found, for the report.
+        threshold, threshold_automatic, task_objects, effects_added, effects_unseparated: what selection
+            found, for the report.
+
+    Raises:
+        LearningError: with ``config.check_effects``, a goal that already holds at the start of a
+            demonstration (:func:`~bt_learner_ros.learning.effects.check_goal`).
     """
     started = time.perf_counter() if started is None else started
     models = action_models(aligned, conditions, config.n_p, config.invariant_share, config.actor)
     goal = goal_conditions(aligned, conditions, config.actor)
+    if config.check_effects:
+        check_goal(aligned, [g.condition for g in goal])
     initial = dict(zip(aligned.feature_names, aligned.initial_values().tolist()))
     chained: BackchainResult = backchain(goal, models, initial, split_transient=config.split_transient,
                                          reactive_fallback=config.reactive_fallback,
@@ -359,6 +383,8 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
         in_tree=set(chained.in_tree),
         conflicts=[(action, c.feature, c.min, c.max, value) for action, c, value in chained.conflicts],
         order_dependent={m.action: list(m.order_dependent) for m in models},
+        effects_added={a: list(f) for a, f in (effects_added or {}).items()},
+        effects_unseparated={a: list(f) for a, f in (effects_unseparated or {}).items()},
     )
 
 

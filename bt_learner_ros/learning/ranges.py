@@ -92,6 +92,19 @@ def earlier_starts(aligned: AlignedDemonstrations, action: str, columns: list[in
     return np.array(rows, dtype=float).reshape(len(rows), len(columns))
 
 
+def _exclusion_ratios(state: np.ndarray, low: np.ndarray, high: np.ndarray, shown_low: np.ndarray,
+                      shown_high: np.ndarray, margin: float) -> np.ndarray:
+    """Per feature, how far ``state`` lies beyond the demonstrated range as a share of the widening on that
+    side; -inf where it lies within ``margin`` of the demonstrated range (that feature cannot exclude it)."""
+    above = state - shown_high
+    below = shown_low - state
+    ratio = np.full(state.shape, -np.inf)
+    up, down = above > margin, below > margin
+    ratio[up] = above[up] / np.maximum(high[up] - shown_high[up], 1e-12)
+    ratio[down] = below[down] / np.maximum(shown_low[down] - low[down], 1e-12)
+    return ratio
+
+
 def exclude_counter_examples(low: np.ndarray, high: np.ndarray, shown_low: np.ndarray, shown_high: np.ndarray,
                              counter_examples: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
     """Clip the widened ranges ``[low, high]`` (shape (m,)) of one condition set until no counter-example
@@ -106,24 +119,21 @@ def exclude_counter_examples(low: np.ndarray, high: np.ndarray, shown_low: np.nd
     :mod:`~bt_learner_ros.learning.effects`). Metres; returns new arrays.
     """
     low, high = np.array(low, dtype=float), np.array(high, dtype=float)
-    for state in np.asarray(counter_examples, dtype=float):
+    states = np.asarray(counter_examples, dtype=float).reshape(-1, low.size)
+    # the hardest to exclude first (in one dimension: the nearest), so that each clip is half-way to it
+    order = np.argsort([np.max(_exclusion_ratios(x, low, high, shown_low, shown_high, margin)) for x in states],
+                       kind="stable")
+    for state in states[order]:
         if not np.all((state >= low) & (state <= high)):
             continue  # already excluded (NaN counts as excluded)
-        above = state - shown_high
-        below = shown_low - state
-        ratio = np.full(state.shape, -np.inf)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            up = above > margin
-            ratio[up] = above[up] / np.maximum(high[up] - shown_high[up], 1e-12)
-            down = below > margin
-            ratio[down] = below[down] / np.maximum(shown_low[down] - low[down], 1e-12)
+        ratio = _exclusion_ratios(state, low, high, shown_low, shown_high, margin)
         if not np.isfinite(ratio).any():
             continue
         k = int(np.argmax(ratio))
-        if above[k] > margin:
-            high[k] = max(shown_high[k] + 0.5 * above[k], shown_high[k] + margin)
+        if state[k] > shown_high[k]:
+            high[k] = max(0.5 * (shown_high[k] + state[k]), shown_high[k] + margin)
         else:
-            low[k] = min(shown_low[k] - 0.5 * below[k], shown_low[k] - margin)
+            low[k] = min(0.5 * (shown_low[k] + state[k]), shown_low[k] - margin)
     return low, high
 
 

@@ -55,7 +55,8 @@ def test_baseline_takes_its_features_from_task_yaml_or_the_option(demos_dir, tmp
 
 def test_not_built_exits_1_with_the_reason_and_still_writes_the_report(demos_dir, tmp_path, capsys):
     out = tmp_path / "out"
-    code, _, stderr = _run(capsys, "learn", str(demos_dir), "--selector", "vad", "--threshold", "1e-12",
+    # the paper's steps: nothing selected is nothing (by default each action would get its effect)
+    code, _, stderr = _run(capsys, "learn", str(demos_dir), "--selector", "vad", "--threshold", "1e-12", "--paper",
                            "--out", str(out))
     assert code == 1
     assert stderr == "bt-learn learn: tree not built: empty goal: no post-condition was selected for the last action\n"
@@ -134,3 +135,21 @@ def test_out_below_an_existing_file_exits_2_naming_the_file_in_the_way(demos_dir
     assert code == 2
     assert stderr == (f"bt-learn learn: error: {tmp_path / 'file' / 'out'}: cannot be created: {tmp_path / 'file'} "
                       "is a file; expected an output folder\n")
+
+
+def test_a_grasp_labelled_as_the_drop_is_a_one_line_error_naming_the_demonstration_and_nothing_is_written(
+        tmp_path, capsys):
+    # one simulated trash demonstration whose Grasp-Trash label was replaced by Drop-Trash: the "drop" that
+    # is really a grasp changes nothing the way the real drops do (it used to give a tree of one condition
+    # that already held at the start, which "succeeds" doing nothing)
+    from bt_learner_ros.simulation.demonstrations import simulate_dataset
+
+    simulate_dataset("trash", tmp_path / "dataset", participants=1, demos=3, seed=21)
+    demo = tmp_path / "dataset" / "p01" / "demo1.csv"
+    demo.write_text(demo.read_text().replace(",Grasp-Trash,", ",Drop-Trash,"))
+    code, _, stderr = _run(capsys, "learn", str(demo.parent), "--out", str(tmp_path / "out"))
+    assert code == 2
+    assert stderr.count("\n") == 1
+    assert stderr.startswith(f"bt-learn learn: error: {demo}: Drop-Trash has no consistent observable effect")
+    assert "at its start in p01/demo1" in stderr
+    assert not (tmp_path / "out").exists()

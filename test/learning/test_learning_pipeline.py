@@ -93,7 +93,13 @@ def test_preselection_narrows_the_candidates(demos):
     # lamp's two features are another cluster
     corr = learn(demos, LearnConfig(selector="vad", preselect="corr"))
     assert corr.features_preselected == ["dz_table_cube", "d_hand_lamp"]
-    assert corr.features_selected == ["dz_table_cube"] and corr.report()["preselect"] == "corr"
+    assert corr.report()["preselect"] == "corr"
+    # selection keeps dz_table_cube only, which neither the reach, the carry nor the release changes: each gets
+    # the feature it changes most consistently (from outside F-hat, which has none) as its effect
+    assert corr.effects_added == {"Reach": ["d_hand_cube"], "Carry": ["dx_cube_target"], "Release": ["d_hand_cube"]}
+    assert corr.features_selected == TASK_FEATURES and corr.built
+    paper_steps = learn(demos, LearnConfig(selector="vad", preselect="corr").as_in_paper())
+    assert paper_steps.features_selected == ["dz_table_cube"] and paper_steps.effects_added == {}
 
 
 def test_baseline_uses_the_given_features_and_one_demonstration_suffices(demos):
@@ -105,9 +111,15 @@ def test_baseline_uses_the_given_features_and_one_demonstration_suffices(demos):
 
 
 def test_restrictive_threshold_leaves_no_goal(demos):
-    result = learn(demos, LearnConfig(selector="vad", threshold=1e-12))
+    # with the paper's steps, nothing selected is nothing
+    result = learn(demos, LearnConfig(selector="vad", threshold=1e-12).as_in_paper())
     assert not result.built and result.tree is None and result.n_nodes == 0
     assert result.reason == "empty goal: no post-condition was selected for the last action"
+    # by default every action gets the feature it changes most consistently as its post-condition
+    ours = learn(demos, LearnConfig(selector="vad", threshold=1e-12))
+    assert ours.effects_added == {"Reach": ["d_hand_cube"], "Lift": ["dz_table_cube"], "Carry": ["dx_cube_target"],
+                                  "Place": ["dz_table_cube"], "Release": ["d_hand_cube"]}
+    assert ours.built
 
 
 def test_bad_input_is_a_one_line_error(demos):
@@ -160,7 +172,7 @@ def test_write_outputs_follow_the_contract(demos, tmp_path):
     assert report["task_objects"] == ["hand", "cube"]  # the lamp is scenery; table/target are not tracked pairs
     assert {"action": "Place", "kind": "pre", "feature": "dz_table_cube"} in report["conditions_in_tree"]
     # a later failed build removes the stale tree
-    write_outputs(learn(demos, LearnConfig(threshold=1e-12)), tmp_path)
+    write_outputs(learn(demos, LearnConfig(threshold=1e-12).as_in_paper()), tmp_path)
     assert not (tmp_path / "tree.xml").exists()
     assert json.loads((tmp_path / "report.json").read_text())["built"] is False
 

@@ -1,0 +1,175 @@
+"""Effects that are checked: every action changes something its post-conditions see, and the goal is not
+already true at the start.
+
+Not in the paper (whose post-conditions are whatever the selector kept). DESIGN.md's contract
+"conditions discriminate": an action's post-conditions, as a set, fail at that action's start in the
+demonstrations -- otherwise backchaining takes the action as done before it ran, and the tree skips it
+(the grasp whose only post-conditions are the hand's offset to the object, which the reach already
+brought about). And the goal fails at every demonstration's start -- otherwise the tree "succeeds"
+doing nothing.
+
+- :func:`ensure_effects`: where selection left an action only post-conditions that already held at its
+  start in some demonstration, the feature the action changes most consistently (:func:`effect_scores`)
+  is added with a discriminating range (:mod:`~bt_learner_ros.learning.ranges`), one at a time, until
+  every start fails the set. An action that changes no feature consistently has no observable effect: a
+  :class:`~bt_learner_ros.errors.LearningError` naming the demonstration and the action.
+- :func:`check_goal`: a goal that holds at the start of a demonstration is a
+  :class:`~bt_learner_ros.errors.LearningError` naming the demonstration and the last action.
+
+"Most consistently": the change from the action's start to its end (pre- to post-condition phase,
+instance by instance) ``delta_i``, scored ``|mean delta| / max(std delta, margin)`` -- a change large
+against its own spread across the demonstrations, with the noise margin as the least spread (two or
+three demonstrations can agree by chance). A feature only counts when every instance changes it the
+same way by more than the noise margin (metres): a lift of a few centimetres of the object over the
+table it lay on scores high (every instance, the same few centimetres); the hand's distance to the
+object during a reach from wherever the hand rested scores low.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from bt_learner_ros.bt.tree import Condition
+from bt_learner_ros.errors import LearningError
+from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, where
+from bt_learner_ros.learning.ranges import ActionConditions, action_starts, condition_ranges
+
+MAX_ADDED_EFFECTS = 3
+"""At most this many features are added to one action's post-conditions; one is enough in every
+simulated task and skill style (a lift, a release), the bound keeps a noisy recording from growing a
+long list of near-duplicates."""
+
+
+def effect_scores(aligned: AlignedDemonstrations, action: str, features: Sequence[str], n_p: int,
+                  margin: float) -> dict[str, float]:
+    """How consistently ``action`` changes each feature (module doc): feature -> score, only the features that
+    every instance changes the same way by more than ``margin`` metres, best first.
+
+    Args:
+        aligned: the demonstrations on the per-action stretched axis.
+        features: the candidates.
+        n_p: phase length N_p, stretched samples.
+        margin: the noise margin, metres.
+    """
+    index = {n: i for i, n in enumerate(aligned.feature_names)}
+    columns = [index[f] for f in features]
+    if not columns:
+        return {}
+    block = aligned.aligned[action].values
+    start = action_starts(aligned, action, columns, n_p)
+    end = block[:, postcondition_phase(block.shape[1], n_p)][:, :, columns].mean(axis=1)
+    delta = end - start  # (n_instances, m)
+    mean = delta.mean(axis=0)
+    spread = delta.std(axis=0, ddof=1) if delta.shape[0] > 1 else np.zeros(len(columns))
+    consistent = np.all(np.sign(delta) == np.sign(mean), axis=0) & np.all(np.abs(delta) > margin, axis=0)
+    score = np.abs(mean) / np.maximum(spread, margin)
+    found = {f: float(s) for f, s, ok in zip(features, score, consistent) if ok}
+    return dict(sorted(found.items(), key=lambda item: -item[1]))
+
+
+def starts_accepted(aligned: AlignedDemonstrations, action: str, post: dict[str, tuple[float, float]],
+                    n_p: int) -> np.ndarray:
+    """Per instance of ``action``: whether its post-conditions ``post`` all hold at its start, shape (n,)
+    (an empty set holds everywhere)."""
+    block = aligned.aligned[action]
+    if not post:
+        return np.ones(len(block.instances), dtype=bool)
+    index = {n: i for i, n in enumerate(aligned.feature_names)}
+    names = list(post)
+    start = action_starts(aligned, action, [index[f] for f in names], n_p)
+    low = np.array([post[f][0] for f in names])
+    high = np.array([post[f][1] for f in names])
+    return np.all((start >= low) & (start <= high), axis=1)
+
+
+def ensure_effects(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
+                   candidates: Sequence[str], n_p: int, margin: float, relative_margin: float,
+                   tolerance_interval: bool, discriminate: bool = True
+                   ) -> tuple[dict[str, list[str]], dict[str, list[str]]]:
+    """Make every action's post-conditions, as a set, fail at its start in every demonstration (module doc).
+
+    ``conditions`` is changed in place: the added features get the post-condition range
+    :func:`~bt_learner_ros.learning.ranges.condition_ranges` gives them with the same widening
+    (``margin``, ``relative_margin``, ``tolerance_interval``, ``discriminate``). An action that changes
+    features consistently, but whose start in some demonstration lies within the noise margin of where
+    its other demonstrations end (a grasp that started 9 mm above the object, where another ended), keeps
+    what it has: that start is reported, not an error.
+
+    Args:
+        aligned: the recorded demonstrations on the per-action stretched axis.
+        conditions: action -> its learned conditions (ranges in metres).
+        candidates: the features an effect is taken from first (F-hat); where none of them separates the
+            starts, the other features (a pre-selection may have removed the one that shows the effect).
+        n_p: phase length N_p, stretched samples.
+
+    Returns:
+        ``(added, unseparated)``: action -> the features added to its post-conditions (only actions that
+        got one); action -> the demonstrations (``participant/demo``) at whose start its post-conditions
+        still hold.
+
+    Raises:
+        LearningError: an action whose post-conditions hold at its start in a demonstration and that
+            changes no candidate the same way in every demonstration by more than ``margin`` metres.
+    """
+    added: dict[str, list[str]] = {}
+    unseparated: dict[str, list[str]] = {}
+    for action in aligned.actions:
+        learned = conditions[action]
+        accepted = starts_accepted(aligned, action, learned.post, n_p)
+        if not accepted.any():
+            continue
+        preselected = effect_scores(aligned, action, list(dict.fromkeys([*learned.post, *candidates])), n_p, margin)
+        others = effect_scores(aligned, action, [f for f in aligned.feature_names if f not in preselected
+                                                 and f not in learned.post], n_p, margin)
+        scores = {**preselected, **others}  # F-hat's first: a pre-selection may have removed the one that shows it
+        if not scores:
+            d, _ = aligned.aligned[action].instances[int(np.argmax(accepted))]
+            demo = aligned.demos[d].demo
+            held = ", ".join(learned.post) or "none"
+            raise LearningError(
+                f"{where(demo)}: {action} has no consistent observable effect: its post-conditions ({held}) "
+                f"already hold at its start in {demo.label}, and no feature changes the same way in every "
+                f"demonstration of it by more than {margin:g} m -- is the label right?")
+        for feature in [f for f in scores if f not in learned.post]:
+            if len(added.get(action, [])) >= MAX_ADDED_EFFECTS:
+                break
+            ranges = condition_ranges(aligned, {}, {action: [feature]}, n_p, margin, relative_margin,
+                                      tolerance_interval, discriminate)
+            trial = {**learned.post, feature: ranges[action].post[feature]}
+            now = starts_accepted(aligned, action, trial, n_p)
+            if now.sum() == accepted.sum():
+                continue  # it does not separate one more start: not worth checking
+            learned.post[feature] = trial[feature]
+            added.setdefault(action, []).append(feature)
+            accepted = now
+            if not accepted.any():
+                break
+        for feature in list(added.get(action, [])):  # drop an addition a later one made unnecessary
+            rest = {f: r for f, r in learned.post.items() if f != feature}
+            if starts_accepted(aligned, action, rest, n_p).sum() <= accepted.sum():
+                del learned.post[feature]
+                added[action].remove(feature)
+        if action in added and not added[action]:
+            del added[action]
+        if accepted.any():
+            unseparated[action] = [aligned.demos[d].demo.label
+                                   for (d, _), still in zip(aligned.aligned[action].instances, accepted) if still]
+    return added, unseparated
+
+
+def check_goal(aligned: AlignedDemonstrations, goal: Sequence[Condition]) -> None:
+    """Raise :class:`LearningError` when the goal holds at the first labelled sample of a demonstration
+    (module doc), naming the demonstration and its last action."""
+    index = {n: i for i, n in enumerate(aligned.feature_names)}
+    if not goal:
+        return
+    for prepared in aligned.demos:
+        first = prepared.values[prepared.segments[0].start]
+        if all(c.holds(float(first[index[c.feature]])) for c in goal):
+            described = ", ".join(f"{c.feature} in [{c.min:.4g}, {c.max:.4g}]" for c in goal)
+            raise LearningError(
+                f"{where(prepared.demo)}: the goal already holds at the start of {prepared.demo.label} "
+                f"({described}): its last action {prepared.sequence[-1]} changes nothing the goal checks "
+                f"-- is the label right?")

@@ -1,0 +1,89 @@
+"""learning/effects.py: an action's post-conditions fail at its start; the goal fails at the start."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bt_learner_ros.bt.tree import Condition
+from bt_learner_ros.data.dataset import Demonstration
+from bt_learner_ros.errors import LearningError
+from bt_learner_ros.learning.effects import check_goal, effect_scores, ensure_effects, starts_accepted
+from bt_learner_ros.learning.preprocessing import align_actions
+from bt_learner_ros.learning.ranges import condition_ranges
+
+NAMES = ["d_hand_cup", "dz_table_cup", "d_hand_lamp"]
+
+
+def _lift_demos(lifts=(0.030, 0.032, 0.028)) -> list[Demonstration]:
+    """Reach (the hand from 0.30 m to the cup's grasp pose, 0.04 m), then Grasp: the hand closes and lifts
+    the cup by ``lift`` -- its offset to the cup stays 0.04 m, its height over the table goes from 0.03 to
+    0.03 + lift. ``d_hand_lamp`` changes by a different amount in every demonstration (+0.02, -0.01, +0.04):
+    not consistent."""
+    demos = []
+    for i, lift in enumerate(lifts):
+        s = np.linspace(0.0, 1.0, 20)
+        hand_cup = np.concatenate([0.30 - 0.26 * s, np.full(20, 0.04)])
+        table_cup = np.concatenate([np.full(20, 0.03), 0.03 + lift * s])
+        lamp = np.concatenate([np.full(20, 0.5), 0.5 + (0.02, -0.01, 0.04)[i] * s])
+        labels = np.array(["Reach"] * 20 + ["Grasp"] * 20, dtype=object)
+        demos.append(Demonstration("p", f"d{i}", np.arange(40) * 0.1, labels, NAMES,
+                                   np.stack([hand_cup, table_cup, lamp], axis=1)))
+    return demos
+
+
+def test_effect_scores_rank_consistent_changes_against_their_spread():
+    aligned = align_actions(_lift_demos())
+    scores = effect_scores(aligned, "Grasp", NAMES, n_p=5, margin=0.005)
+    # dz_table_cup: the post-phase mean (the last five of 20 samples, s = 15/19 .. 19/19, mean 17/19) minus the
+    # start (the median of the first five, s = 2/19): 15/19 of each lift; their spread is below the 5 mm margin
+    changes = 15 / 19 * np.array([0.030, 0.032, 0.028])
+    expected = abs(changes.mean()) / max(changes.std(ddof=1), 0.005)
+    assert list(scores) == ["dz_table_cup"]  # d_hand_cup does not change, d_hand_lamp not the same way
+    assert scores["dz_table_cup"] == pytest.approx(expected)
+
+
+def test_an_action_whose_post_conditions_held_at_its_start_gets_its_effect():
+    # selection left the grasp only the hand's offset to the cup, which the reach already brought about
+    aligned = align_actions(_lift_demos())
+    conditions = condition_ranges(aligned, {}, {"Reach": ["d_hand_cup"], "Grasp": ["d_hand_cup"]}, n_p=5,
+                                  margin=0.005, relative_margin=0.25, tolerance_interval=True, discriminate=True)
+    assert starts_accepted(aligned, "Grasp", conditions["Grasp"].post, 5).all()  # the tree would skip it
+    added, unseparated = ensure_effects(aligned, conditions, NAMES, n_p=5, margin=0.005, relative_margin=0.25,
+                                        tolerance_interval=True)
+    assert added == {"Grasp": ["dz_table_cup"]} and unseparated == {}
+    low, high = conditions["Grasp"].post["dz_table_cup"]
+    assert not starts_accepted(aligned, "Grasp", conditions["Grasp"].post, 5).any()
+    # its range is the post-condition range the same widening gives it: from the lowest lifted value (the
+    # smallest lift at s = 15/19) down by 25 % of the feature's mean value -- still above the highest start
+    # (the largest lift's median start, at s = 2/19), so nothing needed clipping
+    shown_low, nearest = 0.03 + 0.028 * 15 / 19, 0.03 + 0.032 * 2 / 19
+    scale = np.mean([0.03 + lift * np.arange(15, 20) / 19 for lift in (0.030, 0.032, 0.028)])
+    assert low == pytest.approx(shown_low - 0.25 * scale)
+    assert low > nearest and high > 0.03 + 0.032
+    assert "dz_table_cup" not in conditions["Reach"].post  # the reach's own post-condition already separated
+
+
+def test_an_action_that_changes_nothing_consistently_is_a_one_line_error_naming_it_and_the_demonstration():
+    demos = _lift_demos(lifts=(0.03, -0.02, 0.0))  # up, down, not at all: no consistent effect
+    aligned = align_actions(demos)
+    conditions = condition_ranges(aligned, {}, {"Reach": ["d_hand_cup"], "Grasp": ["d_hand_cup"]}, n_p=5,
+                                  margin=0.005)
+    with pytest.raises(LearningError) as err:
+        ensure_effects(aligned, conditions, NAMES, n_p=5, margin=0.005, relative_margin=0.0,
+                       tolerance_interval=False)
+    message = str(err.value)
+    assert "\n" not in message
+    assert message.startswith("p/d0: Grasp has no consistent observable effect")
+    assert "already hold at its start in p/d0" in message
+
+
+def test_a_goal_that_holds_at_the_start_is_a_one_line_error_naming_the_demonstration_and_the_last_action():
+    aligned = align_actions(_lift_demos())
+    check_goal(aligned, [Condition("dz_table_cup", 0.05, 0.07)])  # lifted: false at every start
+    with pytest.raises(LearningError) as err:
+        check_goal(aligned, [Condition("d_hand_lamp", 0.45, 0.55)])
+    message = str(err.value)
+    assert "\n" not in message
+    assert message.startswith("p/d0: the goal already holds at the start of p/d0 (d_hand_lamp in [0.45, 0.55])")
+    assert "its last action Grasp" in message
