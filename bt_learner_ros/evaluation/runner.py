@@ -321,9 +321,10 @@ def _job(args: tuple[int, str]) -> tuple[int, ParticipantResult]:
 
 
 def _definition_of(spec: TaskSpec):
-    from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task
+    """The simulation's task of ``spec`` in the skill style its ``task.yaml`` names, None for other tasks."""
+    from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task, skill_style_of
 
-    return get_task(spec.name) if spec.name in TASK_NAMES else None
+    return get_task(spec.name, skill_style_of(spec)) if spec.name in TASK_NAMES else None
 
 
 def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: bool = True,

@@ -9,8 +9,12 @@ A demonstration is generated as a real recording would come about:
    minimum-jerk reaches over an arc (Flash & Hogan), with a participant's own *style*: speed, arc
    heights, how high above an object they stop before grasping, where on it they close the hand,
    how high they carry and where they let go, how long they pause. Each demonstration varies that
-   style a little again. A grasped object follows the hand; a released one falls (under gravity)
-   onto what lies below -- into the trashcan, onto a cube, onto the table.
+   style a little again. The task's *skill style* (:data:`~.tasks.SKILL_STYLES`) says how the hand
+   picks an object up: ``descend`` -- the reach stops above it and the grasp descends and closes;
+   ``lift`` -- the reach ends at the grasp pose and the grasp closes the hand (the hand-object offset
+   stays as it is) and lifts hand and object a few centimetres. A grasped object follows the hand; a
+   released one falls (under gravity) onto what lies below -- into the trashcan, onto a cube, onto the
+   table.
 3. **Recording.** Marker positions get Gaussian noise of a few millimetres (per participant: their
    session's camera set-up), markers drop out in short runs (NaN), and the grasped object's marker is
    often hidden by the hand while grasping. Features are computed with the task's
@@ -37,7 +41,16 @@ from bt_learner_ros.data.dataset import Demonstration, DemonstrationSet, write_d
 from bt_learner_ros.data.files import ensure_folder
 from bt_learner_ros.data.task import TASK_FILE, write_task
 from bt_learner_ros.errors import ConfigError
-from bt_learner_ros.simulation.tasks import GRAVITY, RETREAT_HEIGHT, TaskDefinition, get_task, reach_path
+from bt_learner_ros.simulation.tasks import (
+    DEFAULT_SKILL_STYLE,
+    GRASP_LIFT,
+    GRAVITY,
+    RETREAT_HEIGHT,
+    ActionSpec,
+    TaskDefinition,
+    get_task,
+    reach_path,
+)
 
 VALUE_DECIMALS = 5  # features are written to 10 micrometres, far below the marker noise
 
@@ -60,6 +73,8 @@ class ParticipantStyle:
         dropout_rate: marker dropouts per second per marker.
         grasp_occlusion: probability that the hand hides the grasped object's marker while grasping.
         label_jitter: largest shift of an action boundary, frames.
+        lift_height: how far a ``lift``-style grasp lifts the object off its support, metres (unused in
+            the ``descend`` style).
     """
 
     speed: float
@@ -75,6 +90,7 @@ class ParticipantStyle:
     dropout_rate: float
     grasp_occlusion: float
     label_jitter: int
+    lift_height: float = GRASP_LIFT
 
 
 def _rng(task: TaskDefinition, seed: int, *keys: int) -> np.random.Generator:
@@ -101,6 +117,7 @@ def participant_style(task: TaskDefinition, participant: int, seed: int = 0) -> 
         dropout_rate=float(rng.uniform(0.02, 0.08)),
         grasp_occlusion=float(rng.uniform(0.3, 0.9)),
         label_jitter=int(rng.integers(1, 5)),
+        lift_height=float(rng.uniform(GRASP_LIFT - 0.005, GRASP_LIFT + 0.005)),  # drawn last: the others as before
     )
 
 
@@ -205,10 +222,15 @@ def _perform(task: TaskDefinition, rec: _Recorder, style: ParticipantStyle, rng:
         obj = task.index(spec.obj)
         if spec.kind == "reach":
             target = rec.p[obj] + bias + rng.normal(0, 0.003, 3) * [1, 1, 0]
-            target[2] = rec.p[obj, 2] + style.pregrasp_height + rng.normal(0, 0.003)
+            if task.skill_style == "lift":  # the reach ends at the grasp pose
+                target[2] = rec.p[obj, 2] + style.grasp_height + rng.normal(0, 0.002)
+            else:
+                target[2] = rec.p[obj, 2] + style.pregrasp_height + rng.normal(0, 0.003)
             distance = float(np.linalg.norm(target - rec.p[0]))
             rec.move(target, speed * (0.6 + 1.3 * distance) * rng.uniform(0.9, 1.1), style.reach_lift, spec.name)
             rec.idle(style.dwell * rng.uniform(0.7, 1.3), spec.name)
+        elif spec.kind == "grasp" and task.skill_style == "lift":
+            _close_and_lift(rec, spec, obj, style, rng)
         elif spec.kind == "grasp":
             target = rec.p[0].copy()
             target[2] = rec.p[obj, 2] + style.grasp_height + rng.normal(0, 0.002)
@@ -241,6 +263,19 @@ def _perform(task: TaskDefinition, rec: _Recorder, style: ParticipantStyle, rng:
     rec.idle(rng.uniform(0.2, 0.5), "")
 
 
+def _close_and_lift(rec: _Recorder, spec: ActionSpec, obj: int, style: ParticipantStyle,
+                    rng: np.random.Generator) -> None:
+    """A ``lift``-style grasp: the hand closes where the reach left it (the object is held from the first
+    frame on, so the hand-object offset stays what it was), then lifts hand and object together by the
+    participant's ``lift_height`` (about :data:`~.tasks.GRASP_LIFT`) in a short minimum-jerk motion."""
+    start = len(rec.labels)
+    rec.grasp(obj)
+    rec.idle(style.speed * rng.uniform(0.12, 0.2), spec.name)  # closing the hand
+    rec.grasp_frames.append((obj, start + 2, len(rec.labels) - 3))
+    target = rec.p[0] + np.array([0.0, 0.0, style.lift_height])
+    rec.move(target, style.speed * rng.uniform(0.25, 0.35), 0.0, spec.name)
+
+
 def _vary(style: ParticipantStyle, rng: np.random.Generator) -> ParticipantStyle:
     """This demonstration's style: the participant's, varied a little."""
     return ParticipantStyle(
@@ -257,6 +292,7 @@ def _vary(style: ParticipantStyle, rng: np.random.Generator) -> ParticipantStyle
         dropout_rate=style.dropout_rate,
         grasp_occlusion=style.grasp_occlusion,
         label_jitter=style.label_jitter,
+        lift_height=style.lift_height + rng.normal(0, 0.002),  # drawn last: the others as before
     )
 
 
@@ -376,15 +412,18 @@ def simulate_demonstration(task: TaskDefinition, participant: int, demo: int, se
 
 
 def simulate_dataset(task: str, out: Path, participants: int | None = None, demos: int | None = None,
-                     seed: int = 0, fixed_order: bool = False) -> DemonstrationSet:
+                     seed: int = 0, fixed_order: bool = False,
+                     skill_style: str = DEFAULT_SKILL_STYLE) -> DemonstrationSet:
     """Simulate ``participants`` x ``demos`` demonstrations of ``task`` and write them under ``out``.
 
     Writes ``out/<participant>/<demo>.csv`` (the dataset contract) and ``out/task.yaml`` (goal,
-    necessary conditions, ``baseline_features``, learning hints). ``None`` = the paper's counts
-    (trash 19 x 3, stacking 10 x 6, tidy 10 x 4). ``fixed_order``: a task with several orders is
-    demonstrated in its first one only (:func:`demonstration_order`). Returns the set as written.
+    necessary conditions, ``baseline_features``, learning hints, ``skill_style``). ``None`` = the paper's
+    counts (trash 19 x 3, stacking 10 x 6, tidy 10 x 4). ``fixed_order``: a task with several orders is
+    demonstrated in its first one only (:func:`demonstration_order`). ``skill_style``: how the hand
+    picks objects up (:data:`~.tasks.SKILL_STYLES`); ``bt-learn evaluate`` runs the robot's skills of
+    the same style. Returns the set as written.
     """
-    definition = get_task(task)
+    definition = get_task(task, skill_style)
     participants = definition.participants if participants is None else participants
     demos = definition.demos if demos is None else demos
     if participants < 1 or demos < 1:

@@ -17,7 +17,8 @@ perception configuration that does not want three redundant constant columns per
 15 features. 52 + 15 = **67**. Those 15 distances are the "low-variance but irrelevant" features of a
 real recording: they never change, so variance-based selectors take them as conditions.
 
-Actions: ``Move-to-Trash`` (reach above the trash), ``Grasp-Trash`` (descend and close the hand),
+Actions: ``Move-to-Trash`` (reach above the trash), ``Grasp-Trash`` (descend and close the hand; see
+"Skill styles" for the other way),
 ``Move-to-Trashcan`` (carry it above the trashcan's opening), ``Drop-Trash`` (open the hand: it falls
 in). Goal: the trash lies inside the trashcan.
 
@@ -48,14 +49,32 @@ the bin. Necessary conditions and baseline features: the trash task's 13 and 7 f
 (Two pieces into one can would let the second land on the first or beside it, so that the first
 piece's height in the can -- part of its goal -- depends on the order.)
 
+**Skill styles** (:data:`SKILL_STYLES`, :attr:`TaskDefinition.skill_style`; every task comes in both,
+``get_task(name, skill_style)``, ``bt-learn simulate --style``; the demonstrations and the robot's
+skills of a dataset share its style, written to ``task.yaml`` as ``skill_style``):
+
+- ``descend`` (the default; the recordings the paper describes): a reach ends at a pre-grasp pose
+  :data:`PREGRASP_HEIGHT` above the object; the grasp descends to :data:`GRASP_HEIGHT` and closes. "Hand
+  at the object" and "holding it" differ in the hand-object distance.
+- ``lift``: a reach ends at the grasp pose, :data:`GRASP_HEIGHT` above the object; the grasp closes the
+  hand and lifts the object :data:`GRASP_LIFT` off its support. The hand marker's offset to the object
+  does not change during the grasp (a marker on the back of a hand, a robot's pick skill that ends its
+  reach at the grasp pose): the grasp's only effect is the object's height over what it lay on. The
+  carry, drop and place that follow are the same in both styles (the object is carried from the lifted
+  pose; a placed object is lowered onto its support from the carry's end). Each grasp has one
+  necessary condition more: its post-condition on ``dz_table_<object>`` (lifted).
+
 **Skills** (what the robot does for each action kind, :class:`ActionSpec`; the world simulator runs
 them with the same minimum-jerk kinematics the human demonstrations are generated with):
 
 - ``reach``: move the hand to ``height`` above ``obj`` (replanning if the object moves). Fails at
   once if the hand already holds something.
-- ``grasp``: descend to ``height`` above ``obj`` and close: the object is attached to the hand.
-  Succeeds at once if ``obj`` is already held; fails at once if another object is held or the hand is
-  not within :data:`GRASP_REACH` of the pre-grasp pose (horizontally, and not below the object).
+- ``grasp``: ``descend`` style -- descend to ``height`` above ``obj`` and close: the object is attached
+  to the hand. ``lift`` style -- close (the object is attached to the hand where it is) and lift hand
+  and object by ``lift``. Succeeds at once if ``obj`` is already held; fails at once if another object
+  is held or the hand is not at the grasp's start: ``descend`` -- within :data:`GRASP_REACH` of the
+  pre-grasp pose (horizontally, and not below the object); ``lift`` -- within :data:`GRASP_REACH` of the
+  grasp pose horizontally and within :data:`GRASP_HEIGHT_TOLERANCE` of its height.
 - ``carry``: move the held ``obj`` to ``height`` above ``target``'s marker, with a lift on the way.
   Fails at once if ``obj`` is not held.
 - ``drop``: open the hand; ``obj`` falls onto what lies below (into a container when above its
@@ -89,6 +108,12 @@ from bt_learner_ros.errors import ConfigError
 
 ObjectRole = Literal["hand", "movable", "static"]
 ActionKind = Literal["reach", "grasp", "carry", "drop", "place"]
+SkillStyle = Literal["descend", "lift"]
+SKILL_STYLES: tuple[str, ...] = ("descend", "lift")
+"""How a task's hand picks an object up (module docstring, "Skill styles"): ``descend`` -- the reach ends
+above the object and the grasp descends and closes (the paper's recordings, the default); ``lift`` -- the
+reach ends at the grasp pose and the grasp closes and lifts the object."""
+DEFAULT_SKILL_STYLE = "descend"
 
 GRAVITY = 9.81  # m/s^2
 FLOOR_Z = -0.75  # m, the floor below the table
@@ -97,6 +122,27 @@ ROBOT_SPEED = 0.30  # m/s: robot reach duration = ROBOT_MIN_DURATION + distance 
 ROBOT_MIN_DURATION = 0.5  # s
 RETREAT_HEIGHT = 0.08  # m the hand rises after releasing an object
 SNAP_UP = 0.01  # m: an object released up to this far below a support's top still lands on it
+GRASP_HEIGHT = 0.04  # m: the robot's hand marker above the grasped object's marker (both styles)
+PREGRASP_HEIGHT = 0.085  # m: where a ``descend``-style reach ends, above the object's marker
+GRASP_LIFT = 0.04
+"""m: how far a ``lift``-style grasp lifts the object off its support (the robot's nominal; people vary it).
+
+Derivation. From below: the lift is the grasp's only effect, so it must stand out of the marker noise of
+the height of the object over its support, a difference of two markers with up to 3 mm noise per axis
+each (the recordings' worst participant): sigma = 3 mm x sqrt(2) = 4.2 mm, and 4 sigma on either side of
+a boundary between "lying" and "lifted" need 8 sigma = 3.4 cm. From above: it must stay below the world's
+:data:`~bt_learner_ros.simulation.world.LIFTED` (5 cm), the height from which a held object counts as
+carried (the ``carry`` perturbation trigger), so that a grasp is not yet a carry. 4 cm lies in between,
+and within the 3-5 cm a person lifts an object off a table before carrying it away."""
+GRASP_HEIGHT_TOLERANCE = 0.02
+"""m: a ``lift``-style grasp fails unless the hand's height over the object is this close to the grasp
+pose's (and the hand within :data:`GRASP_REACH` of it horizontally, as in the ``descend`` style).
+
+Derivation: the grasp pose lies :data:`GRASP_HEIGHT` (4 cm) above the object's marker, the lowest
+pre-grasp pose a demonstrator of the ``descend`` style stops at 7 cm above it (``ParticipantStyle``): the
+half-way point, 1.5 cm, rounded up to 2 cm so that a reach halted a little early (a reactive tree halts it
+as soon as its post-conditions hold) still grasps, while a grasp from a ``descend`` reach's pre-grasp pose
+(4.5 cm higher) fails."""
 
 
 @dataclass(frozen=True)
@@ -139,6 +185,8 @@ class ActionSpec:
         target: where ``carry`` takes the held object (``drop``/``place``: where it should land).
         height: the robot's nominal geometry, metres: ``reach``/``grasp`` -- hand height above ``obj``;
             ``carry`` -- the held object's marker height above ``target``'s marker.
+        lift: ``grasp`` only: how far the closed hand lifts ``obj`` off its support, metres (0 = the
+            ``descend`` style's grasp, which lifts nothing).
     """
 
     name: str
@@ -146,6 +194,7 @@ class ActionSpec:
     obj: str
     target: str = ""
     height: float = 0.0
+    lift: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -181,6 +230,8 @@ class TaskDefinition:
         hand_rest: the hand's nominal rest pose, metres.
         orders: the orders (each a permutation of the action names) participants demonstrate the task
             in, drawn per demonstration; empty = always the order of ``actions``.
+        skill_style: how the hand picks objects up (:data:`SKILL_STYLES`), in the demonstrations and in
+            the robot's skills alike.
     """
 
     name: str
@@ -202,6 +253,7 @@ class TaskDefinition:
     min_separation: float = 0.1
     hand_rest: tuple[float, float, float] = (-0.05, -0.35, 0.12)
     orders: tuple[tuple[str, ...], ...] = ()
+    skill_style: SkillStyle = "descend"
 
     def __post_init__(self) -> None:
         names = [o.name for o in self.objects]
@@ -221,6 +273,9 @@ class TaskDefinition:
         for order in self.orders:
             if sorted(order) != sorted(self.action_names):
                 raise ConfigError(f"task {self.name}: order {' > '.join(order)} is not a permutation of its actions")
+        if self.skill_style not in SKILL_STYLES:
+            raise ConfigError(f"task {self.name}: unknown skill style {self.skill_style!r}; "
+                              f"expected one of {', '.join(SKILL_STYLES)}")
 
     @property
     def demonstrated_orders(self) -> tuple[tuple[str, ...], ...]:
@@ -249,7 +304,8 @@ class TaskDefinition:
 
     @property
     def seed_key(self) -> int:
-        """A stable number for this task, mixed into random seeds."""
+        """A stable number for this task, mixed into random seeds (the task's name only: both skill
+        styles of a task draw the same scenes and participants)."""
         return zlib.crc32(self.name.encode())
 
     def index(self, name: str) -> int:
@@ -277,6 +333,7 @@ class TaskDefinition:
             "baseline_features": list(self.baseline_features),
             "distractors": self.distractors,
             "jitter": {"copies": self.jitter_copies, "sigma": self.jitter_sigma},
+            "skill_style": self.skill_style,
         }
         if self.orders:
             extra["orders"] = [list(o) for o in self.orders]
@@ -437,7 +494,20 @@ _DESK_DISTRACTORS = (
 """The four static distractors on the desk of the trash and tidy-up tasks (never touched)."""
 
 
-def _trash() -> TaskDefinition:
+def _pick(move: str, grasp: str, obj: str, style: str) -> tuple[ActionSpec, ActionSpec]:
+    """The reach to ``obj`` and its grasp, in skill style ``style`` (module docstring, "Skill styles")."""
+    if style == "lift":
+        return (ActionSpec(move, "reach", obj, height=GRASP_HEIGHT),
+                ActionSpec(grasp, "grasp", obj, height=GRASP_HEIGHT, lift=GRASP_LIFT))
+    return ActionSpec(move, "reach", obj, height=PREGRASP_HEIGHT), ActionSpec(grasp, "grasp", obj, height=GRASP_HEIGHT)
+
+
+def _lifted(grasp: str, obj: str, style: str) -> tuple[NecessaryCondition, ...]:
+    """The ``lift`` style's extra necessary condition: the grasp's effect, ``obj`` off the table."""
+    return (NecessaryCondition(grasp, "post", f"dz_table_{obj}"),) if style == "lift" else ()
+
+
+def _trash(style: str = DEFAULT_SKILL_STYLE) -> TaskDefinition:
     objects = (
         SceneObject("hand", "hand", (-0.05, -0.35, 0.12)),
         SceneObject("table", "static", (0.0, 0.0, 0.0), footprint=(0.6, 0.4)),
@@ -448,8 +518,7 @@ def _trash() -> TaskDefinition:
     )
     layout = FeatureLayout(tuple(o.name for o in objects), tuple(_static_pair_features(objects)))
     actions = (
-        ActionSpec("Move-to-Trash", "reach", "trash", height=0.085),
-        ActionSpec("Grasp-Trash", "grasp", "trash", height=0.04),
+        *_pick("Move-to-Trash", "Grasp-Trash", "trash", style),
         ActionSpec("Move-to-Trashcan", "carry", "trash", "trashcan", height=0.31),
         ActionSpec("Drop-Trash", "drop", "trash", "trashcan"),
     )
@@ -468,6 +537,7 @@ def _trash() -> TaskDefinition:
         nc("Drop-Trash", "pre", "d_trash_trashcan"),
         nc("Drop-Trash", "post", "d_trash_trashcan"),
         nc("Drop-Trash", "post", "dz_trash_trashcan"),
+        *_lifted("Grasp-Trash", "trash", style),
     )
     baseline = ("d_hand_trash", "dz_hand_trash", "d_hand_trashcan", "d_trash_trashcan", "dx_trash_trashcan",
                 "dy_trash_trashcan", "dz_table_trash")
@@ -486,21 +556,21 @@ def _trash() -> TaskDefinition:
         jitter_sigma=0.004,
         time_limit=30.0,
         start_regions={"trash": (-0.3, 0.1, -0.1, 0.2)},
+        skill_style=style,
     )
 
 
-def _cube_actions(cube: str, base: str, clearance: float) -> tuple[ActionSpec, ...]:
+def _cube_actions(cube: str, base: str, clearance: float, style: str) -> tuple[ActionSpec, ...]:
     c, b = cube.capitalize(), base.capitalize()
     return (
-        ActionSpec(f"Move-to-{c}", "reach", cube, height=0.085),
-        ActionSpec(f"Grasp-{c}", "grasp", cube, height=0.04),
+        *_pick(f"Move-to-{c}", f"Grasp-{c}", cube, style),
         ActionSpec(f"Move-{c}-to-{b}", "carry", cube, base, height=0.05 + clearance),
         ActionSpec(f"Place-{c}", "place", cube, base),
     )
 
 
-def _cube_conditions(cube: str, base: str) -> tuple[NecessaryCondition, ...]:
-    """The 22 necessary conditions of moving ``cube`` onto ``base``."""
+def _cube_conditions(cube: str, base: str, style: str) -> tuple[NecessaryCondition, ...]:
+    """The 22 necessary conditions of moving ``cube`` onto ``base`` (23 in the ``lift`` style)."""
     c, b = cube.capitalize(), base.capitalize()
     move, grasp, carry, place = f"Move-to-{c}", f"Grasp-{c}", f"Move-{c}-to-{b}", f"Place-{c}"
     nc = NecessaryCondition
@@ -514,10 +584,11 @@ def _cube_conditions(cube: str, base: str) -> tuple[NecessaryCondition, ...]:
         *(nc(carry, "post", f) for f in on), nc(carry, "post", f"d_hand_{base}"),  # 5: over its base
         nc(place, "pre", on[0]), nc(place, "pre", on[1]), nc(place, "pre", on[2]), nc(place, "pre", hand[0]),  # 4
         *(nc(place, "post", f) for f in on),                                    # 4: on its base
+        *_lifted(grasp, cube, style),                                           # lift style: 1, lifted
     )
 
 
-def _stacking() -> TaskDefinition:
+def _stacking(style: str = DEFAULT_SKILL_STYLE) -> TaskDefinition:
     cube = {"half_height": 0.025, "footprint": (0.025, 0.025)}
     objects = (
         SceneObject("hand", "hand", (-0.05, -0.35, 0.12)),
@@ -533,8 +604,8 @@ def _stacking() -> TaskDefinition:
                     footprint=(0.1, 0.07)),
     )
     layout = FeatureLayout(tuple(o.name for o in objects), tuple(_static_pair_features(objects, "table")))
-    actions = _cube_actions("cube2", "cube1", 0.035) + _cube_actions("cube3", "cube2", 0.035)
-    necessary = _cube_conditions("cube2", "cube1") + _cube_conditions("cube3", "cube2")
+    actions = _cube_actions("cube2", "cube1", 0.035, style) + _cube_actions("cube3", "cube2", 0.035, style)
+    necessary = _cube_conditions("cube2", "cube1", style) + _cube_conditions("cube3", "cube2", style)
     baseline = ("d_hand_cube1", "d_hand_cube2", "d_hand_cube3",
                 "d_cube1_cube2", "dx_cube1_cube2", "dy_cube1_cube2", "dz_cube1_cube2",
                 "d_cube2_cube3", "dx_cube2_cube3", "dy_cube2_cube3", "dz_cube2_cube3")
@@ -552,18 +623,18 @@ def _stacking() -> TaskDefinition:
         time_limit=60.0,
         start_regions={"cube1": (0.0, 0.25, -0.05, 0.15), "cube2": (-0.35, -0.05, -0.15, 0.05),
                        "cube3": (-0.35, -0.05, 0.1, 0.25)},
+        skill_style=style,
     )
 
 
-def _into_container(obj: str, container: str) -> tuple[tuple[ActionSpec, ...], tuple[NecessaryCondition, ...],
-                                                      tuple[str, ...]]:
-    """The actions, the 13 necessary conditions and the 7 baseline features of putting ``obj`` into
-    ``container``: the trash task's, named after ``obj`` and ``container``."""
+def _into_container(obj: str, container: str, style: str) -> tuple[tuple[ActionSpec, ...],
+                                                                  tuple[NecessaryCondition, ...], tuple[str, ...]]:
+    """The actions, the 13 necessary conditions (14 in the ``lift`` style) and the 7 baseline features of
+    putting ``obj`` into ``container``: the trash task's, named after ``obj`` and ``container``."""
     label, into = obj.capitalize(), container.capitalize()
     move, grasp, carry, drop = f"Move-to-{label}", f"Grasp-{label}", f"Move-{label}-to-{into}", f"Drop-{label}"
     actions = (
-        ActionSpec(move, "reach", obj, height=0.085),
-        ActionSpec(grasp, "grasp", obj, height=0.04),
+        *_pick(move, grasp, obj, style),
         ActionSpec(carry, "carry", obj, container, height=0.31),
         ActionSpec(drop, "drop", obj, container),
     )
@@ -577,13 +648,14 @@ def _into_container(obj: str, container: str) -> tuple[tuple[ActionSpec, ...], t
         nc(carry, "post", f"d_{rel}"), nc(carry, "post", f"dx_{rel}"), nc(carry, "post", f"dy_{rel}"),
         nc(drop, "pre", f"d_{rel}"),
         nc(drop, "post", f"d_{rel}"), nc(drop, "post", f"dz_{rel}"),
+        *_lifted(grasp, obj, style),
     )
     baseline = (f"d_{hand}", f"dz_{hand}", f"d_hand_{container}", f"d_{rel}", f"dx_{rel}", f"dy_{rel}",
                 f"dz_table_{obj}")
     return actions, necessary, baseline
 
 
-def _tidy() -> TaskDefinition:
+def _tidy(style: str = DEFAULT_SKILL_STYLE) -> TaskDefinition:
     piece = {"half_height": 0.03, "footprint": (0.03, 0.03)}
     container = {"spread": (0.004, 0.004, 0.0), "footprint": (0.1, 0.1), "container_height": 0.22}
     objects = (
@@ -596,8 +668,8 @@ def _tidy() -> TaskDefinition:
         *_DESK_DISTRACTORS,
     )
     layout = FeatureLayout(tuple(o.name for o in objects), tuple(_static_pair_features(objects)))
-    paper, necessary_paper, baseline_paper = _into_container("paper", "trashcan")
-    cup, necessary_cup, baseline_cup = _into_container("cup", "bin")
+    paper, necessary_paper, baseline_paper = _into_container("paper", "trashcan", style)
+    cup, necessary_cup, baseline_cup = _into_container("cup", "bin", style)
     paper_first = tuple(a.name for a in paper + cup)
     cup_first = tuple(a.name for a in cup + paper)
     return TaskDefinition(
@@ -616,18 +688,37 @@ def _tidy() -> TaskDefinition:
         time_limit=60.0,
         start_regions={"paper": (-0.3, -0.05, -0.1, 0.2), "cup": (-0.05, 0.15, -0.15, 0.15)},
         orders=(paper_first, cup_first),
+        skill_style=style,
     )
 
 
 _TASKS = {"trash": _trash, "stacking": _stacking, "tidy": _tidy}
 TASK_NAMES: tuple[str, ...] = tuple(_TASKS)
-_CACHE: dict[str, TaskDefinition] = {}
+_CACHE: dict[tuple[str, str], TaskDefinition] = {}
 
 
-def get_task(name: str) -> TaskDefinition:
-    """The definition of task ``name`` (``trash``, ``stacking`` or ``tidy``); :class:`ConfigError` otherwise."""
+def get_task(name: str, skill_style: str = DEFAULT_SKILL_STYLE) -> TaskDefinition:
+    """The definition of task ``name`` (``trash``, ``stacking`` or ``tidy``) in skill style ``skill_style``
+    (:data:`SKILL_STYLES`); :class:`ConfigError` for an unknown task or style."""
     if name not in _TASKS:
         raise ConfigError(f"unknown task {name!r}; expected one of {', '.join(TASK_NAMES)}")
-    if name not in _CACHE:
-        _CACHE[name] = _TASKS[name]()
-    return _CACHE[name]
+    if skill_style not in SKILL_STYLES:
+        raise ConfigError(f"unknown skill style {skill_style!r}; expected one of {', '.join(SKILL_STYLES)}")
+    key = (name, skill_style)
+    if key not in _CACHE:
+        _CACHE[key] = _TASKS[name](skill_style)
+    return _CACHE[key]
+
+
+def skill_style_of(spec: TaskSpec) -> str:
+    """The skill style a dataset's ``task.yaml`` names (``skill_style``; absent = :data:`DEFAULT_SKILL_STYLE`,
+    the style of datasets written before there were two).
+
+    Raises:
+        ConfigError: an unknown style, naming the file.
+    """
+    style = spec.extra.get("skill_style", DEFAULT_SKILL_STYLE)
+    if style not in SKILL_STYLES:
+        raise ConfigError(f"{spec.source or 'task.yaml'}: skill_style must be one of {', '.join(SKILL_STYLES)}, "
+                          f"got {style!r}")
+    return str(style)

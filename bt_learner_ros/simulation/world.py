@@ -14,10 +14,12 @@ succeed from the current state fails at start (grasp with the hand away from the
 release with nothing in hand, reach with the hand full); a reach or carry whose target moves while it
 runs re-plans toward the new target; an action the task does not know fails at start.
 
-Grasping (descend and close), placing (lower and open) and dropping (open) take one control step:
-a reactive tree checks an action's pre-conditions while it runs, and the demonstrated hand leaves the
-pre-grasp range (and the held cube its carry height) while grasping (placing); a slow robot descent
-would be halted by the tree half-way, every time. Reaches, carries and the retreat after a release
+Grasping (descend and close; in the ``lift`` skill style close and lift, see :mod:`.tasks`), placing
+(lower and open) and dropping (open) take one control step: a reactive tree checks an action's
+pre-conditions while it runs, and the demonstrated hand leaves the pre-grasp range (the object its
+resting height, the held cube its carry height) while grasping (placing); a slow robot descent or lift
+would be halted by the tree half-way, every time. The world's skills are those of its task's
+:attr:`~.tasks.TaskDefinition.skill_style`. Reaches, carries and the retreat after a release
 take their minimum-jerk duration.
 
 Simulated time only advances in :meth:`World.step`; nothing here sleeps.
@@ -37,6 +39,7 @@ from bt_learner_ros.bt.tree import Node
 from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.simulation.tasks import (
+    GRASP_HEIGHT_TOLERANCE,
     GRASP_REACH,
     GRAVITY,
     RETREAT_HEIGHT,
@@ -277,6 +280,11 @@ class World:
             if self.held is not None or obj in self.falling:
                 return None
             delta = self.positions[0] - self.positions[obj]
+            if self.task.skill_style == "lift":  # the hand must be at the grasp pose
+                off = delta - offset
+                if math.hypot(off[0], off[1]) > GRASP_REACH or abs(off[2]) > GRASP_HEIGHT_TOLERANCE:
+                    return None
+                return self._close_and_lift(obj, spec.lift)
             if math.hypot(delta[0], delta[1]) > GRASP_REACH or not 0.0 <= delta[2] <= 0.15:
                 return None
             return self._grasp(obj, offset)
@@ -316,6 +324,16 @@ class World:
         self.positions[0] = self.positions[obj] + offset
         self.held = obj
         self.offset = self.positions[obj] - self.positions[0]
+        self._follow()
+        return SkillState.SUCCEEDED
+
+    def _close_and_lift(self, obj: int, lift: float) -> SkillPlan:
+        """Close the hand where it is and lift hand and object by ``lift`` metres, within one step (the
+        ``lift`` style; see :class:`World`): the hand-object offset stays what it was."""
+        yield
+        self.held = obj
+        self.offset = self.positions[obj] - self.positions[0]
+        self.positions[0, 2] += lift
         self._follow()
         return SkillState.SUCCEEDED
 

@@ -15,7 +15,7 @@ from bt_learner_ros.simulation.demonstrations import (
     simulate_demonstration,
     simulate_trajectory,
 )
-from bt_learner_ros.simulation.tasks import get_task
+from bt_learner_ros.simulation.tasks import GRASP_LIFT, get_task
 
 N_P = 5  # phase length, samples (the learner's default)
 
@@ -106,11 +106,12 @@ def test_recordings_have_noise_dropouts_and_jittered_labels(name: str) -> None:
     assert max(styles) >= 2
 
 
+@pytest.mark.parametrize("style", ["descend", "lift"])
 @pytest.mark.parametrize("name", ["trash", "stacking", "tidy"])
-def test_every_necessary_condition_holds_in_every_demonstration_at_its_phase(name: str) -> None:
+def test_every_necessary_condition_holds_in_every_demonstration_at_its_phase(name: str, style: str) -> None:
     """Per participant, each necessary feature stays in a tight range across demonstrations at the
-    phase it names, while the same feature outside that phase varies far more."""
-    task = get_task(name)
+    phase it names, while the same feature outside that phase varies far more (both skill styles)."""
+    task = get_task(name, style)
     for participant in range(3):
         demos = [simulate_demonstration(task, participant, d) for d in range(task.demos)]
         for cond in task.necessary_conditions:
@@ -173,3 +174,56 @@ def test_tidy_demonstrations_show_both_orders_and_a_fixed_order_on_request(tmp_p
     for d in range(2):
         true, _, _ = simulate_trajectory(task, 0, d)
         assert task.goal_reached(true[-1])
+
+
+@pytest.mark.parametrize("name", ["trash", "stacking", "tidy"])
+def test_lift_style_grasps_keep_the_hand_object_offset_and_lift_the_object(name: str) -> None:
+    """The reach ends at the grasp pose; during the grasp the hand's offset to the object stays what it
+    was (exactly in the true poses, within the marker noise in the features); after it the object is
+    lifted off the table by the participant's lift height, about GRASP_LIFT."""
+    task = get_task(name, "lift")
+    grasps = [a for a in task.actions if a.kind == "grasp"]
+    for participant in range(3):
+        style = participant_style(task, participant)
+        assert abs(style.lift_height - GRASP_LIFT) <= 0.005
+        true, _, labels = simulate_trajectory(task, participant, 0)
+        np.testing.assert_array_equal(true[0], simulate_trajectory(get_task(name), participant, 0)[0][0])
+        demo = simulate_demonstration(task, participant, 0)
+        for spec in grasps:
+            obj = task.index(spec.obj)
+            index = np.flatnonzero(labels == spec.name)
+            inside = index[style.label_jitter:len(index) - style.label_jitter]  # the true grasp, whatever the labels
+            offset = true[inside, 0] - true[inside, obj]
+            np.testing.assert_allclose(offset, np.repeat(offset[:1], len(offset), axis=0), atol=1e-9)
+            assert 0.03 < offset[0, 2] < 0.05 and np.hypot(*offset[0, :2]) < 0.03  # at the grasp pose
+            lying, lifted = true[inside[0], obj, 2], true[inside[-1], obj, 2]
+            assert lying == pytest.approx(task.obj(spec.obj).half_height, abs=0.003)  # on the table (hand sway)
+            assert lifted - lying == pytest.approx(GRASP_LIFT, abs=0.012)
+            # the features: the hand-object relation barely moves, the height over the table does
+            for component in ("d", "dx", "dy", "dz"):
+                feature = f"{component}_hand_{spec.obj}"
+                before = np.nanmedian(_phase(demo, spec.name, "pre", feature))
+                after = np.nanmedian(_phase(demo, spec.name, "post", feature))
+                assert abs(after - before) < 0.008, f"{feature}: {before:.3f} -> {after:.3f}"
+            rise = (np.nanmedian(_phase(demo, spec.name, "post", f"dz_table_{spec.obj}"))
+                    - np.nanmedian(_phase(demo, spec.name, "pre", f"dz_table_{spec.obj}")))
+            assert rise == pytest.approx(GRASP_LIFT, abs=0.015)
+
+
+def test_the_default_style_is_descend_and_the_lift_style_is_written_to_task_yaml(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    default = simulate_demonstration(get_task("trash"), 0, 0, seed=2)
+    descend = simulate_demonstration(get_task("trash", "descend"), 0, 0, seed=2)
+    np.testing.assert_array_equal(default.values, descend.values)
+    pre = _phase(default, "Grasp-Trash", "pre", "d_hand_trash")
+    post = _phase(default, "Grasp-Trash", "post", "d_hand_trash")
+    assert np.nanmedian(pre) - np.nanmedian(post) > 0.02  # descend: the grasp changes the hand's distance
+    out = tmp_path / "lift"
+    assert main(["simulate", "--task", "trash", "--out", str(out), "--participants", "1", "--demos", "2",
+                 "--style", "lift"]) == 0
+    assert "trash (lift style)" in capsys.readouterr().out
+    dataset = read_dataset(out)
+    assert dataset.task is not None and dataset.task.extra["skill_style"] == "lift"
+    assert len(dataset.task.necessary_conditions) == 14
+    with pytest.raises(SystemExit):
+        main(["simulate", "--task", "trash", "--out", str(tmp_path / "x"), "--style", "grab"])

@@ -7,7 +7,18 @@ import pytest
 
 from bt_learner_ros.data.features import pair_feature_names
 from bt_learner_ros.errors import ConfigError
-from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task, minimum_jerk, reach_path
+from bt_learner_ros.simulation.tasks import (
+    GRASP_HEIGHT,
+    GRASP_LIFT,
+    GRASP_HEIGHT_TOLERANCE,
+    PREGRASP_HEIGHT,
+    TASK_NAMES,
+    get_task,
+    minimum_jerk,
+    reach_path,
+    skill_style_of,
+)
+from bt_learner_ros.simulation.world import LIFTED
 
 
 @pytest.mark.parametrize("name, n_features, n_conditions, participants, demos",
@@ -99,3 +110,40 @@ def test_released_objects_land_on_what_lies_below() -> None:
     positions[c2, 2] = 0.075
     assert stacking.goal_reached(positions) is False  # cube3 is not on cube2
     assert stacking.relation_holds(stacking.goal_relations[0], positions)
+
+
+@pytest.mark.parametrize("name, n_conditions", [("trash", 14), ("stacking", 46), ("tidy", 28)])
+def test_the_lift_style_reaches_to_the_grasp_pose_and_its_grasps_lift(name: str, n_conditions: int) -> None:
+    descend, lift = get_task(name), get_task(name, "lift")
+    assert (descend.skill_style, lift.skill_style) == ("descend", "lift")
+    assert lift.action_names == descend.action_names and lift.feature_names == descend.feature_names
+    assert lift.seed_key == descend.seed_key  # the same scenes and participants in both styles
+    for old, new in zip(descend.actions, lift.actions):
+        if new.kind == "reach":
+            assert (old.height, new.height) == (PREGRASP_HEIGHT, GRASP_HEIGHT)
+        elif new.kind == "grasp":
+            assert (old.height, old.lift, new.height, new.lift) == (GRASP_HEIGHT, 0.0, GRASP_HEIGHT, GRASP_LIFT)
+        else:
+            assert new == old
+    # one more necessary condition per grasp: the object off the table
+    extra = set(lift.necessary_conditions) - set(descend.necessary_conditions)
+    assert len(lift.necessary_conditions) == n_conditions
+    assert {(c.action, c.kind, c.feature) for c in extra} == {
+        (a.name, "post", f"dz_table_{a.obj}") for a in lift.actions if a.kind == "grasp"}
+    assert lift.task_spec().extra["skill_style"] == "lift"
+    assert descend.task_spec().extra["skill_style"] == "descend"
+
+
+def test_an_unknown_skill_style_is_a_config_error() -> None:
+    with pytest.raises(ConfigError, match="unknown skill style 'grab'; expected one of descend, lift"):
+        get_task("trash", "grab")
+    spec = get_task("trash").task_spec()
+    assert skill_style_of(spec) == "descend"
+    del spec.extra["skill_style"]
+    assert skill_style_of(spec) == "descend"  # a dataset written before the styles
+    spec.extra["skill_style"] = "grab"
+    spec.source = "ds/task.yaml"
+    with pytest.raises(ConfigError, match="ds/task.yaml: skill_style must be one of descend, lift, got 'grab'"):
+        skill_style_of(spec)
+    assert GRASP_HEIGHT_TOLERANCE < PREGRASP_HEIGHT - GRASP_HEIGHT  # a grasp from the pre-grasp pose fails
+    assert GRASP_LIFT < LIFTED  # a grasp is not yet a carry

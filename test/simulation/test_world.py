@@ -11,7 +11,13 @@ from conftest import stacking_tree, trash_tree
 from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.bt.tree import Action, Condition, Control, Node
 from bt_learner_ros.errors import ConfigError
-from bt_learner_ros.simulation.tasks import get_task
+from bt_learner_ros.simulation.tasks import (
+    GRASP_HEIGHT,
+    GRASP_HEIGHT_TOLERANCE,
+    GRASP_LIFT,
+    PREGRASP_HEIGHT,
+    get_task,
+)
 from bt_learner_ros.simulation.world import STUCK_SECONDS, World, run_simulated
 
 
@@ -165,3 +171,66 @@ def test_a_run_is_stuck_only_after_a_second_of_idle_ticks() -> None:
     result = run_simulated(never, World(get_task("trash"), seed=0), tick_hz=10.0)
     assert not result.success and result.reason.startswith("stuck: the tree returns FAILURE")
     assert result.time == pytest.approx(STUCK_SECONDS, abs=0.11) and result.actions == []
+
+
+def test_lift_style_reach_ends_at_the_grasp_pose_and_the_grasp_closes_and_lifts() -> None:
+    task = get_task("trash", "lift")
+    trash = task.index("trash")
+    world = World(task, seed=0)
+    assert _run_skill(world, "Move-to-Trash") is SkillState.SUCCEEDED
+    assert world.feature("dz_hand_trash") == pytest.approx(-GRASP_HEIGHT, abs=1e-3)  # at the grasp pose
+    assert world.feature("d_hand_trash") == pytest.approx(GRASP_HEIGHT, abs=1e-3)
+    lying = world.positions[trash].copy()
+    offset = world.positions[trash] - world.positions[0]
+    assert _run_skill(world, "Grasp-Trash") is SkillState.SUCCEEDED
+    assert world.held == trash
+    np.testing.assert_allclose(world.positions[trash] - world.positions[0], offset, atol=1e-12)  # offset kept
+    np.testing.assert_allclose(world.positions[trash] - lying, [0.0, 0.0, GRASP_LIFT], atol=1e-12)  # lifted
+    assert world.feature("dz_table_trash") == pytest.approx(0.03 + GRASP_LIFT, abs=1e-9)
+    assert not world.carrying()  # a grasp is not yet a carry
+    assert _run_skill(world, "Move-to-Trashcan") is SkillState.SUCCEEDED
+    assert world.feature("d_trash_trashcan") == pytest.approx(0.31, abs=1e-3)
+    assert _run_skill(world, "Drop-Trash") is SkillState.SUCCEEDED
+    assert world.goal_reached()
+
+
+def test_lift_style_grasp_fails_from_the_pre_grasp_pose_and_succeeds_at_the_grasp_pose() -> None:
+    lift, descend = get_task("trash", "lift"), get_task("trash")
+    trash = lift.index("trash")
+    for height, ok in ((PREGRASP_HEIGHT, False), (GRASP_HEIGHT + GRASP_HEIGHT_TOLERANCE + 0.002, False),
+                       (GRASP_HEIGHT + GRASP_HEIGHT_TOLERANCE - 0.002, True), (GRASP_HEIGHT, True)):
+        world = World(lift, seed=0)
+        world.positions[0] = world.positions[trash] + [0.0, 0.0, height]
+        world.start("Grasp-Trash")
+        assert world.poll("Grasp-Trash") is (SkillState.RUNNING if ok else SkillState.FAILED), height
+    # the descend style grasps from its pre-grasp pose (and descends to the grasp height)
+    world = World(descend, seed=0)
+    world.positions[0] = world.positions[trash] + [0.0, 0.0, PREGRASP_HEIGHT]
+    assert _run_skill(world, "Grasp-Trash") is SkillState.SUCCEEDED
+    assert world.feature("d_hand_trash") == pytest.approx(GRASP_HEIGHT, abs=1e-9)
+    assert world.feature("dz_table_trash") == pytest.approx(0.03, abs=1e-9)  # nothing lifted
+
+
+def _lift_trash_tree() -> Node:
+    """The trash task for the ``lift`` style: "held" is the hand at the grasp pose *and* the trash lifted."""
+    rf = lambda *c: Control("ReactiveFallback", list(c))  # noqa: E731
+    rs = lambda *c: Control("ReactiveSequence", list(c))  # noqa: E731
+    at_grasp = rs(Condition("d_hand_trash", 0.02, 0.06), Condition("dz_hand_trash", -0.06, -0.02))
+    lifted = Condition("dz_table_trash", 0.055, 1.0)
+    held = rf(rs(at_grasp, lifted), rs(rf(at_grasp, Action("Move-to-Trash")), Action("Grasp-Trash")))
+    over_can = rs(Condition("d_trash_trashcan", 0.25, 0.37), Condition("dx_trash_trashcan", -0.04, 0.04),
+                  Condition("dy_trash_trashcan", -0.04, 0.04))
+    goal = rs(Condition("d_trash_trashcan", 0.0, 0.08), Condition("dz_trash_trashcan", -0.05, 0.0))
+    return rf(goal, rs(rf(over_can, rs(held, Action("Move-to-Trashcan"))), Action("Drop-Trash")))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_correct_lift_style_tree_reaches_the_goal_and_the_descend_tree_does_not(correct_trash_tree: Node,
+                                                                                  seed: int) -> None:
+    result = run_simulated(_lift_trash_tree(), World(get_task("trash", "lift"), seed=seed))
+    assert result.success, result.reason
+    assert result.actions[:4] == ["Move-to-Trash", "Grasp-Trash", "Move-to-Trashcan", "Drop-Trash"]
+    # the descend style's tree takes "hand within 5 cm" for "held": in this style the reach already ends
+    # there, so the tree skips the grasp and the carry fails (the issue's "goes from reach straight to carry")
+    wrong = run_simulated(correct_trash_tree, World(get_task("trash", "lift"), seed=seed), time_limit=15.0)
+    assert not wrong.success and "Grasp-Trash" not in wrong.actions and "Move-to-Trashcan" in wrong.actions
