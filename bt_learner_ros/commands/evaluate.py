@@ -4,7 +4,8 @@ the paper's tables and write ``evaluation.json`` and ``evaluation.md``.
 Default: our default learner (what ``bt-learn learn`` does with no options), the paper's Table 1/2
 columns (VAD, SSD, VCA at our restrictive and permissive thresholds, no pre-selection) and the baseline,
 with execution in new scenes of the simulated world (10 per participant, undisturbed and perturbed;
-see :mod:`bt_learner_ros.simulation.scenes`) and, secondary, in the participant's demonstrated scene.
+see :mod:`bt_learner_ros.simulation.scenes`; ``--disturbances``) in the skill style the dataset's
+``task.yaml`` names (``bt-learn simulate --style``) and, secondary, in the participant's demonstrated scene.
 ``--grid``: the whole grid of Tables 1-4 (3 selectors x 2 thresholds x {none, DT, correlation}) plus
 the baseline and the default. ``--sweep``: every selector over a range of thresholds.
 """
@@ -44,6 +45,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="new scenes per participant for the paper's columns (default: --scenes; with --grid 3)")
     parser.add_argument("--btcpp-scenes", type=int, default=1,
                         help="of those, how many also run in BehaviorTree.CPP to compare engines (default 1)")
+    parser.add_argument("--disturbances", choices=("random", "fixed"), default="random",
+                        help="the perturbed runs: one disturbance at a random moment of a random action (default) "
+                             "or the four fixed kinds cycled over the scenes (the earlier protocol)")
     parser.add_argument("--participants", nargs="+", default=None, help="only these participants")
     parser.add_argument("--jitter-copies", type=int, default=None,
                         help="jittering augmentation copies per demonstration (default: task.yaml's hint)")
@@ -88,7 +92,8 @@ def run(args: argparse.Namespace) -> int:
         if paper_scenes is None and args.grid:
             paper_scenes = GRID_PAPER_SCENES
         evaluation = evaluate(dataset, methods, execute=not args.no_execute, n_scenes=args.scenes,
-                              paper_scenes=paper_scenes, btcpp_scenes=args.btcpp_scenes, **common)
+                              paper_scenes=paper_scenes, btcpp_scenes=args.btcpp_scenes,
+                              disturbances=args.disturbances, **common)
         text = format_evaluation(evaluation)
     json_path, md_path = write_evaluation(evaluation, out)
     print(text)

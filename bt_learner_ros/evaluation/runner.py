@@ -30,7 +30,7 @@ import os
 import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
-from typing import Iterable, Sequence
+from typing import TYPE_CHECKING, Iterable, Sequence
 
 import numpy as np
 
@@ -39,6 +39,10 @@ from bt_learner_ros.data.task import TaskSpec
 from bt_learner_ros.errors import ConfigError, DatasetError, LearningError
 from bt_learner_ros.evaluation.methods import SWEEP_THRESHOLDS, Method
 from bt_learner_ros.learning.config import LearnConfig
+
+if TYPE_CHECKING:  # pragma: no cover
+    from bt_learner_ros.bt.tree import Node
+    from bt_learner_ros.simulation.tasks import TaskDefinition
 
 PERTURB_FRACTION = 0.5  # demonstrated scene: perturb at this fraction of the undisturbed run's duration
 DEFAULT_PERTURB_AT = {"trash": 2.5, "stacking": 5.0}  # s, when the undisturbed run failed
@@ -65,6 +69,9 @@ class ParticipantResult:
         success, success_perturbed: share of the new scenes in which it succeeded, undisturbed / perturbed
             (None = not run; 0 when no tree was built).
         failures: why runs in new scenes failed (the first few, ``kind: reason``).
+        livelocks, livelocks_perturbed: runs in new scenes, undisturbed / perturbed, that ended as a
+            livelock (an action started over and over without the tree succeeding,
+            :class:`~bt_learner_ros.simulation.world.LivelockDetector`), among the failures.
         engine_runs, engine_agree: runs executed in both py_trees and BehaviorTree.CPP, and how many of
             them had the same outcome.
         demo_success, demo_success_perturbed: the demonstrated-scene protocol's outcomes.
@@ -84,6 +91,8 @@ class ParticipantResult:
     success: float | None = None
     success_perturbed: float | None = None
     failures: list[str] = field(default_factory=list)
+    livelocks: int = 0
+    livelocks_perturbed: int = 0
     engine_runs: int = 0
     engine_agree: int = 0
     demo_success: bool | None = None
@@ -137,6 +146,21 @@ class MethodResult:
         """Share of new-scene runs that succeeded with a perturbation (mean over participants)."""
         return self._rate("success_perturbed")
 
+    def _count(self, attribute: str) -> float:
+        """A count summed over the participants whose trees ran; NaN if none did."""
+        ran = [p for p in self.participants if p.executed]
+        return float(sum(getattr(p, attribute) for p in ran)) if ran else math.nan
+
+    @property
+    def livelocks(self) -> float:
+        """Undisturbed runs in new scenes that ended as a livelock, over all participants (NaN: not run)."""
+        return self._count("livelocks")
+
+    @property
+    def livelocks_perturbed(self) -> float:
+        """Perturbed runs in new scenes that ended as a livelock, over all participants (NaN: not run)."""
+        return self._count("livelocks_perturbed")
+
     @property
     def demo_success(self) -> float:
         """Share of participants whose tree reached the goal in the demonstrated scene (earlier protocol)."""
@@ -175,6 +199,7 @@ class MethodResult:
                 "N_cs": clean(self.n_cs), "N_sbb": clean(self.n_sbb), "N_nbt": clean(self.n_nbt),
                 "N_cs_tree": clean(self.n_cs_tree), "distractors": clean(self.distractors),
                 "exec": clean(self.exec_success), "exec_perturbed": clean(self.exec_success_perturbed),
+                "livelocks": clean(self.livelocks), "livelocks_perturbed": clean(self.livelocks_perturbed),
                 "exec_demo": clean(self.demo_success), "exec_perturbed_demo": clean(self.demo_success_perturbed),
                 "engine_agreement": clean(self.engine_agreement),
                 "learn_seconds": round(self.learn_seconds, 4)}
@@ -260,30 +285,49 @@ def _run_one(method: Method, participant: str) -> ParticipantResult:
         out.success = out.success_perturbed = 0.0
         out.demo_success = out.demo_success_perturbed = False
         return out
-    from bt_learner_ros.simulation.scenes import make_scenes, run_scene
-    from bt_learner_ros.simulation.world import run_simulated
+    _run_in_new_scenes(out, result.tree, method, definition)
+    _run_in_demonstrated_scene(out, result.tree, definition)
+    return out
 
+
+def _run_in_new_scenes(out: ParticipantResult, tree: Node, method: Method, definition: TaskDefinition) -> None:
+    """The headline protocol: ``tree`` in new scenes, undisturbed and perturbed (``out.success``,
+    ``success_perturbed``, ``livelocks``, ``failures``, the engine comparison)."""
+    from bt_learner_ros.simulation.scenes import make_scenes, run_scene
+
+    settings: dict = _WORKER["settings"]
     tick_hz = settings["tick_hz"]
     n_scenes = settings["paper_scenes"] if method.paper else settings["n_scenes"]
-    scenes = make_scenes(definition, _participant_seed(settings["seed"], participant), n_scenes)
+    scenes = make_scenes(definition, _participant_seed(settings["seed"], out.participant), n_scenes,
+                         settings["disturbances"])
     outcomes: dict[bool, list[bool]] = {False: [], True: []}
     for scene in scenes:
         for perturbed in (False, True):
-            run = run_scene(result.tree, definition, scene, perturbed, tick_hz=tick_hz)
+            run = run_scene(tree, definition, scene, perturbed, tick_hz=tick_hz)
             outcomes[perturbed].append(run.success)
+            if perturbed:
+                out.livelocks_perturbed += int(run.livelock)
+            else:
+                out.livelocks += int(run.livelock)
             if not run.success and len(out.failures) < 3:
-                out.failures.append(f"{scene.perturbation if perturbed else 'undisturbed'}: {run.reason}")
+                out.failures.append(f"{scene.label if perturbed else 'undisturbed'}: {run.reason}")
             if scene.index < settings["btcpp_scenes"]:
-                other = run_scene(result.tree, definition, scene, perturbed, engine="btcpp", tick_hz=tick_hz)
+                other = run_scene(tree, definition, scene, perturbed, engine="btcpp", tick_hz=tick_hz)
                 out.engine_runs += 1
                 out.engine_agree += int(other.success == run.success)
     out.success = float(np.mean(outcomes[False]))
     out.success_perturbed = float(np.mean(outcomes[True]))
-    plain = run_simulated(result.tree, _world(participant), tick_hz=tick_hz, success_rule="goal")
+
+
+def _run_in_demonstrated_scene(out: ParticipantResult, tree: Node, definition: TaskDefinition) -> None:
+    """The earlier protocol (``out.demo_success``, ``demo_success_perturbed``): see the module docstring."""
+    from bt_learner_ros.simulation.world import run_simulated
+
+    tick_hz = _WORKER["settings"]["tick_hz"]
+    plain = run_simulated(tree, _world(out.participant), tick_hz=tick_hz, success_rule="goal")
     at = plain.time * PERTURB_FRACTION if plain.success else DEFAULT_PERTURB_AT.get(definition.name, 3.0)
-    perturbed = run_simulated(result.tree, _world(participant), tick_hz=tick_hz, perturb_at=at, success_rule="goal")
+    perturbed = run_simulated(tree, _world(out.participant), tick_hz=tick_hz, perturb_at=at, success_rule="goal")
     out.demo_success, out.demo_success_perturbed = plain.success, perturbed.success
-    return out
 
 
 def _world(participant: str):
@@ -331,12 +375,13 @@ def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: b
              participants: Sequence[str] | None = None, jitter_copies: int | None = None,
              jitter_sigma: float | None = None, n_p: int | None = None, window: int | None = None,
              seed: int = 0, workers: int | None = None, tick_hz: float = 10.0, n_scenes: int | None = None,
-             paper_scenes: int | None = None, btcpp_scenes: int = BTCPP_SCENES, progress: bool = True) -> Evaluation:
+             paper_scenes: int | None = None, btcpp_scenes: int = BTCPP_SCENES, disturbances: str = "random",
+             progress: bool = True) -> Evaluation:
     """Run ``methods`` on every participant of ``dataset`` (see the module docstring).
 
     Args:
         dataset: demonstrations with a ``task.yaml`` (necessary conditions; ``baseline_features`` for
-            the baseline; ``jitter`` hints).
+            the baseline; ``jitter`` hints; ``skill_style``: the robot's skills run in that style).
         methods: the table columns.
         execute: also run built trees in the simulated world (only for the simulation's tasks).
         participants: a subset (default all).
@@ -350,16 +395,30 @@ def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: b
         paper_scenes: new scenes per participant for the paper's columns (default ``n_scenes``; the grid of
             ``bt-learn evaluate --grid`` runs them in fewer, for time).
         btcpp_scenes: of those, how many also run in BehaviorTree.CPP (0 = none).
+        disturbances: the perturbed runs' protocol, ``random`` (a random moment of a random action) or
+            ``fixed`` (:data:`~bt_learner_ros.simulation.scenes.PROTOCOLS`).
         progress: a tqdm progress bar on stderr.
     """
-    from bt_learner_ros.simulation.scenes import N_SCENES
+    spec, names = _check_inputs(dataset, methods, participants)
+    config = _common_config(spec, n_p, window, seed, jitter_copies, jitter_sigma)
+    settings = _settings(config, execute, tick_hz, n_scenes, paper_scenes, btcpp_scenes, disturbances)
+    definition = _definition_of(spec) if execute else None
+    settings["executed_in_world"] = definition is not None
+    if definition is not None:
+        settings["skill_style"] = definition.skill_style
+    state = {"demos": {p: dataset.of_participant(p) for p in names}, "task": spec, "settings": settings,
+             "config": config, "definition": definition, "methods": list(methods)}
+    started = time.perf_counter()
+    results = _run_jobs(state, [(i, p) for i in range(len(methods)) for p in names], workers,
+                        _progress(len(methods) * len(names), f"evaluate {spec.name or dataset.root.name}", progress))
+    method_results = [MethodResult(m, [results[(i, p)] for p in names]) for i, m in enumerate(methods)]
+    return Evaluation(spec.name, str(dataset.root), names, method_results, time.perf_counter() - started, settings)
 
-    n_scenes = N_SCENES if n_scenes is None else int(n_scenes)
-    paper_scenes = n_scenes if paper_scenes is None else int(paper_scenes)
-    if n_scenes < 1 or paper_scenes < 1:
-        raise ConfigError(f"the number of scenes must be >= 1, got {min(n_scenes, paper_scenes)}")
-    if btcpp_scenes < 0:
-        raise ConfigError(f"the number of BehaviorTree.CPP scenes must be >= 0, got {btcpp_scenes}")
+
+def _check_inputs(dataset: DemonstrationSet, methods: Sequence[Method],
+                  participants: Sequence[str] | None) -> tuple[TaskSpec, list[str]]:
+    """The dataset's task (with the necessary conditions, and the baseline's features when asked for)
+    and the participants to run; :class:`DatasetError` naming what is missing."""
     if dataset.task is None:
         raise DatasetError(f"{dataset.root}: no task.yaml; evaluation needs its necessary_conditions")
     spec = dataset.task
@@ -371,14 +430,35 @@ def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: b
         raise DatasetError(f"{dataset.root}: no participants {unknown}; have {dataset.participants()}")
     if any(m.selector == "baseline" for m in methods) and not spec.baseline_features():
         raise DatasetError(f"{dataset.root}/task.yaml: the baseline needs a baseline_features list")
+    return spec, names
+
+
+def _common_config(spec: TaskSpec, n_p: int | None, window: int | None, seed: int, jitter_copies: int | None,
+                   jitter_sigma: float | None) -> LearnConfig:
+    """The learning configuration every method starts from (jittering from ``task.yaml``'s hint)."""
     hint = spec.extra.get("jitter") or {}
     config = LearnConfig.from_options(
         task=spec, n_p=n_p, window=window, seed=int(seed),
         jitter_copies=hint.get("copies") if jitter_copies is None else jitter_copies,
         jitter_sigma=hint.get("sigma") if jitter_sigma is None else jitter_sigma)
-    config = replace(config, jitter_copies=int(config.jitter_copies), jitter_sigma=float(config.jitter_sigma),
-                     n_p=int(config.n_p), window=int(config.window))
-    settings = {
+    return replace(config, jitter_copies=int(config.jitter_copies), jitter_sigma=float(config.jitter_sigma),
+                   n_p=int(config.n_p), window=int(config.window))
+
+
+def _settings(config: LearnConfig, execute: bool, tick_hz: float, n_scenes: int | None, paper_scenes: int | None,
+              btcpp_scenes: int, disturbances: str) -> dict:
+    """The evaluation's settings (validated; recorded in ``evaluation.json``)."""
+    from bt_learner_ros.simulation.scenes import N_SCENES, PROTOCOLS
+
+    n_scenes = N_SCENES if n_scenes is None else int(n_scenes)
+    paper_scenes = n_scenes if paper_scenes is None else int(paper_scenes)
+    if n_scenes < 1 or paper_scenes < 1:
+        raise ConfigError(f"the number of scenes must be >= 1, got {min(n_scenes, paper_scenes)}")
+    if btcpp_scenes < 0:
+        raise ConfigError(f"the number of BehaviorTree.CPP scenes must be >= 0, got {btcpp_scenes}")
+    if disturbances not in PROTOCOLS:
+        raise ConfigError(f"unknown disturbance protocol {disturbances!r}; expected one of {', '.join(PROTOCOLS)}")
+    return {
         "execute": bool(execute),
         "jitter_copies": config.jitter_copies,
         "jitter_sigma": config.jitter_sigma,
@@ -389,21 +469,20 @@ def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: b
         "n_scenes": n_scenes,
         "paper_scenes": paper_scenes,
         "btcpp_scenes": min(int(btcpp_scenes), n_scenes, paper_scenes),
+        "disturbances": disturbances,
     }
-    definition = _definition_of(spec) if execute else None
-    settings["executed_in_world"] = definition is not None
-    state = {"demos": {p: dataset.of_participant(p) for p in names}, "task": spec, "settings": settings,
-             "config": config, "definition": definition, "methods": list(methods)}
-    jobs = [(i, p) for i in range(len(methods)) for p in names]
+
+
+def _run_jobs(state: dict, jobs: list[tuple[int, str]], workers: int | None,
+              bar: "_NoBar") -> dict[tuple[int, str], ParticipantResult]:
+    """Every (method index, participant) job, in this process or in a pool of up to ``workers``."""
     workers = min(2, os.cpu_count() or 1) if workers is None else max(1, int(workers))
-    started = time.perf_counter()
     results: dict[tuple[int, str], ParticipantResult] = {}
-    bar = _progress(len(jobs), f"evaluate {spec.name or dataset.root.name}", progress)
     try:
         if workers == 1 or len(jobs) < 4:
             _init_worker(state)
             for index, participant in jobs:
-                results[(index, participant)] = _run_one(methods[index], participant)
+                results[(index, participant)] = _run_one(state["methods"][index], participant)
                 bar.update(1)
         else:
             context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods()
@@ -414,8 +493,7 @@ def evaluate(dataset: DemonstrationSet, methods: Sequence[Method], *, execute: b
                     bar.update(1)
     finally:
         bar.close()
-    method_results = [MethodResult(m, [results[(i, p)] for p in names]) for i, m in enumerate(methods)]
-    return Evaluation(spec.name, str(dataset.root), names, method_results, time.perf_counter() - started, settings)
+    return results
 
 
 class _NoBar:

@@ -25,18 +25,26 @@ ROWS: tuple[tuple[str, str, str], ...] = (
     ("distractors", "distractors", "{:.2f}"),
     ("exec", "exec_success", "{:.2f}"),
     ("exec+p", "exec_success_perturbed", "{:.2f}"),
+    ("livelocks", "livelocks", "{:.0f}"),
+    ("livelocks+p", "livelocks_perturbed", "{:.0f}"),
     ("exec demo", "demo_success", "{:.2f}"),
     ("exec+p demo", "demo_success_perturbed", "{:.2f}"),
 )
 """Rows of the tables: the paper's three, ours (N_cs of the conditions in the tree, the share of the tree's
-conditions on distractors), and execution -- in new scenes (the headline) and, secondary, in the
-participant's demonstrated scene (the earlier protocol)."""
+conditions on distractors), and execution -- in new scenes (the headline; with the runs that ended as a
+livelock counted apart, undisturbed and perturbed) and, secondary, in the participant's demonstrated
+scene (the earlier protocol)."""
+EXECUTION_ROWS = frozenset(attribute for _, attribute, _ in ROWS if "success" in attribute or "livelock" in attribute)
+"""The rows that exist only when the trees were run."""
 EXEC_NOTE = ("exec / exec+p: share of runs in new scenes (start poses drawn anew, distractors displaced, the "
              "robot's nominal skills, marker noise and occlusions) in which the tree returned SUCCESS with the "
-             "goal holding, undisturbed / with a perturbation (object knocked out of the hand, target moved, "
-             "placed object moved away, distractor moved); exec demo / exec+p demo: the earlier protocol, the "
-             "participant's demonstrated scene with skills fitted to the demonstrator, success when the goal "
-             "held at some tick; no tree built = failure")
+             "goal holding, undisturbed / with one disturbance at a random moment of a random action (object "
+             "knocked out of the hand during a carry, moved during its reach, taken back out of its container "
+             "after its release, or the carry's target moved); livelocks / livelocks+p: runs (a count over all "
+             "participants) that ended because one action was started over and over without the tree "
+             "succeeding; exec demo / exec+p demo: the earlier protocol, the participant's demonstrated scene "
+             "with skills fitted to the demonstrator, success when the goal held at some tick; no tree built = "
+             "failure")
 
 
 def _cell(value: float, fmt: str) -> str:
@@ -57,7 +65,7 @@ def _table_rows(methods: Sequence[MethodResult]) -> tuple[list[str], list[str], 
     rows = []
     for name, attribute, fmt in ROWS:
         values = [getattr(m, attribute) for m in methods]
-        if ("success" in attribute) and not has_exec:
+        if attribute in EXECUTION_ROWS and not has_exec:
             continue
         if name not in ("N_cs", "N_sbb", "N_nbt") and all(v is None or math.isnan(v) for v in values):
             continue  # a row of ours with nothing to show (no distractor list, no demonstrated scene, ...)
@@ -92,6 +100,9 @@ def paper_tables(evaluation: Evaluation) -> list[tuple[str, list[MethodResult]]]
     """The evaluation's methods grouped as the paper's tables: no pre-selection (Tables 1/2), then
     with pre-selection and the baseline (Tables 3/4); our default first, in a table of its own."""
     task = evaluation.task or "dataset"
+    style = evaluation.settings.get("skill_style", "descend")
+    if style != "descend":  # not the paper's recordings: no "Table 1-4" numbers
+        task = f"{task} ({style} style)"
     ours = [m for m in evaluation.methods if not m.method.paper]
     paper = [m for m in evaluation.methods if m.method.paper]
     plain = [m for m in paper if m.method.preselect == "none" and m.method.selector != "baseline"]
@@ -103,7 +114,7 @@ def paper_tables(evaluation: Evaluation) -> list[tuple[str, list[MethodResult]]]
     tables = []
     if ours:
         tables.append((f"Default: {task}, `bt-learn learn` with no options (not in the paper)", ours))
-    number = {"trash": (1, 3), "stacking": (2, 4)}.get(task)
+    number = {"trash": (1, 3), "stacking": (2, 4)}.get(task)  # the paper's tables (descend style only)
     if plain:
         name = f"Table {number[0]}" if number else "Condition selection"
         tables.append((f"{name}: {task}, condition selection (no pre-selection)", plain))

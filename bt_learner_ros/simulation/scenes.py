@@ -15,9 +15,15 @@ The protocol behind the headline execution figures of ``bt-learn evaluate`` (DES
   perception node does;
 - **success** = the tree's root returns SUCCESS and the world's goal holds at that moment, within the
   time limit (``success_rule="tree"`` of :func:`~.world.run_simulated`);
-- **perturbations**, one per perturbed run, cycling through :data:`PERTURBATIONS`: the carried object
-  knocked out of the hand, the target moved while the object is carried to it, a distractor moved
-  mid-task, and the placed object moved away after it was placed;
+- **disturbances**, one per perturbed run, at a random moment of a random action (:data:`DISTURBANCES`,
+  the ``random`` protocol, the default): the object knocked out of the hand during a carry, the object
+  moved during its reach, the object taken back out of its container (off its base) after its release,
+  or the carry's target moved during the carry -- which one, of which action, and when (the share of
+  the action's planned motion done, uniform in :data:`MOMENTS`) drawn per scene (:class:`Disturbance`).
+  The ``fixed`` protocol (:data:`PROTOCOLS`, the earlier figures) cycles through four fixed kinds
+  instead (:data:`PERTURBATIONS`): the carried object knocked out of the hand once it is lifted, the
+  target moved at the same moment, a distractor moved then, and the placed object moved away after it
+  was placed;
 - **both engines**: :func:`run_scene` runs a tree in py_trees (the executor node's library) or in
   BehaviorTree.CPP (``behaviortreepy``, the exported XML as a BT.CPP user loads it), with the same world.
 """
@@ -26,14 +32,14 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
 
 from bt_learner_ros.bt.tree import ACTION_TAG, CONDITION_TAG, Condition, Node, to_xml
 from bt_learner_ros.errors import ConfigError
-from bt_learner_ros.simulation.tasks import TaskDefinition
+from bt_learner_ros.simulation.tasks import ActionKind, TaskDefinition
 from bt_learner_ros.simulation.world import ExecutionResult, World, run_simulated
 
 N_SCENES = 10
@@ -46,8 +52,71 @@ DISTRACTOR_SCENE_SHIFT = (0.03, 0.08)
 """How far each distractor stands from where it stood in the demonstrations, metres (uniform)."""
 PERTURBATIONS: tuple[tuple[str, str], ...] = (("drop", "carry"), ("target", "carry"), ("move", "placed"),
                                               ("distractor", "carry"))
-"""(kind, trigger) of :meth:`~.world.World.perturb` / :func:`~.world.run_simulated`, cycled over the scenes."""
+"""(kind, trigger) of :meth:`~.world.World.perturb` / :func:`~.world.run_simulated`, cycled over the scenes
+of the ``fixed`` protocol."""
+DISTURBANCES: tuple[tuple[str, tuple[ActionKind, ...], bool], ...] = (
+    ("drop", ("carry",), False), ("move", ("reach",), False), ("move", ("drop", "place"), True),
+    ("target", ("carry",), False))
+"""The ``random`` protocol's disturbances: (kind of :meth:`~.world.World.perturb`, the action kinds it
+happens during, whether it happens *after* the action instead): the object knocked out of the hand during
+a carry; the object moved during its reach; the object taken back out of its container (off its base)
+after its release; the carry's target moved during the carry. Each perturbed run draws one, uniformly."""
+MOMENTS = (0.05, 0.95)
+"""The moment of a disturbance during an action: the share of the action's planned motion done, uniform
+in this interval (not at the very start or end, where "during" would be "before" or "after")."""
+PROTOCOLS: tuple[str, ...] = ("random", "fixed")
+"""``random``: each perturbed run disturbed at a random moment of a random action (:data:`DISTURBANCES`);
+``fixed``: the four fixed kinds and moments of :data:`PERTURBATIONS`, cycled over the scenes."""
 ENGINES: tuple[str, ...] = ("py_trees", "btcpp")
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """A disturbance at a moment of one action (the ``random`` protocol), seen and done by
+    :func:`~.world.run_simulated` through :meth:`due` and :meth:`apply`.
+
+    Attributes:
+        kind: ``drop``, ``move`` or ``target`` (:meth:`~.world.World.perturb`).
+        action: the action during which (or, ``after``, once it has succeeded) it happens.
+        moment: share of the action's planned motion done when it happens, in :data:`MOMENTS`
+            (:meth:`~.world.World.progress`); 1 for ``after``.
+        obj: the object moved (``move``), else "".
+    """
+
+    kind: str
+    action: str
+    moment: float
+    obj: str = ""
+
+    @property
+    def after(self) -> bool:
+        return self.moment >= 1.0
+
+    def due(self, world: World) -> bool:
+        """The action (the last time it was started) has come this far, or has succeeded (``after``)."""
+        return world.progress(self.action) >= self.moment
+
+    def apply(self, world: World) -> str:
+        """Disturb ``world``; returns what was done and when."""
+        return f"{world.perturb(self.kind, self.obj)} ({self.label})"
+
+    @property
+    def label(self) -> str:
+        """``drop during Move-to-Trashcan at 43 %``, ``move after Drop-Trash``."""
+        return f"{self.kind} after {self.action}" if self.after else \
+            f"{self.kind} during {self.action} at {self.moment:.0%}"
+
+
+def draw_disturbance(task: TaskDefinition, rng: np.random.Generator) -> Disturbance:
+    """One disturbance of the ``random`` protocol: a kind of :data:`DISTURBANCES`, one of the task's
+    actions it can happen during (or after), a moment in :data:`MOMENTS`; all uniform."""
+    kind, kinds, after = DISTURBANCES[int(rng.integers(len(DISTURBANCES)))]
+    actions = [a for a in task.actions if a.kind in kinds]
+    if not actions:
+        raise ConfigError(f"task {task.name}: no action of kind {' or '.join(kinds)} to disturb")
+    spec = actions[int(rng.integers(len(actions)))]
+    moment = 1.0 if after else float(rng.uniform(*MOMENTS))
+    return Disturbance(kind, spec.name, moment, spec.obj if kind == "move" else "")
 
 
 @dataclass(frozen=True)
@@ -58,8 +127,10 @@ class Scene:
         index: its number among a participant's scenes.
         seed: the world's seed (noise, occlusions, perturbation spots).
         positions: the start scene, shape (n_objects, 3), metres.
-        perturbation: the kind of the perturbed run's perturbation.
+        perturbation: the kind of the perturbed run's perturbation (the ``fixed`` protocol).
         trigger: when it happens (``carry`` or ``placed``).
+        disturbance: the perturbed run's disturbance in the ``random`` protocol (then it replaces
+            ``perturbation`` and ``trigger``), None in the ``fixed`` one.
     """
 
     index: int
@@ -67,6 +138,12 @@ class Scene:
     positions: np.ndarray = field(compare=False, repr=False)
     perturbation: str = "drop"
     trigger: str = "carry"
+    disturbance: Disturbance | None = None
+
+    @property
+    def label(self) -> str:
+        """What the perturbed run's disturbance is (``drop during Move-to-Trashcan at 43 %``, ``drop``)."""
+        return self.disturbance.label if self.disturbance is not None else self.perturbation
 
 
 def new_scene(task: TaskDefinition, rng: np.random.Generator) -> np.ndarray:
@@ -83,15 +160,23 @@ def new_scene(task: TaskDefinition, rng: np.random.Generator) -> np.ndarray:
     return positions
 
 
-def make_scenes(task: TaskDefinition, seed: int, n_scenes: int = N_SCENES) -> list[Scene]:
-    """``n_scenes`` new scenes, reproducible from ``seed`` (a participant's seed gives its own scenes)."""
+def make_scenes(task: TaskDefinition, seed: int, n_scenes: int = N_SCENES, protocol: str = "random") -> list[Scene]:
+    """``n_scenes`` new scenes, reproducible from ``seed`` (a participant's seed gives its own scenes),
+    with the perturbed runs' disturbances of ``protocol`` (:data:`PROTOCOLS`). Both protocols give the
+    same scenes (the disturbances are drawn from a random stream of their own)."""
     if n_scenes < 1:
         raise ConfigError(f"the number of scenes must be >= 1, got {n_scenes}")
+    if protocol not in PROTOCOLS:
+        raise ConfigError(f"unknown disturbance protocol {protocol!r}; expected one of {', '.join(PROTOCOLS)}")
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), task.seed_key, 11]))
+    disturbances = np.random.default_rng(np.random.SeedSequence([int(seed), task.seed_key, 13]))
     scenes = []
     for index in range(n_scenes):
         kind, trigger = PERTURBATIONS[index % len(PERTURBATIONS)]
-        scenes.append(Scene(index, int(rng.integers(2**31)), new_scene(task, rng), kind, trigger))
+        scene = Scene(index, int(rng.integers(2**31)), new_scene(task, rng), kind, trigger)
+        if protocol == "random":
+            scene = replace(scene, disturbance=draw_disturbance(task, disturbances))
+        scenes.append(scene)
     return scenes
 
 
@@ -109,7 +194,8 @@ def run_scene(tree: Node, task: TaskDefinition, scene: Scene, perturbed: bool = 
         tree: the learned tree.
         task: its task.
         scene: from :func:`make_scenes`.
-        perturbed: apply ``scene.perturbation`` on ``scene.trigger``.
+        perturbed: apply ``scene.disturbance`` (``random`` protocol), else ``scene.perturbation`` on
+            ``scene.trigger``.
         engine: ``py_trees`` or ``btcpp`` (the tree exported to BT.CPP v4 XML and run by BehaviorTree.CPP).
         tick_hz: tick rate, Hz.
         noise, occlusion_rate: sensing, see :func:`scene_world`.
@@ -118,7 +204,9 @@ def run_scene(tree: Node, task: TaskDefinition, scene: Scene, perturbed: bool = 
         raise ConfigError(f"unknown engine {engine!r}; expected one of {', '.join(ENGINES)}")
     world = scene_world(task, scene, noise, occlusion_rate)
     kwargs = dict(tick_hz=tick_hz, success_rule="tree")
-    if perturbed:
+    if perturbed and scene.disturbance is not None:
+        kwargs.update(disturbance=scene.disturbance)
+    elif perturbed:
         kwargs.update(perturb_kind=scene.perturbation, perturb_on=scene.trigger)
     if engine == "py_trees":
         return run_simulated(tree, world, **kwargs)

@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import Callable, Generator, Sequence
+from typing import TYPE_CHECKING, Callable, Generator, Sequence
 
 import numpy as np
 
@@ -50,6 +50,9 @@ from bt_learner_ros.simulation.tasks import (
     robot_duration,
 )
 
+if TYPE_CHECKING:  # pragma: no cover
+    from bt_learner_ros.simulation.scenes import Disturbance
+
 PERTURBATIONS: tuple[str, ...] = ("default", "drop", "move", "target", "distractor")
 TRIGGERS: tuple[str, ...] = ("carry", "placed")
 """When :func:`run_simulated` perturbs without a time: ``carry`` -- the first tick an object is held and lifted
@@ -57,7 +60,10 @@ more than :data:`LIFTED` above where it would rest; ``placed`` -- the first tick
 SUCCESS_RULES: tuple[str, ...] = ("tree", "goal")
 """``tree``: a run succeeds when the root first returns SUCCESS and the goal holds then (DESIGN.md's
 contract); ``goal``: when the goal holds at any tick, whatever the tree returns (the earlier, laxer rule)."""
-MAX_STARTS = 12  # a run in which one action was started this many times is a livelock: it ends as failed
+LIVELOCK_STARTS = 12
+"""Starts of one action without root SUCCESS after which a run is a livelock (:class:`LivelockDetector`).
+
+Derivation (placeholder, measured below)."""
 SETTLE_SECONDS = 0.5  # s the world may take, without ticks, for falling objects to land before a SUCCESS is judged
 LIFTED = 0.05  # m above its rest height: a held object counts as carried
 TARGET_SHIFT = (0.04, 0.08)  # m, horizontal shift of a ``target`` perturbation
@@ -79,8 +85,9 @@ class ExecutionResult:
         time: simulated seconds at the end of the run.
         actions: the actions started, in order (repeats included).
         ticks: how many times the tree was ticked.
-        reason: why the run ended (``goal reached``, ``time limit ...``, ``stuck: ...``).
+        reason: why the run ended (``goal reached``, ``time limit ...``, ``stuck: ...``, ``livelock: ...``).
         perturbation: what the perturbation did, ``""`` when there was none.
+        livelock: the run ended as a livelock (:class:`LivelockDetector`), not as another failure.
     """
 
     success: bool
@@ -89,6 +96,49 @@ class ExecutionResult:
     ticks: int = 0
     reason: str = ""
     perturbation: str = ""
+    livelock: bool = False
+
+
+class LivelockDetector:
+    """Tells a tree that cycles (reach -> carry -> reach -> carry ...) from one that recovers.
+
+    The rule is the executor's (:class:`~bt_learner_ros.bt.executor.TreeExecutor`, ``stuck_restarts``):
+    one action started ``max_starts`` times without the root returning SUCCESS in between. Unlike the
+    executor, every start counts, also one whose skill fails at once (a carry with nothing in hand is
+    half of the cycle). :meth:`cycle` names the repeating sequence of starts.
+
+    Args:
+        max_starts: the bound, :data:`LIVELOCK_STARTS` (see there for its derivation).
+    """
+
+    def __init__(self, max_starts: int) -> None:
+        if max_starts < 1:
+            raise ConfigError(f"the livelock bound must be >= 1 start, got {max_starts}")
+        self.max_starts = max_starts
+        self.starts: Counter[str] = Counter()
+        self.recent: list[str] = []
+
+    def observe(self, started: Sequence[str], root: str) -> str:
+        """Count the actions ``started`` since the last call, then the root's status of this tick;
+        returns ``"livelock: ..."`` once one action reached the bound, else ``""``."""
+        self.starts.update(started)
+        self.recent = (self.recent + list(started))[-4 * self.max_starts:]
+        if root == "SUCCESS":
+            self.starts.clear()
+            self.recent = []
+            return ""
+        action, count = max(self.starts.items(), key=lambda item: item[1], default=("", 0))
+        if count < self.max_starts:
+            return ""
+        return f"livelock: {action} started {count} times without SUCCESS ({self.cycle()})"
+
+    def cycle(self) -> str:
+        """The shortest sequence of starts that the last ones repeat, ``A -> B -> A -> ...``."""
+        recent = self.recent
+        for period in range(1, len(recent) // 2 + 1):
+            if recent[-period:] == recent[-2 * period:-period]:
+                return " -> ".join(recent[-period:] + recent[-period:][:1]) + " -> ..."
+        return " -> ".join(recent[-6:])
 
 
 class World:
@@ -140,6 +190,7 @@ class World:
         self._skill: tuple[str, SkillPlan] | None = None
         self._states: dict[str, SkillState] = {}
         self._dt = 0.0
+        self._fraction = 0.0  # share of the running skill's planned motion done, 0 to 1
         self._features: np.ndarray | None = None
 
     # -- feature source -------------------------------------------------------------------------------
@@ -179,15 +230,25 @@ class World:
             self._states[action] = SkillState.FAILED
             return
         self._dt = 0.0
+        previous_fraction, self._fraction = self._fraction, 0.0
         try:
             next(plan)
         except StopIteration as stop:
             self._states[action] = stop.value
+            self._fraction = previous_fraction  # the running skill (if any) goes on
             return
         if self._skill is not None:
             self.cancel(self._skill[0])
         self._states[action] = SkillState.RUNNING
         self._skill = (action, plan)
+
+    def progress(self, action: str) -> float:
+        """How far the skill of ``action`` has come: while it runs, the share (0 to 1) of its planned
+        motion done (a re-planned reach starts over); 1 once it has succeeded (until it is started
+        again); 0 otherwise. The moment of a disturbance "during" an action (:mod:`.scenes`)."""
+        if self._skill is not None and self._skill[0] == action:
+            return self._fraction
+        return 1.0 if self._states.get(action) is SkillState.SUCCEEDED else 0.0
 
     def poll(self, action: str) -> SkillState:
         """The state of the skill of ``action`` started last (FAILED if it never was)."""
@@ -313,7 +374,8 @@ class World:
                 start, target = self.positions[0].copy(), moved.copy()
                 duration = robot_duration(float(np.linalg.norm(target - start)))
                 elapsed = self._dt
-            self.positions[0] = reach_path(start, target, min(elapsed / duration, 1.0), lift)
+            self._fraction = min(elapsed / duration, 1.0)
+            self.positions[0] = reach_path(start, target, self._fraction, lift)
             self._follow()
             if elapsed >= duration:
                 return SkillState.SUCCEEDED
@@ -365,14 +427,15 @@ class World:
         """The task's goal holds, with nothing held and nothing falling."""
         return self.held is None and not self.falling and self.task.goal_reached(self.positions)
 
-    def perturb(self, kind: str = "default") -> str:
+    def perturb(self, kind: str = "default", obj: str = "") -> str:
         """Disturb the task mid-execution; returns what was done.
 
         ``drop``: the held object is knocked out of the hand and lands at a random free spot of its
-        start region. ``move``: an object that is not held is put back at a random free spot (trash:
-        the trash, even out of the trashcan; tidy: the last object put away, or the paper when none is;
-        stacking: the top cube of the stack, or the next cube to
-        be picked when none is stacked yet). ``target``: where the held object is being taken (else the
+        start region. ``move``: an object that is not held is put back at a random free spot: ``obj``
+        when given (e.g. the object being reached, or one just released into its container), else
+        (trash: the trash, even out of the trashcan; tidy: the last object put away, or the paper when
+        none is; stacking: the top cube of the stack, or the next cube to be picked when none is
+        stacked yet). ``target``: where the held object is being taken (else the
         support of the first goal relation that does not hold yet) is shifted on the table by
         :data:`TARGET_SHIFT`, with everything resting on or in it. ``distractor``: one of the task's
         distractors is shifted by :data:`DISTRACTOR_SHIFT`. ``default``: ``drop`` when something is held,
@@ -393,9 +456,9 @@ class World:
                 self.cancel(self._skill[0])
             verb = "knocked out of the hand"
         else:
-            index = self._movable_to_disturb()
+            index = self.task.index(obj) if obj else self._movable_to_disturb()
             if index == self.held:
-                return "move: the only candidate is held, nothing done"
+                return f"move: {self.task.objects[index].name} is held, nothing done"
             verb = "moved"
         spot = self.task.random_table_spot(self.rng, self.positions, self.task.objects[index].name)
         self.positions[index] = spot
@@ -522,7 +585,8 @@ def skill_geometry(task: TaskDefinition, demos: Sequence[Demonstration], n_p: in
 def run_simulated(tree: Node, world: World, time_limit: float | None = None, tick_hz: float = 10.0,
                   perturb_at: float | None = None, perturb_kind: str = "default", perturb_on: str | None = None,
                   success_rule: str = "tree",
-                  ticker: tuple[Callable[[], str], Callable[[], None]] | None = None) -> ExecutionResult:
+                  ticker: tuple[Callable[[], str], Callable[[], None]] | None = None,
+                  disturbance: "Disturbance | None" = None) -> ExecutionResult:
     """The simulated-time runner of the evaluation: tick ``tree`` against ``world`` until the run is decided.
 
     This is not a second executor: the executor node's :class:`~bt_learner_ros.bt.executor.TreeExecutor`
@@ -543,8 +607,9 @@ def run_simulated(tree: Node, world: World, time_limit: float | None = None, tic
     at any tick after the perturbation, whatever the tree returns (the laxer rule of the "demonstrated
     scene" figures). Like the executor node, a tick that returns FAILURE does not end the run (the tree
     is ticked again at its rate: a reactive tree often fails for a tick while an object falls). The run
-    ends at the time limit; early when one action has been started :data:`MAX_STARTS` times (a
-    livelock: recovering from a perturbation restarts a few actions once or twice); or when it is stuck:
+    ends at the time limit; early as a *livelock* when one action has been started :data:`LIVELOCK_STARTS`
+    times without the root returning SUCCESS in between (:class:`LivelockDetector`; ``livelock`` is set
+    in the result); or when it is stuck:
     for ``STUCK_SECONDS`` of consecutive ticks the tree returns SUCCESS or FAILURE, no skill runs,
     nothing falls, nothing moves and no skill starts. (One such tick is not enough: a tree with memory
     nodes, or a skill that ends at once because the hand is already there, fails for a tick and goes on
@@ -562,6 +627,8 @@ def run_simulated(tree: Node, world: World, time_limit: float | None = None, tic
         success_rule: ``tree`` or ``goal``.
         ticker: ``(tick, halt)`` of another engine bound to ``world`` (``tick()`` returns ``SUCCESS``,
             ``FAILURE`` or ``RUNNING``), e.g. :func:`~.scenes.btcpp_ticker`; default: ``tree`` in py_trees.
+        disturbance: instead of ``perturb_*``, a disturbance at a moment of one action
+            (:class:`~.scenes.Disturbance`: ``due(world)`` says when, ``apply(world)`` does it).
     """
 
     if tick_hz <= 0:
@@ -574,18 +641,24 @@ def run_simulated(tree: Node, world: World, time_limit: float | None = None, tic
         raise ConfigError(f"unknown success rule {success_rule!r}; expected one of {', '.join(SUCCESS_RULES)}")
     if time_limit is not None:
         limit = time_limit
-    elif perturb_on is not None:
+    elif perturb_on is not None or disturbance is not None:
         limit = 2.0 * world.task.time_limit
     else:
         limit = world.task.time_limit + (perturb_at or 0.0)
     tick, stop = ticker if ticker is not None else _py_trees_ticker(tree, world)
     result = ExecutionResult(success=False, time=world.time)
     first_action = len(world.started)
-    pending = perturb_at is not None or perturb_on is not None
+    pending = perturb_at is not None or perturb_on is not None or disturbance is not None
     dt = 1.0 / tick_hz
     stuck_ticks, idle_ticks = max(2, math.ceil(STUCK_SECONDS * tick_hz)), 0
+    livelock = LivelockDetector(LIVELOCK_STARTS)
+
+    def perturb() -> str:
+        return disturbance.apply(world) if disturbance is not None else world.perturb(perturb_kind)
 
     def due() -> bool:
+        if disturbance is not None and disturbance.due(world):
+            return True
         if perturb_at is not None and world.time >= perturb_at:
             return True
         if perturb_on == "carry" and world.carrying():
@@ -597,14 +670,14 @@ def run_simulated(tree: Node, world: World, time_limit: float | None = None, tic
     try:
         while True:
             if pending and due():
-                result.perturbation = world.perturb(perturb_kind)
+                result.perturbation = perturb()
                 pending = False
             before, n_started = world.positions.copy(), len(world.started)
             status = tick()
             result.ticks += 1
             if success_rule == "tree" and status == "SUCCESS":
                 if pending:  # done before the perturbation came: perturb now and go on
-                    result.perturbation = world.perturb(perturb_kind)
+                    result.perturbation = perturb()
                     pending = False
                     status = tick()
                     result.ticks += 1
@@ -623,8 +696,9 @@ def run_simulated(tree: Node, world: World, time_limit: float | None = None, tic
             if world.time >= limit:
                 result.reason = f"time limit ({limit:.0f} s), last tick {status}"
                 break
-            if max(Counter(world.started[first_action:]).values(), default=0) >= MAX_STARTS:
-                result.reason = f"livelock: an action was started {MAX_STARTS} times"
+            cycling = livelock.observe(world.started[n_started:], status)
+            if cycling:
+                result.reason, result.livelock = cycling, True
                 break
             world.step(dt)
             idle = (status != "RUNNING" and not pending and world.idle() and len(world.started) == n_started

@@ -43,7 +43,8 @@ def test_summary_numbers_average_over_participants_as_the_paper_does() -> None:
     assert vad_dt.summary() == {"label": "VAD+DT", "key": "vad+dt@0.001", "selector": "vad", "threshold": 1e-3,
                                 "preselect": "dt", "role": "permissive", "N_cs": 0.5, "N_sbb": 1.0, "N_nbt": 25.5,
                                 "N_cs_tree": None, "distractors": None,
-                                "exec": 1.0, "exec_perturbed": 0.5, "exec_demo": None, "exec_perturbed_demo": None,
+                                "exec": 1.0, "exec_perturbed": 0.5, "livelocks": 0.0, "livelocks_perturbed": 0.0,
+                                "exec_demo": None, "exec_perturbed_demo": None,
                                 "engine_agreement": None, "learn_seconds": 0.01}
 
 
@@ -57,6 +58,26 @@ def test_text_table_has_the_papers_rows_and_columns() -> None:
     assert lines[5].split() == ["N_nbt", "10", "26", "40"]  # 25.5 rounds half to even
     assert lines[6].split() == ["exec", "0.50", "1.00", "0.00"]
     assert lines[7].split() == ["exec+p", "0.00", "0.50", "0.00"]
+    assert lines[8].split() == ["livelocks", "0", "0", "0"]
+    assert lines[9].split() == ["livelocks+p", "0", "0", "0"]
+
+
+def test_livelocks_are_counted_apart_over_participants_and_a_lift_style_table_is_not_the_papers() -> None:
+    evaluation = _evaluation()
+    vad = evaluation.methods[1]  # both participants' trees built and run
+    vad.participants[0].livelocks, vad.participants[0].livelocks_perturbed = 1, 3
+    vad.participants[1].livelocks_perturbed = 2
+    assert (vad.livelocks, vad.livelocks_perturbed) == (1.0, 5.0)
+    assert vad.summary()["livelocks"] == 1.0 and vad.summary()["livelocks_perturbed"] == 5.0
+    lines = format_table([vad]).splitlines()
+    assert ["livelocks", "1"] in [line.split() for line in lines]
+    assert ["livelocks+p", "5"] in [line.split() for line in lines]
+    not_run = MethodResult(Method("ssd", 1e-5), [_p("p01", True, 1.0, 12)])
+    assert math.isnan(not_run.livelocks)
+    evaluation.settings["skill_style"] = "lift"
+    titles = [title for title, _ in paper_tables(evaluation)]
+    assert titles == ["Condition selection: trash (lift style), condition selection (no pre-selection)",
+                      "Pre-selection: trash (lift style), feature pre-selection + condition selection"]
 
 
 def test_markdown_table_and_the_papers_grouping() -> None:

@@ -27,26 +27,30 @@ def test_new_scenes_displace_every_distractor_and_are_reproducible() -> None:
         shift = np.linalg.norm(positions[i, :2] - nominal[i, :2])
         assert DISTRACTOR_SCENE_SHIFT[0] - 0.01 <= shift <= DISTRACTOR_SCENE_SHIFT[1] + 0.01 or name == "lamp", name
         assert positions[i, 2] == nominal[i, 2]  # still on the table
-    scenes = make_scenes(task, seed=7, n_scenes=5)
+    scenes = make_scenes(task, seed=7, n_scenes=5, protocol="fixed")
     again = make_scenes(task, seed=7, n_scenes=5)
-    assert [s.seed for s in scenes] == [s.seed for s in again]
+    assert [s.seed for s in scenes] == [s.seed for s in again]  # both protocols: the same scenes
     np.testing.assert_array_equal(scenes[4].positions, again[4].positions)
     assert [s.perturbation for s in scenes] == [k for k, _ in PERTURBATIONS] + [PERTURBATIONS[0][0]]
+    assert all(s.disturbance is None for s in scenes) and all(s.disturbance is not None for s in again)
+    assert [s.disturbance for s in again] == [s.disturbance for s in make_scenes(task, seed=7, n_scenes=5)]
     assert not np.allclose(scenes[0].positions, make_scenes(task, seed=8, n_scenes=1)[0].positions)
     with pytest.raises(ConfigError, match="number of scenes"):
         make_scenes(task, 0, 0)
 
 
+@pytest.mark.parametrize("protocol", ["fixed", "random"])
 @pytest.mark.parametrize("index", [0, 1, 2, 3])
-def test_a_correct_tree_does_the_task_in_new_scenes_in_both_engines(index: int) -> None:
+def test_a_correct_tree_does_the_task_in_new_scenes_in_both_engines(index: int, protocol: str) -> None:
     task = get_task("trash")
-    scene = make_scenes(task, seed=11, n_scenes=4)[index]
+    scene = make_scenes(task, seed=11, n_scenes=4, protocol=protocol)[index]
+    kind = scene.disturbance.kind if scene.disturbance is not None else scene.perturbation
     for perturbed in (False, True):
         ours = run_scene(trash_tree(), task, scene, perturbed)
         btcpp = run_scene(trash_tree(), task, scene, perturbed, engine="btcpp")
-        assert ours.success and btcpp.success, (scene.perturbation, ours.reason, btcpp.reason)
+        assert ours.success and btcpp.success, (scene.label, ours.reason, btcpp.reason)
         if perturbed:
-            assert ours.perturbation.startswith(scene.perturbation) and "nothing done" not in ours.perturbation
+            assert ours.perturbation.startswith(kind) and "nothing done" not in ours.perturbation
 
 
 def test_success_needs_the_tree_to_return_success_with_the_goal_holding() -> None:
