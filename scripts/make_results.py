@@ -3,8 +3,9 @@
     scripts/with_env.sh python scripts/make_results.py [--out docs/results.md] [--seed 0]
 
 Simulates the paper-sized datasets of both tasks, sweeps every selector's threshold, runs the whole
-grid (with execution in new scenes of the simulated world, and in the demonstrated scene) and writes
-the page. Takes a few minutes on 2 cores.
+grid (with execution in new scenes of the simulated world, and in the demonstrated scene), runs the
+default learner on every task in both skill styles (the headline) and writes the page. Takes a few
+minutes on 2 cores.
 """
 
 from __future__ import annotations
@@ -17,11 +18,15 @@ from pathlib import Path
 from bt_learner_ros.commands.evaluate import GRID_PAPER_SCENES
 from bt_learner_ros.data.dataset import read_dataset
 from bt_learner_ros.data.files import atomic_write_text
-from bt_learner_ros.evaluation.methods import PAPER_THRESHOLDS, THRESHOLDS, grid_methods
-from bt_learner_ros.evaluation.runner import evaluate, threshold_sweep
+from bt_learner_ros.evaluation.methods import PAPER_THRESHOLDS, THRESHOLDS, default_method, grid_methods
+from bt_learner_ros.evaluation.runner import MethodResult, evaluate, threshold_sweep
 from bt_learner_ros.evaluation.tables import EXEC_NOTE, markdown_table, paper_tables
+from bt_learner_ros.simulation.demonstrations import simulate_dataset
 from bt_learner_ros.simulation.scenes import N_SCENES
-from bt_learner_ros.simulation.tasks import get_task
+from bt_learner_ros.simulation.tasks import SKILL_STYLES, TASK_NAMES, get_task
+
+HEADLINE_COLUMNS = ("N_cs", "N_sbb", "N_nbt", "N_cs tree", "distractors", "exec", "exec+p", "livelocks",
+                    "livelocks+p")
 
 # The paper's Tables 1-4: (N_cs, N_sbb, N_nbt) per column, columns as in grid_methods() order per table.
 PAPER = {
@@ -59,6 +64,20 @@ def _paper_markdown(task: str, part: str) -> str:
     return "\n".join(lines)
 
 
+def _headline_row(task: str, style: str, m: MethodResult) -> str:
+    """One row of the headline table: the default learner on ``task`` in skill style ``style``."""
+    values = (f"{m.n_cs:.2f}", f"{m.n_sbb:.2f}", f"{m.n_nbt:.0f}", f"{m.n_cs_tree:.2f}", f"{m.distractors:.2f}",
+              f"{m.exec_success:.2f}", f"{m.exec_success_perturbed:.2f}", f"{m.livelocks:.0f}",
+              f"{m.livelocks_perturbed:.0f}")
+    return f"| {task} | {style} | {len(m.participants)} | " + " | ".join(values) + " |"
+
+
+def _default_in(task: str, style: str, folder: Path, seed: int) -> MethodResult:
+    """Simulate ``task`` in ``style`` into ``folder`` and evaluate the default learner on it."""
+    simulate_dataset(task, folder, seed=seed, skill_style=style)
+    return evaluate(read_dataset(folder), [default_method()], seed=seed, progress=False).methods[0]
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "results.md")
@@ -66,13 +85,11 @@ def main() -> int:
     args = parser.parse_args()
     started = time.perf_counter()
     sections: list[str] = []
-    headline: list[str] = []
+    headline: dict[tuple[str, str], MethodResult] = {}
     timing: list[str] = []
     with tempfile.TemporaryDirectory() as tmp:
         for task in ("trash", "stacking"):
             definition = get_task(task)
-            from bt_learner_ros.simulation.demonstrations import simulate_dataset
-
             simulate_dataset(task, Path(tmp) / task, seed=args.seed)
             dataset = read_dataset(Path(tmp) / task)
             samples = [d.n_samples for d in dataset.demonstrations]
@@ -94,8 +111,7 @@ def main() -> int:
                           markdown_table([m for m in sweep.methods if m.method.selector == selector]), ""]
             tables = paper_tables(grid)
             default = [m for m in grid.methods if not m.method.paper]
-            headline += [f"**{task}** ({len(dataset.participants())} participants x {N_SCENES} new scenes, "
-                         "undisturbed and perturbed):", "", markdown_table(default), ""]
+            headline[(task, "descend")] = default[0]
             paper_parts = [(title, methods) for title, methods in tables if all(m.method.paper for m in methods)]
             for (title, methods), part in zip(paper_parts, ("none", "pre")):
                 lines += [f"### {title}", "", "Ours (the paper's steps):", "", markdown_table(methods), "",
@@ -107,9 +123,6 @@ def main() -> int:
                       ""]
             sections.append("\n".join(lines))
         # the tidy-up task (not in the paper): the order varies; the default only, mixed vs one order
-        from bt_learner_ros.evaluation.methods import default_method
-        from bt_learner_ros.simulation.demonstrations import simulate_dataset
-
         tidy_rows = []
         t0 = time.perf_counter()
         for label, fixed in (("mixed orders", False), ("one order", True)):
@@ -117,10 +130,20 @@ def main() -> int:
             simulate_dataset("tidy", folder, seed=args.seed, fixed_order=fixed)
             tidy = evaluate(read_dataset(folder), [default_method()], seed=args.seed, progress=False)
             m = tidy.methods[0]
+            if not fixed:
+                headline[("tidy", "descend")] = m
             tidy_rows.append(f"| {label} | {m.n_cs:.2f} | {m.n_sbb:.2f} | {m.n_nbt:.0f} | {m.n_cs_tree:.2f} | "
                              f"{m.distractors:.2f} | {m.exec_success:.2f} | {m.exec_success_perturbed:.2f} |")
         timing.append(f"tidy: {time.perf_counter() - t0:.0f} s")
         tidy_definition = get_task("tidy")
+        # the other skill style(s), every task: the default learner only
+        for style in SKILL_STYLES[1:]:
+            t0 = time.perf_counter()
+            for task in TASK_NAMES:
+                headline[(task, style)] = _default_in(task, style, Path(tmp) / f"{task}-{style}", args.seed)
+            timing.append(f"{style} style, 3 tasks: {time.perf_counter() - t0:.0f} s")
+    headline_rows = "\n".join(_headline_row(task, style, headline[(task, style)])
+                               for style in SKILL_STYLES for task in TASK_NAMES)
     chosen = "\n".join(
         f"| {s.upper()} | {THRESHOLDS[s][0]:g} | {THRESHOLDS[s][1]:g} | {PAPER_THRESHOLDS[s][0]:g} | "
         f"{PAPER_THRESHOLDS[s][1]:g} |" for s in ("vad", "ssd", "vca"))
@@ -137,9 +160,16 @@ What `bt-learn learn DEMOS --out DIR` does with no options (VAD on the `task` pr
 automatic threshold, tolerant ranges, the goal without the hand's retreat, invariant re-checks; see the
 README's "How the tree is built"), learned from each participant's demonstrations and run in
 {N_SCENES} new scenes per participant, each once undisturbed and once perturbed (the paper's columns
-below: {GRID_PAPER_SCENES} new scenes per participant, for time).
+below: {GRID_PAPER_SCENES} new scenes per participant, for time) -- every task in both skill styles
+(`bt-learn simulate --style`): `descend`, the reach ends above the object and the grasp descends and
+closes (the paper's recordings); `lift`, the reach ends at the grasp pose and the grasp closes the hand and
+lifts the object, so the hand's offset to the object does not change during the grasp (tidy: mixed
+orders).
 
-{chr(10).join(headline)}
+| task | style | participants | {" | ".join(HEADLINE_COLUMNS)} |
+|---|---|---:|{"---:|" * len(HEADLINE_COLUMNS)}
+{headline_rows}
+
 - **N_cs**: share of the necessary conditions (task.yaml) found, mean over participants; **N_cs tree**:
   the same, counting only the conditions the built tree checks.
 - **N_sbb**: share of participants whose tree was built. **N_nbt**: tree nodes, mean over built trees.

@@ -12,9 +12,19 @@ from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.learning.config import LearnConfig
 from bt_learner_ros.learning.pipeline import learn
 from bt_learner_ros.simulation.demonstrations import simulate_demonstration
-from bt_learner_ros.simulation.scenes import DISTRACTOR_SCENE_SHIFT, PERTURBATIONS, make_scenes, new_scene, run_scene
-from bt_learner_ros.simulation.tasks import get_task
-from bt_learner_ros.simulation.world import World, run_simulated
+from bt_learner_ros.bt.behaviours import SkillState
+from bt_learner_ros.simulation.scenes import (
+    DISTRACTOR_SCENE_SHIFT,
+    MOMENTS,
+    PERTURBATIONS,
+    Disturbance,
+    draw_disturbance,
+    make_scenes,
+    new_scene,
+    run_scene,
+)
+from bt_learner_ros.simulation.tasks import get_task, minimum_jerk, robot_duration
+from bt_learner_ros.simulation.world import CARRY_LIFT, World, run_simulated
 
 
 def test_new_scenes_displace_every_distractor_and_are_reproducible() -> None:
@@ -117,3 +127,94 @@ def test_a_default_learned_trash_tree_does_the_task_in_new_scenes() -> None:
     assert not {"mug", "box", "book", "lamp"} & set(result.task_objects)
     successes = [run_scene(result.tree, task, scene).success for scene in make_scenes(task, seed=3, n_scenes=10)]
     assert sum(successes) >= 9, successes
+
+
+def _carry_to(world: World, action: str, moment: float, steps: int = 10) -> np.ndarray:
+    """Start ``action`` (a reach or carry of ``world``) and step it, ``steps`` steps over its planned
+    duration, until a disturbance at ``moment`` is due; returns the hand's planned (start, end)."""
+    disturbance = Disturbance("drop", action, moment)
+    start = world.positions[0].copy()
+    spec = world.task.action(action)
+    obj = world.task.index(spec.target or spec.obj)
+    end = world.positions[obj] + [0.0, 0.0, spec.height]
+    if spec.kind == "carry":
+        end = end - (world.positions[world.held] - world.positions[0])
+    dt = robot_duration(float(np.linalg.norm(end - start))) / steps
+    world.start(action)
+    while not disturbance.due(world):
+        world.step(dt)
+    return np.stack([start, end])
+
+
+def test_a_knock_during_a_carry_comes_at_its_moment_and_the_object_lands_on_the_table() -> None:
+    task = get_task("trash")
+    world = World(task, seed=0)
+    for action in ("Move-to-Trash", "Grasp-Trash"):
+        world.start(action)
+        while world.poll(action) is SkillState.RUNNING:
+            world.step(0.05)
+    start, end = _carry_to(world, "Move-to-Trashcan", 0.5)
+    # half-way in time: minimum jerk is half-way in space, and the arc at its peak, CARRY_LIFT higher
+    assert world.progress("Move-to-Trashcan") == pytest.approx(0.5)
+    np.testing.assert_allclose(world.positions[0], (start + end) / 2 + [0.0, 0.0, CARRY_LIFT], atol=1e-9)
+    knock = Disturbance("drop", "Move-to-Trashcan", 0.5)
+    text = knock.apply(world)
+    assert text.startswith("drop: trash knocked out of the hand") and text.endswith(
+        "(drop during Move-to-Trashcan at 50%)")
+    trash = world.positions[task.index("trash")]
+    x0, x1, y0, y1 = task.start_regions["trash"]
+    assert world.held is None and x0 <= trash[0] <= x1 and y0 <= trash[1] <= y1 and trash[2] == 0.03
+    assert world.poll("Move-to-Trashcan") is SkillState.FAILED  # the carry lost its object
+
+
+def test_an_object_moved_during_its_reach_is_reached_where_it_lies_now() -> None:
+    task = get_task("stacking", "lift")
+    world = World(task, seed=3)
+    start, end = _carry_to(world, "Move-to-Cube3", 0.3)
+    assert world.progress("Move-to-Cube3") == pytest.approx(0.3)
+    expected = start + (end - start) * minimum_jerk(0.3)
+    expected[2] += 0.03 * 4 * minimum_jerk(0.3) * (1 - minimum_jerk(0.3))  # the reach's arc
+    np.testing.assert_allclose(world.positions[0], expected, atol=1e-9)
+    cube3 = task.index("cube3")
+    before = world.positions[cube3].copy()
+    assert "cube3 moved" in Disturbance("move", "Move-to-Cube3", 0.3, "cube3").apply(world)
+    assert not np.allclose(world.positions[cube3], before) and world.positions[cube3, 2] == 0.025
+    while world.poll("Move-to-Cube3") is SkillState.RUNNING:
+        world.step(0.05)
+    assert world.poll("Move-to-Cube3") is SkillState.SUCCEEDED  # re-planned toward the new spot
+    np.testing.assert_allclose(world.positions[0], world.positions[cube3] + [0.0, 0.0, 0.04], atol=1e-9)
+
+
+def test_an_object_taken_back_out_after_its_release_and_a_target_moved_during_a_carry() -> None:
+    task = get_task("trash")
+    after = Disturbance("move", "Drop-Trash", 1.0, "trash")
+    result = run_simulated(trash_tree(), World(task, seed=2), disturbance=after)
+    assert result.success, result.reason
+    assert result.perturbation.startswith("move: trash moved") and result.perturbation.endswith(
+        "(move after Drop-Trash)")
+    assert result.actions.count("Drop-Trash") == 2 and result.actions.count("Move-to-Trash") >= 2
+    world = World(task, seed=2)
+    assert not after.due(world)
+    world.start("Drop-Trash")  # nothing held: fails at once, so it has not succeeded
+    assert not after.due(world)
+    moved = run_simulated(trash_tree(), World(task, seed=2), disturbance=Disturbance("target", "Move-to-Trashcan",
+                                                                                      0.6))
+    assert moved.success and moved.perturbation.startswith("target: trashcan shifted"), moved.reason
+
+
+def test_random_disturbances_cover_every_kind_with_actions_of_its_kind() -> None:
+    task = get_task("stacking")
+    rng = np.random.default_rng(0)
+    drawn = [draw_disturbance(task, rng) for _ in range(200)]
+    kinds = {(d.kind, d.after) for d in drawn}
+    assert kinds == {("drop", False), ("move", False), ("move", True), ("target", False)}
+    for d in drawn:
+        spec = task.action(d.action)
+        allowed = {("drop", False): {"carry"}, ("target", False): {"carry"}, ("move", False): {"reach"},
+                   ("move", True): {"drop", "place"}}[(d.kind, d.after)]
+        assert spec.kind in allowed
+        assert d.after or MOMENTS[0] <= d.moment <= MOMENTS[1]
+        assert d.obj == (spec.obj if d.kind == "move" else "")
+    assert {d.action for d in drawn if d.kind == "drop"} == {"Move-Cube2-to-Cube1", "Move-Cube3-to-Cube2"}
+    with pytest.raises(ConfigError, match="unknown disturbance protocol 'chaos'"):
+        make_scenes(task, 0, 2, protocol="chaos")

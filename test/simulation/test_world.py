@@ -9,6 +9,7 @@ import pytest
 from conftest import stacking_tree, trash_tree
 
 from bt_learner_ros.bt.behaviours import SkillState
+from bt_learner_ros.bt.executor import TreeExecutor
 from bt_learner_ros.bt.tree import Action, Condition, Control, Node
 from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.simulation.tasks import (
@@ -16,9 +17,11 @@ from bt_learner_ros.simulation.tasks import (
     GRASP_HEIGHT_TOLERANCE,
     GRASP_LIFT,
     PREGRASP_HEIGHT,
+    ROBOT_MIN_DURATION,
     get_task,
+    robot_duration,
 )
-from bt_learner_ros.simulation.world import STUCK_SECONDS, World, run_simulated
+from bt_learner_ros.simulation.world import LIVELOCK_STARTS, STUCK_SECONDS, LivelockDetector, World, run_simulated
 
 
 def _run_skill(world: World, action: str, limit: float = 10.0, dt: float = 0.05) -> SkillState:
@@ -234,3 +237,53 @@ def test_a_correct_lift_style_tree_reaches_the_goal_and_the_descend_tree_does_no
     # there, so the tree skips the grasp and the carry fails (the issue's "goes from reach straight to carry")
     wrong = run_simulated(correct_trash_tree, World(get_task("trash", "lift"), seed=seed), time_limit=15.0)
     assert not wrong.success and "Grasp-Trash" not in wrong.actions and "Move-to-Trashcan" in wrong.actions
+
+
+def test_a_tree_that_loops_reach_carry_ends_as_a_livelock_within_the_bound() -> None:
+    """A tree that never grasps: the reach succeeds, the carry fails at once (nothing held), the memory
+    sequence starts over. The run ends as a livelock after LIVELOCK_STARTS starts of one action, each
+    cycle a reach of ROBOT_MIN_DURATION with the hand already there, plus a tick."""
+    loop = Control("Sequence", [Action("Move-to-Trash"), Action("Move-to-Trashcan")])
+    result = run_simulated(loop, World(get_task("trash"), seed=0))
+    assert not result.success and result.livelock
+    assert result.reason.startswith(f"livelock: Move-to-Trash started {LIVELOCK_STARTS} times without SUCCESS")
+    assert "Move-to-Trash -> Move-to-Trashcan -> " in result.reason and result.reason.endswith("-> ...)")
+    assert result.actions.count("Move-to-Trash") == LIVELOCK_STARTS
+    first = robot_duration(float(np.linalg.norm(World(get_task("trash"), seed=0).positions[0]
+                                                - World(get_task("trash"), seed=0).positions[2]
+                                                - [0.0, 0.0, PREGRASP_HEIGHT])))
+    cycle = ROBOT_MIN_DURATION + 0.2  # the reach, the tick its success is seen, the tick the carry fails
+    assert result.time <= first + (LIVELOCK_STARTS - 1) * cycle + 0.5
+
+
+def test_the_detector_counts_every_start_and_forgets_them_at_root_success() -> None:
+    detector = LivelockDetector(3)
+    assert detector.observe(["Reach", "Carry"], "FAILURE") == ""
+    assert detector.observe(["Reach"], "RUNNING") == ""
+    assert detector.observe(["Carry"], "SUCCESS") == ""  # the root succeeded: the count starts over
+    assert detector.observe(["Reach", "Carry", "Reach", "Carry"], "FAILURE") == ""
+    assert detector.observe(["Reach"], "FAILURE") == (
+        "livelock: Reach started 3 times without SUCCESS (Carry -> Reach -> Carry -> ...)")
+    with pytest.raises(ConfigError, match="livelock bound must be >= 1 start, got 0"):
+        LivelockDetector(0)
+
+
+def test_a_tree_that_skips_the_grasp_is_a_livelock_and_the_executor_reports_it_blocked(correct_trash_tree: Node
+                                                                                      ) -> None:
+    """The descend style's tree in the lift style's world takes the hand at the object for "held": it
+    goes from reach straight to carry, which fails at once, again and again. The harness ends the run
+    as a livelock; the executor node's TreeExecutor, ticked against the same world, says it is blocked
+    within a few seconds."""
+    result = run_simulated(correct_trash_tree, World(get_task("trash", "lift"), seed=0))
+    assert result.livelock and "Move-to-Trashcan started" in result.reason and "Grasp-Trash" not in result.actions
+    world = World(get_task("trash", "lift"), seed=0)
+    executor = TreeExecutor(world, clock=lambda: world.time)
+    executor.set_tree(correct_trash_tree)
+    while world.time < 20.0:
+        executor.features.update(dict(zip(world.feature_names, world.features())), world.time)
+        report = executor.tick(world.time)
+        if report.stuck_reason:
+            break
+        world.step(0.1)
+    assert report.stuck_reason and report.blocked.startswith("blocked: "), report
+    assert world.time <= executor.stuck_timeout_s + 3.0  # the reach, then the stuck timeout
