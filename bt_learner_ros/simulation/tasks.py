@@ -70,9 +70,10 @@ them with the same minimum-jerk kinematics the human demonstrations are generate
 - ``reach``: move the hand to ``height`` above ``obj`` (replanning if the object moves). Fails at
   once if the hand already holds something.
 - ``grasp``: ``descend`` style -- descend to ``height`` above ``obj`` and close: the object is attached
-  to the hand. ``lift`` style -- close (the object is attached to the hand where it is) and lift hand
-  and object by ``lift``. Succeeds at once if ``obj`` is already held; fails at once if another object
-  is held or the hand is not at the grasp's start: ``descend`` -- within :data:`GRASP_REACH` of the
+  to the hand. ``lift`` style -- close the hand at the grasp pose (a hand a halted reach left short of
+  it is brought there as the fingers close) and lift hand and object by ``lift``. Succeeds at once if
+  ``obj`` is already held; fails at once if another object is held or the hand is not at the grasp's
+  start: ``descend`` -- within :data:`GRASP_REACH` of the
   pre-grasp pose (horizontally, and not below the object); ``lift`` -- within :data:`GRASP_REACH` of the
   grasp pose horizontally and within :data:`GRASP_HEIGHT_TOLERANCE` of its height.
 - ``carry``: move the held ``obj`` to ``height`` above ``target``'s marker, with a lift on the way.
@@ -134,15 +135,15 @@ a boundary between "lying" and "lifted" need 8 sigma = 3.4 cm. From above: it mu
 :data:`~bt_learner_ros.simulation.world.LIFTED` (5 cm), the height from which a held object counts as
 carried (the ``carry`` perturbation trigger), so that a grasp is not yet a carry. 4 cm lies in between,
 and within the 3-5 cm a person lifts an object off a table before carrying it away."""
-GRASP_HEIGHT_TOLERANCE = 0.02
+GRASP_HEIGHT_TOLERANCE = 0.025
 """m: a ``lift``-style grasp fails unless the hand's height over the object is this close to the grasp
 pose's (and the hand within :data:`GRASP_REACH` of it horizontally, as in the ``descend`` style).
 
-Derivation: the grasp pose lies :data:`GRASP_HEIGHT` (4 cm) above the object's marker, the lowest
-pre-grasp pose a demonstrator of the ``descend`` style stops at 7 cm above it (``ParticipantStyle``): the
-half-way point, 1.5 cm, rounded up to 2 cm so that a reach halted a little early (a reactive tree halts it
-as soon as its post-conditions hold) still grasps, while a grasp from a ``descend`` reach's pre-grasp pose
-(4.5 cm higher) fails."""
+Derivation: the grasp pose lies :data:`GRASP_HEIGHT` (4 cm) above the object's marker; the lowest
+pre-grasp pose a demonstrator of the ``descend`` style stops at lies 7 cm above it (``ParticipantStyle``).
+4 + 2.5 = 6.5 cm stays below it by 5 mm, more than twice the execution's marker noise (2 mm), so that a
+grasp from any pre-grasp pose fails (the nominal one, 8.5 cm, by 2 cm), while a reach that a reactive tree
+halted as soon as its post-conditions held, short of the grasp pose, still grasps."""
 
 
 @dataclass(frozen=True)

@@ -345,7 +345,7 @@ class World:
                 off = delta - offset
                 if math.hypot(off[0], off[1]) > GRASP_REACH or abs(off[2]) > GRASP_HEIGHT_TOLERANCE:
                     return None
-                return self._close_and_lift(obj, spec.lift)
+                return self._close_and_lift(obj, offset, spec.lift)
             if math.hypot(delta[0], delta[1]) > GRASP_REACH or not 0.0 <= delta[2] <= 0.15:
                 return None
             return self._grasp(obj, offset)
@@ -389,10 +389,13 @@ class World:
         self._follow()
         return SkillState.SUCCEEDED
 
-    def _close_and_lift(self, obj: int, lift: float) -> SkillPlan:
-        """Close the hand where it is and lift hand and object by ``lift`` metres, within one step (the
-        ``lift`` style; see :class:`World`): the hand-object offset stays what it was."""
+    def _close_and_lift(self, obj: int, offset: np.ndarray, lift: float) -> SkillPlan:
+        """Close the hand at the grasp pose ``offset`` from the object and lift hand and object by ``lift``
+        metres, within one step (the ``lift`` style; see :class:`World`). After a reach that ended at the
+        grasp pose the hand-object offset does not change; a hand a halted reach left short of it (within
+        the tolerances of :meth:`_plan`) is brought there as the fingers close."""
         yield
+        self.positions[0] = self.positions[obj] + offset
         self.held = obj
         self.offset = self.positions[obj] - self.positions[0]
         self.positions[0, 2] += lift

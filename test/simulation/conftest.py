@@ -32,6 +32,18 @@ def trash_tree(with_grasp: bool = True) -> Node:
     return rf(goal, rs(rf(over_can, rs(held, Action("Move-to-Trashcan"))), Action("Drop-Trash")))
 
 
+def lift_trash_tree() -> Node:
+    """The trash task for the ``lift`` skill style: the reach ends at the grasp pose, so "held" is the hand
+    at the grasp pose *and* the trash lifted off the table (its marker 3 cm + the 4 cm lift above it)."""
+    at_grasp = rs(Condition("d_hand_trash", 0.025, 0.055), Condition("dz_hand_trash", -0.055, -0.025))
+    lifted = Condition("dz_table_trash", 0.055, 1.0)
+    held = rf(rs(at_grasp, lifted), rs(rf(at_grasp, Action("Move-to-Trash")), Action("Grasp-Trash")))
+    over_can = rs(Condition("d_trash_trashcan", 0.25, 0.37), Condition("dx_trash_trashcan", -0.04, 0.04),
+                  Condition("dy_trash_trashcan", -0.04, 0.04))
+    goal = rs(Condition("d_trash_trashcan", 0.0, 0.08), Condition("dz_trash_trashcan", -0.05, 0.0))
+    return rf(goal, rs(rf(over_can, rs(held, Action("Move-to-Trashcan"))), Action("Drop-Trash")))
+
+
 def _stack(cube: str, base: str) -> tuple[Node, Node]:
     c, b = cube.capitalize(), base.capitalize()
     held = rf(Condition(f"d_hand_{cube}", 0.0, 0.05), _pick(cube, c))

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import trash_tree
+from conftest import lift_trash_tree, trash_tree
 
 from bt_learner_ros.bt.tree import Condition
 from bt_learner_ros.errors import ConfigError
@@ -61,6 +61,16 @@ def test_a_correct_tree_does_the_task_in_new_scenes_in_both_engines(index: int, 
         assert ours.success and btcpp.success, (scene.label, ours.reason, btcpp.reason)
         if perturbed:
             assert ours.perturbation.startswith(kind) and "nothing done" not in ours.perturbation
+
+
+@pytest.mark.parametrize("index", [0, 1, 2, 3])
+def test_a_correct_lift_style_tree_does_the_task_in_new_scenes_disturbed_at_random(index: int) -> None:
+    task = get_task("trash", "lift")
+    scene = make_scenes(task, seed=5, n_scenes=4)[index]
+    for perturbed in (False, True):
+        for engine in ("py_trees", "btcpp"):
+            run = run_scene(lift_trash_tree(), task, scene, perturbed, engine=engine)
+            assert run.success, (scene.label, engine, run.reason)
 
 
 def test_success_needs_the_tree_to_return_success_with_the_goal_holding() -> None:

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import stacking_tree, trash_tree
+from conftest import lift_trash_tree, stacking_tree, trash_tree
 
 from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.bt.executor import TreeExecutor
@@ -214,23 +214,10 @@ def test_lift_style_grasp_fails_from_the_pre_grasp_pose_and_succeeds_at_the_gras
     assert world.feature("dz_table_trash") == pytest.approx(0.03, abs=1e-9)  # nothing lifted
 
 
-def _lift_trash_tree() -> Node:
-    """The trash task for the ``lift`` style: "held" is the hand at the grasp pose *and* the trash lifted."""
-    rf = lambda *c: Control("ReactiveFallback", list(c))  # noqa: E731
-    rs = lambda *c: Control("ReactiveSequence", list(c))  # noqa: E731
-    at_grasp = rs(Condition("d_hand_trash", 0.02, 0.06), Condition("dz_hand_trash", -0.06, -0.02))
-    lifted = Condition("dz_table_trash", 0.055, 1.0)
-    held = rf(rs(at_grasp, lifted), rs(rf(at_grasp, Action("Move-to-Trash")), Action("Grasp-Trash")))
-    over_can = rs(Condition("d_trash_trashcan", 0.25, 0.37), Condition("dx_trash_trashcan", -0.04, 0.04),
-                  Condition("dy_trash_trashcan", -0.04, 0.04))
-    goal = rs(Condition("d_trash_trashcan", 0.0, 0.08), Condition("dz_trash_trashcan", -0.05, 0.0))
-    return rf(goal, rs(rf(over_can, rs(held, Action("Move-to-Trashcan"))), Action("Drop-Trash")))
-
-
 @pytest.mark.parametrize("seed", [0, 1])
 def test_a_correct_lift_style_tree_reaches_the_goal_and_the_descend_tree_does_not(correct_trash_tree: Node,
                                                                                   seed: int) -> None:
-    result = run_simulated(_lift_trash_tree(), World(get_task("trash", "lift"), seed=seed))
+    result = run_simulated(lift_trash_tree(), World(get_task("trash", "lift"), seed=seed))
     assert result.success, result.reason
     assert result.actions[:4] == ["Move-to-Trash", "Grasp-Trash", "Move-to-Trashcan", "Drop-Trash"]
     # the descend style's tree takes "hand within 5 cm" for "held": in this style the reach already ends
