@@ -60,10 +60,20 @@ more than :data:`LIFTED` above where it would rest; ``placed`` -- the first tick
 SUCCESS_RULES: tuple[str, ...] = ("tree", "goal")
 """``tree``: a run succeeds when the root first returns SUCCESS and the goal holds then (DESIGN.md's
 contract); ``goal``: when the goal holds at any tick, whatever the tree returns (the earlier, laxer rule)."""
-LIVELOCK_STARTS = 12
+LIVELOCK_STARTS = 20
 """Starts of one action without root SUCCESS after which a run is a livelock (:class:`LivelockDetector`).
 
-Derivation (placeholder, measured below)."""
+Measured across tasks: a reactive tree under marker noise restarts an action whose conditions flicker at
+a range boundary (and tries a reach that fails at once while the hand is full), so a run that recovers
+from one disturbance and succeeds may start one action many times. With the default learner on the
+three tasks (``bt-learn simulate --seed 21``, descend style, every participant, 10 new scenes each run
+undisturbed and disturbed at random; ``benchmarks/bench_livelock_bound.py``), the most starts of one
+action in a successful run were 11 (trash, 398 successful runs), 14 (stacking, 153) and 10 (tidy, 163).
+20 keeps 6 starts (more than 40 %) above the largest, so no measured recovery is cut short, while a
+cycling tree still ends within seconds: a reach -> carry cycle takes at least ROBOT_MIN_DURATION plus a
+tick per start (20 starts: about 12 s at most), a carry that fails at once on every tick 0.1 s (2 s).
+The executor node's ``stuck_restarts`` (5) only reports a tree as blocked; here the run ends, so the
+bound must not cut the slow recoveries short."""
 SETTLE_SECONDS = 0.5  # s the world may take, without ticks, for falling objects to land before a SUCCESS is judged
 LIFTED = 0.05  # m above its rest height: a held object counts as carried
 TARGET_SHIFT = (0.04, 0.08)  # m, horizontal shift of a ``target`` perturbation
