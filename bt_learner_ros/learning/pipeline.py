@@ -192,7 +192,9 @@ def _scope(selector: object, recorded: AlignedDemonstrations, relevance: TaskRel
     the trashcan the drop puts it in). The post-conditions of an action that ends a demonstration are
     the goal: they keep the relations of the pairs that touch during the task (the paper in the trashcan,
     the cup in the bin; not the paper's offset to the bin). A feature whose objects' distances are not
-    tracked stays."""
+    tracked stays. The height of an object the action touches over its supports (``dz`` to the objects it
+    rested on, :attr:`~.relevance.TaskRelevancePreselector.supports_`) stays too: a grasp that closes the
+    hand and lifts the object a few centimetres shows only there."""
     followers: dict[str, set[str]] = {}
     last: set[str] = set()
     for demo in recorded.demos:
@@ -216,8 +218,9 @@ def _scope(selector: object, recorded: AlignedDemonstrations, relevance: TaskRel
             if kind == "post":
                 for following in followers.get(action, ()):
                     objects |= relevance.action_objects(following) or set()
-            chosen[action] = [f for f in chosen[action]
-                              if all(o in objects or o not in judged for o in feature_objects(f) or ())]
+            heights = {f for f in relevance.support_features_ if set(feature_objects(f) or ()) & objects}
+            chosen[action] = [f for f in chosen[action] if f in heights
+                              or all(o in objects or o not in judged for o in feature_objects(f) or ())]
 
 
 def _preselect(aligned: AlignedDemonstrations, config: LearnConfig,

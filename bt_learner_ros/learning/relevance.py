@@ -21,6 +21,18 @@ The rule, on the feature names of the perception contract (``d_<a>_<b>``, ``dx_<
    feature that involves no scenery (a feature whose name does not follow the contract, or whose
    objects' distances are not tracked, is kept: nothing can be said about it).
 
+4. a **support** of a task object o is an object s it rests on before it is picked up: in every
+   demonstration, while o lies (before any of its interacting pairs first comes within the contact
+   radius) the height ``dz`` between s and o stays put (its 5th to 95th percentile within
+   ``min_motion / 2``: half the change that counts as motion, above the marker noise's spread of about
+   1.4 cm for 3 mm per axis), and over the demonstration it changes by more than ``min_motion`` (the
+   hand carries o off). Supports that stand still relative to each other (their ``dz`` to o differs by
+   a constant: the table and everything standing on it) show the same height; each such group is
+   represented by one object -- a task object if the group has one (the trashcan the trash is carried
+   to stands on the same table), else the first in configuration order. A support is never scenery for
+   its object: its ``dz`` to o joins F-hat even when s is scenery otherwise (a lift that only closes the
+   hand and raises the object a few centimetres shows in nothing else), see :attr:`supports_`.
+
 When no pair interacts (a task with no contact, or features named otherwise) every feature is kept.
 The distances come from ``d_<a>_<b>``, or from the three components when only those are tracked.
 """
@@ -72,6 +84,9 @@ class TaskRelevancePreselector:
         interactions_: the interacting pairs, with the action and the distance of their contact.
         contacts_: action -> the moving pairs in contact during it in every demonstration that shows it.
         moving_pairs_: the pairs whose distance changes in every demonstration.
+        supports_: task object -> the objects it rests on before it is picked up (one per group that stands
+            still together, module doc), in configuration order.
+        support_features_: the ``dz`` features of each task object and its supports, in column order.
     """
 
     def __init__(self, contact_radius: float = DEFAULT_CONTACT_RADIUS, min_motion: float = DEFAULT_MIN_MOTION) -> None:
@@ -131,8 +146,75 @@ class TaskRelevancePreselector:
         self.task_objects_ = sorted(found, key=order.__getitem__)
         scenery = judged - found if found else set()
         self.scenery_ = sorted(scenery, key=order.__getitem__)
-        self.selected_ = [n for n in names if not set(feature_objects(n) or ()) & scenery]
+        self.supports_ = self._supports(demos, names, index, pairs, order)
+        self.support_features_ = [n for n in names if n.startswith("dz_") and feature_objects(n) is not None
+                                  and any(set(feature_objects(n)) == {o, s} for o, held in self.supports_.items()
+                                          for s in held)]
+        self.selected_ = [n for n in names if not set(feature_objects(n) or ()) & scenery
+                          or n in self.support_features_]
         return self
+
+    def _supports(self, demos: Sequence[tuple[np.ndarray, np.ndarray]], names: list[str], index: dict[str, int],
+                  pairs: dict[tuple[str, str], list[int]], order: dict[str, int]) -> dict[str, list[str]]:
+        """Task object -> its supports (module doc, rule 4)."""
+        found: dict[str, list[str]] = {}
+        partners: dict[str, set[str]] = {}
+        for i in self.interactions_:
+            partners.setdefault(i.a, set()).add(i.b)
+            partners.setdefault(i.b, set()).add(i.a)
+        still = 0.5 * self.min_motion
+        for obj in self.task_objects_:
+            heights: dict[str, list[np.ndarray]] = {}
+            for other in sorted({o for pair in pairs for o in pair} - {obj}, key=order.__getitem__):
+                column = (f"dz_{other}_{obj}", 1.0) if f"dz_{other}_{obj}" in index else (f"dz_{obj}_{other}", -1.0)
+                if column[0] in index:
+                    heights[other] = [column[1] * np.asarray(v, dtype=float)[:, index[column[0]]] for v, _ in demos]
+            candidates = []
+            for other, series in heights.items():
+                if other in partners.get(obj, set()) and other not in self.task_objects_:
+                    continue  # pragma: no cover - a partner is a task object
+                ok = True
+                for (values, _), dz in zip(demos, series):
+                    lying = self._lying(np.asarray(values, dtype=float), index, obj, partners.get(obj, set()))
+                    before = dz[:lying][np.isfinite(dz[:lying])]
+                    seen = dz[np.isfinite(dz)]
+                    if before.size < 5 or seen.size < 2:
+                        ok = False
+                        break
+                    low, high = np.percentile(before, [5, 95])
+                    if high - low > still or np.percentile(seen, 95) - np.percentile(seen, 5) <= self.min_motion:
+                        ok = False
+                        break
+                if ok:
+                    candidates.append(other)
+            groups: list[list[str]] = []
+            for other in candidates:  # supports that stand still relative to each other show the same height
+                for group in groups:
+                    difference = [a - b for a, b in zip(heights[other], heights[group[0]])]
+                    if all(np.ptp(np.percentile(d[np.isfinite(d)], [5, 95])) <= still for d in difference
+                           if np.isfinite(d).sum() >= 2):
+                        group.append(other)
+                        break
+                else:
+                    groups.append([other])
+            chosen = [next((o for o in group if o in self.task_objects_), group[0]) for group in groups]
+            if chosen:
+                found[obj] = sorted(chosen, key=order.__getitem__)
+        return found
+
+    def _lying(self, values: np.ndarray, index: dict[str, int], obj: str, partners: set[str]) -> int:
+        """The number of samples before ``obj`` first comes within the contact radius of an interaction partner."""
+        first = values.shape[0]
+        for other in partners:
+            distance = self._distance(values, index, obj, other)
+            if distance is None:
+                distance = self._distance(values, index, other, obj)
+            if distance is None:
+                continue
+            near = np.flatnonzero(np.isfinite(distance) & (distance <= self.contact_radius))
+            if near.size:
+                first = min(first, int(near[0]))
+        return first
 
     @staticmethod
     def _distance(values: np.ndarray, index: dict[str, int], a: str, b: str) -> np.ndarray | None:

@@ -88,3 +88,61 @@ def test_the_default_keeps_an_actions_conditions_to_the_objects_it_touches() -> 
     # the cup; its post-conditions may be about the tray too, which the Carry after it touches
     assert "d_hand_tray" in unscoped.conditions["Reach"].pre and "d_hand_tray" not in scoped.conditions["Reach"].pre
     assert "d_hand_cup" in scoped.conditions["Reach"].pre and "d_hand_tray" in scoped.conditions["Reach"].post
+
+
+SUPPORT_OBJECTS = ["hand", "table", "cup", "lamp"]
+
+
+def _lift_demo(x0: float) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """The hand reaches the cup's grasp pose (4 cm above its marker), the grasp lifts both by 4 cm, the carry
+    takes them up and away; the table's marker (the origin) and the lamp are never near. All four pair
+    components of every pair, from the marker positions (metres)."""
+    n = 20
+    cup0 = np.array([x0, 0.1, 0.03])
+    hand = np.concatenate([np.linspace([0.0, -0.3, 0.2], cup0 + [0, 0, 0.04], n),
+                           np.linspace(cup0 + [0, 0, 0.04], cup0 + [0, 0, 0.08], n),
+                           np.linspace(cup0 + [0, 0, 0.08], [0.2, -0.1, 0.29], n)])
+    cup = np.concatenate([np.tile(cup0, (n, 1)), hand[n:] - [0, 0, 0.04]])
+    positions = {"hand": hand, "table": np.zeros((3 * n, 3)), "cup": cup, "lamp": np.tile([0.6, 0.3, 0.2], (3 * n, 1))}
+    names, columns = [], []
+    for i, a in enumerate(SUPPORT_OBJECTS):
+        for b in SUPPORT_OBJECTS[i + 1:]:
+            delta = positions[b] - positions[a]
+            for kind, value in (("d", np.linalg.norm(delta, axis=1)), ("dx", delta[:, 0]), ("dy", delta[:, 1]),
+                                ("dz", delta[:, 2])):
+                names.append(f"{kind}_{a}_{b}")
+                columns.append(value)
+    labels = np.array(["Reach"] * n + ["Grasp"] * n + ["Carry"] * n, dtype=object)
+    return np.stack(columns, axis=1), labels, names
+
+
+def test_the_surface_a_task_object_rests_on_is_its_support_and_its_height_over_it_stays_in_f_hat() -> None:
+    # the table's marker is 22-32 cm from the cup: no contact, so the table is scenery -- but the cup lies on
+    # it (dz 0.03 until the grasp, then 0.07 and up): that height is what a grasp that only lifts changes.
+    # The lamp stands still relative to the table (the same height information): one support, the table,
+    # the first in configuration order of the two
+    demos = [_lift_demo(x0) for x0 in (0.2, 0.25, 0.3)]
+    names = demos[0][2]
+    fitted = TaskRelevancePreselector().fit([(v, labels) for v, labels, _ in demos], names)
+    assert fitted.task_objects_ == ["hand", "cup"]
+    assert fitted.scenery_ == ["table", "lamp"]
+    assert fitted.supports_ == {"cup": ["table"]}
+    assert fitted.support_features_ == ["dz_table_cup"]
+    assert "dz_table_cup" in fitted.selected_
+    assert not {"d_table_cup", "dx_table_cup", "dz_cup_lamp", "d_hand_lamp"} & set(fitted.selected_)
+
+
+def test_an_object_that_moves_before_the_task_object_is_picked_up_is_no_support() -> None:
+    # without the table tracked the lamp is the cup's support; when it is carried past while the cup still
+    # lies (its height to the cup changes by 10 cm before the reach ends) it is not
+    still, moved = [], []
+    for x0 in (0.2, 0.25, 0.3):
+        values, labels, names = _lift_demo(x0)
+        keep = [i for i, n in enumerate(names) if "table" not in n]
+        still.append((values[:, keep], labels))
+        values = values.copy()
+        values[:20, names.index("dz_cup_lamp")] += np.linspace(0.0, 0.1, 20)
+        moved.append((values[:, keep], labels))
+    names = [names[i] for i in keep]
+    assert TaskRelevancePreselector().fit(still, names).supports_ == {"cup": ["lamp"]}
+    assert TaskRelevancePreselector().fit(moved, names).supports_ == {}
