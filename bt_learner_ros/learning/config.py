@@ -70,20 +70,40 @@ DEFAULT_MARGIN = 0.005
 """Margin added on both sides of every learned range, metres (tolerates sensor noise at run time)."""
 DEFAULT_JITTER_SIGMA = 0.005
 """Jittering noise, metres (standard deviation)."""
-DEFAULT_RELATIVE_MARGIN = 0.25
-"""The default range tolerance's share of a relation's distance (see :func:`~.ranges.condition_ranges`)."""
+DEFAULT_RELATIVE_MARGIN = 0.5
+"""The default range tolerance's share of a relation's distance (see :func:`~.ranges.condition_ranges`).
+
+Measured, with the discriminating clip (:mod:`.ranges`) on: ``bt-learn simulate --seed 21`` of each task
+and style, the ``default`` column of ``bt-learn evaluate`` (exec / exec+p, 10 new scenes per
+participant, random disturbances). 0.25 -> 0.5: trash 0.95/0.93 -> 1.00/0.99, stacking 0.81/0.69 ->
+0.87/0.77, tidy 0.87/0.90 -> 0.99/0.99; lift style trash 0.92/0.91 -> 0.94/0.94, stacking 0.79/0.70 ->
+0.85/0.86. A person's hand ends a few centimetres from where a robot's skill does (an approach from one
+side, a lower carry); once the clip keeps every range off the states before its action, a wider
+tolerance only takes those differences in. Without the clip (before it existed) 0.25 was the most that
+did not let "held" cover "above the trash"."""
 DEFAULT_ACTOR = "hand"
 """The demonstrator's (and robot's) hand: the goal leaves out its relations (see
 :func:`~.action_models.goal_conditions`)."""
 DEFAULT_INVARIANT_SHARE = 0.25
 """A pre-condition is re-checked while its action runs only if the feature moves by at most this share of
-the range during the action (see :func:`~.action_models.action_models`)."""
+the range during the action (see :func:`~.action_models.action_models`).
+
+Measured as :data:`DEFAULT_RELATIVE_MARGIN` (relative margin 0.25, seed 21): 0.25 -> 0.5 gives trash
+0.95/0.93 -> 0.95/0.94, tidy 0.87/0.90 -> 0.75/0.78, lift style trash 0.92/0.91 -> 0.86/0.86, tidy
+0.94/0.93 -> 0.82/0.80 (a larger share re-checks features the person's motion merely kept in range,
+and halts the robot's differently shaped motion half-way)."""
 DEFAULT_RECOVERY_BUDGET = 0.5
 """Recovery expansions add at most this share of the plan's nodes: half as many again recovers as well as
 doubling the tree did, in new scenes of both tasks (trash exec+p 0.87 either way, stacking 0.86), with
 trees a quarter smaller (stacking N_nbt 403 -> 311)."""
 DEFAULT_CONTACT_RADIUS = 0.10
-"""Metres between two markers that count as contact, for the ``task`` pre-selection (:mod:`.relevance`)."""
+"""Metres between two markers that count as contact, for the ``task`` pre-selection (:mod:`.relevance`).
+
+Measured on ``bt-learn simulate --seed 21`` of the three tasks in both skill styles (every participant):
+the pairs that interact come as close as 0.049-0.100 m in every demonstration (the largest: a cube
+placed on the cube under it, 0.10 m marker to marker; a descending grasp's pre-grasp pose, 0.085-0.095 m),
+the pairs with an object that takes part in nothing never closer than 0.124 m (the hand passing a
+distractor). 0.10 m lies in that gap, at its lower end: contact, not a near pass."""
 MIN_DEMONSTRATIONS = 2
 """VAD, SSD and VCA compare demonstrations: each action needs at least this many instances."""
 

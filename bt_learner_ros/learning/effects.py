@@ -37,9 +37,11 @@ from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcon
 from bt_learner_ros.learning.ranges import ActionConditions, action_starts, condition_ranges
 
 MAX_ADDED_EFFECTS = 3
-"""At most this many features are added to one action's post-conditions; one is enough in every
-simulated task and skill style (a lift, a release), the bound keeps a noisy recording from growing a
-long list of near-duplicates."""
+"""At most this many features are added to one action's post-conditions. Measured on ``bt-learn simulate
+--seed 21`` of the three tasks in both skill styles: no action needed one (with the supports kept,
+selection already separates every start but one, which lies within the noise of where the grasps end);
+the hand-made cases need one. The bound keeps a noisy recording from growing a list of near-duplicates
+that each separate one more start."""
 
 
 def effect_scores(aligned: AlignedDemonstrations, action: str, features: Sequence[str], n_p: int,

@@ -50,9 +50,17 @@ class ActionConditions:
 
 
 TOLERANCE_COVERAGE = 0.9
-"""Share of a person's (or robot's) outcomes a tolerance interval is to cover (see :func:`tolerance_factor`)."""
+"""Share of a person's (or robot's) outcomes a tolerance interval is to cover (see :func:`tolerance_factor`).
+
+Derivation: a condition checks where an action leaves a feature; the robot's outcome is one more draw
+from a spread like the person's (but for an offset, which the relative margin takes). Nine in ten such
+outcomes accepted means a run that needs the four checks of a pick-and-place to pass at once passes
+them with 0.9^4 = 0.66 at the least -- and the interval is only a lower bound of the tolerance: the
+relative margin (0.5 of the distance) is the wider of the two for every relation farther than a few
+centimetres, and the discriminating clip bounds both wherever they would reach a state before the
+action. 0.9 / 0.9 is the usual engineering choice (Howe 1969's tables), not a tuned value."""
 TOLERANCE_CONFIDENCE = 0.9
-"""Confidence with which it covers them."""
+"""Confidence with which it covers them (see :data:`TOLERANCE_COVERAGE`)."""
 
 
 def tolerance_factor(n: int, coverage: float = TOLERANCE_COVERAGE, confidence: float = TOLERANCE_CONFIDENCE) -> float:

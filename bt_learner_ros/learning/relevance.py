@@ -169,14 +169,13 @@ class TaskRelevancePreselector:
                 column = (f"dz_{other}_{obj}", 1.0) if f"dz_{other}_{obj}" in index else (f"dz_{obj}_{other}", -1.0)
                 if column[0] in index:
                     heights[other] = [column[1] * np.asarray(v, dtype=float)[:, index[column[0]]] for v, _ in demos]
+            lying = [self._lying(np.asarray(values, dtype=float), index, obj, partners.get(obj, set()))
+                     for values, _ in demos]
             candidates = []
             for other, series in heights.items():
-                if other in partners.get(obj, set()) and other not in self.task_objects_:
-                    continue  # pragma: no cover - a partner is a task object
                 ok = True
-                for (values, _), dz in zip(demos, series):
-                    lying = self._lying(np.asarray(values, dtype=float), index, obj, partners.get(obj, set()))
-                    before = dz[:lying][np.isfinite(dz[:lying])]
+                for until, dz in zip(lying, series):
+                    before = dz[:until][np.isfinite(dz[:until])]
                     seen = dz[np.isfinite(dz)]
                     if before.size < 5 or seen.size < 2:
                         ok = False
