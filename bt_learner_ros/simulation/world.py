@@ -69,11 +69,12 @@ from one disturbance and succeeds may start one action many times. With the defa
 three tasks (``bt-learn simulate --seed 21``, descend style, every participant, 10 new scenes each run
 undisturbed and disturbed at random; ``benchmarks/bench_livelock_bound.py``), the most starts of one
 action in a successful run were 11 (trash, 398 successful runs), 14 (stacking, 153) and 10 (tidy, 163).
-20 keeps 6 starts (more than 40 %) above the largest, so no measured recovery is cut short, while a
-cycling tree still ends within seconds: a reach -> carry cycle takes at least ROBOT_MIN_DURATION plus a
-tick per start (20 starts: about 12 s at most), a carry that fails at once on every tick 0.1 s (2 s).
-The executor node's ``stuck_restarts`` (5) only reports a tree as blocked; here the run ends, so the
-bound must not cut the slow recoveries short."""
+20 keeps 6 starts (more than 40 %) above the largest, so no measured recovery is cut short. A cycling
+tree then ends after 2 s when a carry fails at once on every tick (0.1 s per start), 3-4 s in the
+livelocks measured (a reach restarted while a carry fails), and at most about 14 s when every reach of
+the cycle runs its minimum duration (ROBOT_MIN_DURATION plus two ticks per start). The executor node's
+``stuck_restarts`` (5) only reports a tree as blocked (the node goes on ticking); here the run ends, so
+the bound must not cut the slow recoveries short."""
 SETTLE_SECONDS = 0.5  # s the world may take, without ticks, for falling objects to land before a SUCCESS is judged
 LIFTED = 0.05  # m above its rest height: a held object counts as carried
 TARGET_SHIFT = (0.04, 0.08)  # m, horizontal shift of a ``target`` perturbation
