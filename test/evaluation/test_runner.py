@@ -9,9 +9,10 @@ import pytest
 
 from bt_learner_ros.data.dataset import read_dataset
 from bt_learner_ros.errors import ConfigError, DatasetError
-from bt_learner_ros.evaluation.methods import THRESHOLDS, Method
+from bt_learner_ros.evaluation.methods import THRESHOLDS, Method, default_method
 from bt_learner_ros.evaluation.runner import evaluate
 from bt_learner_ros.evaluation.tables import format_table, write_evaluation
+from bt_learner_ros.simulation.demonstrations import simulate_dataset
 
 
 def test_evaluation_scores_each_participant_and_runs_the_trees(stacking: Path) -> None:
@@ -66,3 +67,19 @@ def test_bad_inputs_are_typed_errors(stacking: Path, tmp_path: Path) -> None:
     dataset.task.necessary_conditions = []
     with pytest.raises(DatasetError, match="necessary_conditions"):
         evaluate(dataset, [Method("vad", 1e-3)], progress=False)
+
+
+def test_evaluation_runs_the_datasets_skill_style_and_counts_livelocks_among_failures(tmp_path: Path) -> None:
+    dataset = simulate_dataset("trash", tmp_path / "lift", participants=1, demos=3, seed=21, skill_style="lift")
+    evaluation = evaluate(dataset, [default_method()], workers=1, n_scenes=2, btcpp_scenes=0, progress=False)
+    assert evaluation.settings["skill_style"] == "lift" and evaluation.settings["disturbances"] == "random"
+    (result,) = evaluation.methods
+    (p,) = result.participants
+    assert p.executed and p.built
+    failed, failed_perturbed = round(2 * (1 - p.success)), round(2 * (1 - p.success_perturbed))
+    assert 0 <= p.livelocks <= failed and 0 <= p.livelocks_perturbed <= failed_perturbed
+    assert (result.livelocks, result.livelocks_perturbed) == (p.livelocks, p.livelocks_perturbed)
+    livelocked = [f for f in p.failures if ": livelock: " in f]
+    assert len(livelocked) <= p.livelocks + p.livelocks_perturbed  # the failures list shows the first three
+    with pytest.raises(ConfigError, match="unknown disturbance protocol 'chaos'; expected one of random, fixed"):
+        evaluate(dataset, [default_method()], disturbances="chaos", progress=False)
