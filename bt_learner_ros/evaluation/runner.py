@@ -71,7 +71,7 @@ class ParticipantResult:
         failures: why runs in new scenes failed (the first few, ``kind: reason``).
         livelocks, livelocks_perturbed: runs in new scenes, undisturbed / perturbed, that ended as a
             livelock (an action started over and over without the tree succeeding,
-            :class:`~bt_learner_ros.simulation.world.LivelockDetector`), among the failures.
+            :class:`~bt_learner_ros.simulation.harness.LivelockDetector`), among the failures.
         engine_runs, engine_agree: runs executed in both py_trees and BehaviorTree.CPP, and how many of
             them had the same outcome.
         demo_success, demo_success_perturbed: the demonstrated-scene protocol's outcomes.
@@ -321,7 +321,7 @@ def _run_in_new_scenes(out: ParticipantResult, tree: Node, method: Method, defin
 
 def _run_in_demonstrated_scene(out: ParticipantResult, tree: Node, definition: TaskDefinition) -> None:
     """The earlier protocol (``out.demo_success``, ``demo_success_perturbed``): see the module docstring."""
-    from bt_learner_ros.simulation.world import run_simulated
+    from bt_learner_ros.simulation.harness import run_simulated
 
     tick_hz = _WORKER["settings"]["tick_hz"]
     plain = run_simulated(tree, _world(out.participant), tick_hz=tick_hz, success_rule="goal")
