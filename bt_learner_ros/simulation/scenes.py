@@ -36,6 +36,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.bt.engines import ENGINES
 from bt_learner_ros.bt.tree import Node
 from bt_learner_ros.errors import ConfigError
@@ -93,7 +94,10 @@ class Disturbance:
         return self.moment >= 1.0
 
     def due(self, world: World) -> bool:
-        """The action (the last time it was started) has come this far, or has succeeded (``after``)."""
+        """The action (the last time it was started) has come this far, or (``after``) has succeeded: a
+        released object has landed (a release ends when it has)."""
+        if self.after:
+            return world.poll(self.action) is SkillState.SUCCEEDED
         return world.progress(self.action) >= self.moment
 
     def apply(self, world: World) -> str:
