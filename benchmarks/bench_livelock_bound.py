@@ -1,4 +1,4 @@
-"""The measurement behind :data:`bt_learner_ros.simulation.world.LIVELOCK_STARTS`: how many times one action is
+"""The measurement behind :data:`bt_learner_ros.simulation.harness.LIVELOCK_STARTS`: how many times one action is
 started in runs that succeed.
 
 Run: ``scripts/with_env.sh python benchmarks/bench_livelock_bound.py [--tasks trash stacking tidy]
@@ -18,7 +18,7 @@ import tempfile
 from collections import Counter
 from pathlib import Path
 
-import bt_learner_ros.simulation.world as world
+import bt_learner_ros.simulation.harness as harness
 from bt_learner_ros.data.dataset import read_dataset
 from bt_learner_ros.evaluation.runner import _participant_seed
 from bt_learner_ros.learning.config import LearnConfig
@@ -58,13 +58,13 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=21)
     parser.add_argument("--participants", type=int, default=None, help="default: the task's")
     args = parser.parse_args()
-    world.LIVELOCK_STARTS = UNBOUNDED  # run_simulated reads the module's bound at each run
+    harness.LIVELOCK_STARTS = UNBOUNDED  # run_simulated reads the module's bound at each run
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.tasks:
             counts = measure(name, args.style, args.seed, args.participants, Path(tmp) / name)
             largest = max(counts, default=0)
             print(f"{name} ({args.style}): {sum(counts.values())} successful runs; by the most starts of one "
-                  f"action: {dict(sorted(counts.items()))}; largest {largest} (bound {world.LIVELOCK_STARTS} "
+                  f"action: {dict(sorted(counts.items()))}; largest {largest} (bound {harness.LIVELOCK_STARTS} "
                   f"while measuring)")
     return 0
 

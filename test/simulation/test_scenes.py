@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from conftest import lift_trash_tree, trash_tree
 
+from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.bt.tree import Condition
 from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.learning.config import LearnConfig
 from bt_learner_ros.learning.pipeline import learn
 from bt_learner_ros.simulation.demonstrations import simulate_demonstration
-from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.simulation.scenes import (
     DISTRACTOR_SCENE_SHIFT,
     MOMENTS,
@@ -24,7 +24,8 @@ from bt_learner_ros.simulation.scenes import (
     run_scene,
 )
 from bt_learner_ros.simulation.tasks import get_task, minimum_jerk, robot_duration
-from bt_learner_ros.simulation.world import CARRY_LIFT, World, run_simulated
+from bt_learner_ros.simulation.harness import run_simulated
+from bt_learner_ros.simulation.world import CARRY_LIFT, World
 
 
 def test_new_scenes_displace_every_distractor_and_are_reproducible() -> None:
