@@ -77,7 +77,7 @@ Measured, with the discriminating clip (:mod:`.ranges`) on: ``bt-learn simulate 
 and style, the ``default`` column of ``bt-learn evaluate`` (exec / exec+p, 10 new scenes per
 participant, random disturbances). 0.25 -> 0.5: trash 0.95/0.93 -> 1.00/0.99, stacking 0.81/0.69 ->
 0.87/0.77, tidy 0.87/0.90 -> 0.99/0.99; lift style trash 0.92/0.91 -> 0.94/0.94, stacking 0.79/0.70 ->
-0.85/0.86. A person's hand ends a few centimetres from where a robot's skill does (an approach from one
+0.85/0.86, tidy 0.94/0.93 -> 0.99/0.98. A person's hand ends a few centimetres from where a robot's skill does (an approach from one
 side, a lower carry); once the clip keeps every range off the states before its action, a wider
 tolerance only takes those differences in. Without the clip (before it existed) 0.25 was the most that
 did not let "held" cover "above the trash"."""
@@ -94,8 +94,11 @@ Measured as :data:`DEFAULT_RELATIVE_MARGIN` (relative margin 0.25, seed 21): 0.2
 and halts the robot's differently shaped motion half-way)."""
 DEFAULT_RECOVERY_BUDGET = 0.5
 """Recovery expansions add at most this share of the plan's nodes: half as many again recovers as well as
-doubling the tree did, in new scenes of both tasks (trash exec+p 0.87 either way, stacking 0.86), with
-trees a quarter smaller (stacking N_nbt 403 -> 311)."""
+doubling the tree does, with trees a fifth to a third smaller. Measured as :data:`DEFAULT_RELATIVE_MARGIN`
+(seed 21, 10 new scenes per participant, random disturbances), budget 1.0 -> 0.5, exec / exec+p and
+N_nbt: trash 1.00/0.99 either way (66 -> 53 nodes), stacking 0.87/0.77 either way (420 -> 322), tidy
+1.00/0.99 -> 0.99/0.99 (159 -> 122); lift style trash 0.94/0.94 either way (78 -> 58), stacking
+0.85/0.86 either way (416 -> 325), tidy 1.00/0.98 -> 0.99/0.98 (185 -> 145)."""
 DEFAULT_CONTACT_RADIUS = 0.10
 """Metres between two markers that count as contact, for the ``task`` pre-selection (:mod:`.relevance`).
 
