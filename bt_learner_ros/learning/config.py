@@ -77,10 +77,9 @@ Measured, with the discriminating clip (:mod:`.ranges`) on: ``bt-learn simulate 
 and style, the ``default`` column of ``bt-learn evaluate`` (exec / exec+p, 10 new scenes per
 participant, random disturbances). 0.25 -> 0.5: trash 0.95/0.93 -> 1.00/0.99, stacking 0.81/0.69 ->
 0.87/0.77, tidy 0.87/0.90 -> 0.99/0.99; lift style trash 0.92/0.91 -> 0.94/0.94, stacking 0.79/0.70 ->
-0.85/0.86, tidy 0.94/0.93 -> 0.99/0.98. A person's hand ends a few centimetres from where a robot's skill does (an approach from one
-side, a lower carry); once the clip keeps every range off the states before its action, a wider
-tolerance only takes those differences in. Without the clip (before it existed) 0.25 was the most that
-did not let "held" cover "above the trash"."""
+0.85/0.86, tidy 0.94/0.93 -> 0.99/0.98. A person's hand ends a few centimetres from where a robot's
+skill does (an approach from one side, a lower carry); once the clip keeps every range off the states
+before its action, a wider tolerance only takes those differences in."""
 DEFAULT_ACTOR = "hand"
 """The demonstrator's (and robot's) hand: the goal leaves out its relations (see
 :func:`~.action_models.goal_conditions`)."""
