@@ -12,8 +12,9 @@ bad input.
 needs the ``behaviortreepy`` package: without it, one line saying what to install and exit 2), with the
 evaluation's run protocol (:func:`~bt_learner_ros.simulation.harness.run_simulated`: the run ends at the
 first root SUCCESS, at the time limit, when nothing moves for a second, or when one action was started
-:data:`~bt_learner_ros.simulation.harness.MAX_STARTS` times), against the same world: it prints the same
-first line, with the reason the run ended, and names no blocking condition (the default engine does).
+:data:`~bt_learner_ros.simulation.harness.LIVELOCK_STARTS` times without the root succeeding), against the
+same world: it prints the same first line, with the reason the run ended, and names no blocking condition
+(the default engine does).
 """
 
 from __future__ import annotations

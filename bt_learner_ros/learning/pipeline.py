@@ -43,6 +43,7 @@ from bt_learner_ros.errors import LearningError
 from bt_learner_ros.learning.action_models import action_models, goal_conditions
 from bt_learner_ros.learning.backchain import BackchainResult, backchain
 from bt_learner_ros.learning.config import MIN_DEMONSTRATIONS, LearnConfig
+from bt_learner_ros.learning.effects import check_goal, ensure_effects
 from bt_learner_ros.learning.preprocessing import (
     AlignedDemonstrations,
     align_actions,
@@ -101,6 +102,10 @@ class LearnResult:
         scores: the fitted selector's criterion values, ``(action, "pre" | "post") -> feature -> score``
             (m^2, :attr:`Selection.scores`); empty for the baseline and for a tree rebuilt from
             conditions.
+        effects_added: action -> the features added to its post-conditions because the selected ones
+            already held at its start (:func:`~bt_learner_ros.learning.effects.ensure_effects`).
+        effects_unseparated: action -> the demonstrations at whose start its post-conditions still hold (its
+            start there lies within the noise margin of where other demonstrations of it end).
     """
 
     built: bool
@@ -138,6 +143,8 @@ class LearnResult:
         return {**self.replay.summary(),
                 "leave_one_out": self.leave_one_out.summary() if self.leave_one_out is not None else None}
     scores: dict[tuple[str, str], dict[str, float]] = field(default_factory=dict)
+    effects_added: dict[str, list[str]] = field(default_factory=dict)
+    effects_unseparated: dict[str, list[str]] = field(default_factory=dict)
 
     def conditions_json(self) -> dict:
         """``conditions.json``: ``{action: {"pre": {feature: [min, max]}, "post": {...}}}``."""
@@ -179,6 +186,8 @@ class LearnResult:
             "transient_preconditions": {a: list(f) for a, f in self.transient.items()},
             "scene_conditions": [{"of": owner, "feature": f} for owner, f in self.scene_conditions],
             "order_dependent_preconditions": {a: list(f) for a, f in self.order_dependent.items() if f},
+            "effects_added": {a: list(f) for a, f in self.effects_added.items()},
+            "effects_unseparated": {a: list(d) for a, d in self.effects_unseparated.items()},
             "config": asdict(self.config),
             "demonstrations": list(self.sources),
             "replay": self.replay_json(),
@@ -259,7 +268,9 @@ def scope_to_task(pre: Mapping[str, Sequence[str]], post: Mapping[str, Sequence[
     trashcan the drop puts it in). The post-conditions of an action that ends a demonstration are the
     goal: they keep the relations of the pairs that touch during the task (the paper in the trashcan,
     the cup in the bin; not the paper's offset to the bin). A feature whose objects' distances are not
-    tracked stays.
+    tracked stays. The height of an object the action touches over its supports (``dz`` to the objects it
+    rested on, :attr:`~.relevance.TaskRelevancePreselector.supports_`) stays too: a grasp that closes the
+    hand and lifts the object a few centimetres shows only there.
 
     Args:
         pre, post: action -> selected feature names (a selector's ``pre_`` / ``post_``).
@@ -295,8 +306,9 @@ def scope_to_task(pre: Mapping[str, Sequence[str]], post: Mapping[str, Sequence[
             if kind == "post":
                 for following in followers.get(action, ()):
                     objects |= relevance.action_objects(following) or set()
-            chosen[action] = [f for f in chosen[action]
-                              if all(o in objects or o not in judged for o in feature_objects(f) or ())]
+            heights = {f for f in relevance.support_features_ if set(feature_objects(f) or ()) & objects}
+            chosen[action] = [f for f in chosen[action] if f in heights
+                              or all(o in objects or o not in judged for o in feature_objects(f) or ())]
     return scoped["pre"], scoped["post"]
 
 
@@ -440,7 +452,13 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None, *,
     selection = select_conditions(demos, config, preselection_cache)
     # ranges from the demonstrations as recorded: jittered copies only widen them by their own noise
     conditions = condition_ranges(selection.recorded, selection.pre, selection.post, config.n_p, config.margin,
-                                  config.relative_margin, config.tolerance_interval)
+                                  config.relative_margin, config.tolerance_interval, config.discriminate)
+    # every action's post-conditions must fail at its start (else the tree skips it): add its effect where not
+    # (not to the baseline's: its feature list is given)
+    effects, unseparated = (ensure_effects(selection.recorded, conditions, selection.candidates, config.n_p,
+                                           config.margin, config.relative_margin, config.tolerance_interval,
+                                           config.discriminate)
+                            if config.check_effects and config.selector != "baseline" else ({}, {}))
     selector = selection.selector
     task_objects = list(selection.relevance.task_objects_) if selection.relevance is not None else []
     result = build_from_conditions(selection.recorded, conditions, config, candidates=selection.candidates,
@@ -448,7 +466,8 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None, *,
                                    n_demonstrations=len(demos) * (1 + config.jitter_copies),
                                    threshold=getattr(selector, "threshold_", None),
                                    threshold_automatic=bool(getattr(selector, "automatic_", False)),
-                                   task_objects=task_objects, replay=replay)
+                                   task_objects=task_objects, effects_added=effects,
+                                   effects_unseparated=unseparated, replay=replay)
     result.scores = selection.scores
     return result
 
@@ -458,6 +477,8 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
                           sources: Sequence[str] = (), started: float | None = None,
                           n_demonstrations: int | None = None, threshold: float | None = None,
                           threshold_automatic: bool = False, task_objects: Sequence[str] = (),
+                          effects_added: dict[str, list[str]] | None = None,
+                          effects_unseparated: dict[str, list[str]] | None = None,
                           replay: bool = True) -> LearnResult:
     """The steps after condition selection: action models, goal, backchaining (figure 1, steps 5-6), and
     the tree replayed on ``aligned``'s demonstrations (step 7, not counted in ``seconds``).
@@ -473,12 +494,19 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
         sources: the files of the demonstrations (before augmentation), for the report.
         started: ``time.perf_counter()`` when learning started (default: now), for ``seconds``.
         n_demonstrations: demonstrations used, jittered copies included (default: those of ``aligned``).
-        threshold, threshold_automatic, task_objects: what selection found, for the report.
+        threshold, threshold_automatic, task_objects, effects_added, effects_unseparated: what selection
+            found, for the report.
         replay: replay the tree on the demonstrations (:attr:`LearnResult.replay`).
+
+    Raises:
+        LearningError: with ``config.check_effects``, a goal that already holds at the start of a
+            demonstration (:func:`~bt_learner_ros.learning.effects.check_goal`).
     """
     started = time.perf_counter() if started is None else started
     models = action_models(aligned, conditions, config.n_p, config.invariant_share, config.actor)
     goal = goal_conditions(aligned, conditions, config.actor)
+    if config.check_effects:
+        check_goal(aligned, [g.condition for g in goal])
     initial = dict(zip(aligned.feature_names, aligned.initial_values().tolist()))
     chained: BackchainResult = backchain(goal, models, initial, split_transient=config.split_transient,
                                          reactive_fallback=config.reactive_fallback,
@@ -512,6 +540,8 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
         in_tree=set(chained.in_tree),
         conflicts=[(action, c.feature, c.min, c.max, value) for action, c, value in chained.conflicts],
         order_dependent={m.action: list(m.order_dependent) for m in models},
+        effects_added={a: list(f) for a, f in (effects_added or {}).items()},
+        effects_unseparated={a: list(f) for a, f in (effects_unseparated or {}).items()},
     )
     if replay and chained.tree is not None:
         result.replay = replay_tree(chained.tree, aligned.demos, aligned.feature_names, result.actions)

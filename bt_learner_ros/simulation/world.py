@@ -14,10 +14,12 @@ succeed from the current state fails at start (grasp with the hand away from the
 release with nothing in hand, reach with the hand full); a reach or carry whose target moves while it
 runs re-plans toward the new target; an action the task does not know fails at start.
 
-Grasping (descend and close), placing (lower and open) and dropping (open) take one control step:
-a reactive tree checks an action's pre-conditions while it runs, and the demonstrated hand leaves the
-pre-grasp range (and the held cube its carry height) while grasping (placing); a slow robot descent
-would be halted by the tree half-way, every time. Reaches, carries and the retreat after a release
+Grasping (descend and close; in the ``lift`` skill style close and lift, see :mod:`.tasks`), placing
+(lower and open) and dropping (open) take one control step: a reactive tree checks an action's
+pre-conditions while it runs, and the demonstrated hand leaves the pre-grasp range (the object its
+resting height, the held cube its carry height) while grasping (placing); a slow robot descent or lift
+would be halted by the tree half-way, every time. The world's skills are those of its task's
+:attr:`~.tasks.TaskDefinition.skill_style`. Reaches, carries and the retreat after a release
 take their minimum-jerk duration.
 
 Simulated time only advances in :meth:`World.step`; nothing here sleeps.
@@ -35,6 +37,7 @@ from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.data.features import feature_objects
 from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.simulation.tasks import (
+    GRASP_HEIGHT_TOLERANCE,
     GRASP_REACH,
     GRAVITY,
     RETREAT_HEIGHT,
@@ -105,6 +108,7 @@ class World:
         self._skill: tuple[str, SkillPlan] | None = None
         self._states: dict[str, SkillState] = {}
         self._dt = 0.0
+        self._fraction = 0.0  # share of the running skill's planned motion done, 0 to 1
         self._features: np.ndarray | None = None
 
     # -- feature source -------------------------------------------------------------------------------
@@ -144,15 +148,25 @@ class World:
             self._states[action] = SkillState.FAILED
             return
         self._dt = 0.0
+        previous_fraction, self._fraction = self._fraction, 0.0
         try:
             next(plan)
         except StopIteration as stop:
             self._states[action] = stop.value
+            self._fraction = previous_fraction  # the running skill (if any) goes on
             return
         if self._skill is not None:
             self.cancel(self._skill[0])
         self._states[action] = SkillState.RUNNING
         self._skill = (action, plan)
+
+    def progress(self, action: str) -> float:
+        """How far the skill of ``action`` has come: while it runs, the share (0 to 1) of its planned
+        motion done (a re-planned reach starts over); 1 once it has succeeded (until it is started
+        again); 0 otherwise. The moment of a disturbance "during" an action (:mod:`.scenes`)."""
+        if self._skill is not None and self._skill[0] == action:
+            return self._fraction
+        return 1.0 if self._states.get(action) is SkillState.SUCCEEDED else 0.0
 
     def poll(self, action: str) -> SkillState:
         """The state of the skill of ``action`` started last (FAILED if it never was)."""
@@ -245,6 +259,11 @@ class World:
             if self.held is not None or obj in self.falling:
                 return None
             delta = self.positions[0] - self.positions[obj]
+            if self.task.skill_style == "lift":  # the hand must be at the grasp pose
+                off = delta - offset
+                if math.hypot(off[0], off[1]) > GRASP_REACH or abs(off[2]) > GRASP_HEIGHT_TOLERANCE:
+                    return None
+                return self._close_and_lift(obj, offset, spec.lift)
             if math.hypot(delta[0], delta[1]) > GRASP_REACH or not 0.0 <= delta[2] <= 0.15:
                 return None
             return self._grasp(obj, offset)
@@ -273,7 +292,8 @@ class World:
                 start, target = self.positions[0].copy(), moved.copy()
                 duration = robot_duration(float(np.linalg.norm(target - start)))
                 elapsed = self._dt
-            self.positions[0] = reach_path(start, target, min(elapsed / duration, 1.0), lift)
+            self._fraction = min(elapsed / duration, 1.0)
+            self.positions[0] = reach_path(start, target, self._fraction, lift)
             self._follow()
             if elapsed >= duration:
                 return SkillState.SUCCEEDED
@@ -284,6 +304,19 @@ class World:
         self.positions[0] = self.positions[obj] + offset
         self.held = obj
         self.offset = self.positions[obj] - self.positions[0]
+        self._follow()
+        return SkillState.SUCCEEDED
+
+    def _close_and_lift(self, obj: int, offset: np.ndarray, lift: float) -> SkillPlan:
+        """Close the hand at the grasp pose ``offset`` from the object and lift hand and object by ``lift``
+        metres, within one step (the ``lift`` style; see :class:`World`). After a reach that ended at the
+        grasp pose the hand-object offset does not change; a hand a halted reach left short of it (within
+        the tolerances of :meth:`_plan`) is brought there as the fingers close."""
+        yield
+        self.positions[0] = self.positions[obj] + offset
+        self.held = obj
+        self.offset = self.positions[obj] - self.positions[0]
+        self.positions[0, 2] += lift
         self._follow()
         return SkillState.SUCCEEDED
 
@@ -315,14 +348,15 @@ class World:
         """The task's goal holds, with nothing held and nothing falling."""
         return self.held is None and not self.falling and self.task.goal_reached(self.positions)
 
-    def perturb(self, kind: str = "default") -> str:
+    def perturb(self, kind: str = "default", obj: str = "") -> str:
         """Disturb the task mid-execution; returns what was done.
 
         ``drop``: the held object is knocked out of the hand and lands at a random free spot of its
-        start region. ``move``: an object that is not held is put back at a random free spot (trash:
-        the trash, even out of the trashcan; tidy: the last object put away, or the paper when none is;
-        stacking: the top cube of the stack, or the next cube to
-        be picked when none is stacked yet). ``target``: where the held object is being taken (else the
+        start region. ``move``: an object that is not held is put back at a random free spot: ``obj``
+        when given (e.g. the object being reached, or one just released into its container), else
+        (trash: the trash, even out of the trashcan; tidy: the last object put away, or the paper when
+        none is; stacking: the top cube of the stack, or the next cube to be picked when none is
+        stacked yet). ``target``: where the held object is being taken (else the
         support of the first goal relation that does not hold yet) is shifted on the table by
         :data:`TARGET_SHIFT`, with everything resting on or in it. ``distractor``: one of the task's
         distractors is shifted by :data:`DISTRACTOR_SHIFT`. ``default``: ``drop`` when something is held,
@@ -343,9 +377,9 @@ class World:
                 self.cancel(self._skill[0])
             verb = "knocked out of the hand"
         else:
-            index = self._movable_to_disturb()
+            index = self.task.index(obj) if obj else self._movable_to_disturb()
             if index == self.held:
-                return "move: the only candidate is held, nothing done"
+                return f"move: {self.task.objects[index].name} is held, nothing done"
             verb = "moved"
         spot = self.task.random_table_spot(self.rng, self.positions, self.task.objects[index].name)
         self.positions[index] = spot

@@ -13,22 +13,25 @@ from bt_learner_ros.simulation.demonstrations import simulate_demonstration
 from bt_learner_ros.simulation.tasks import get_task
 
 
-def test_run_names_the_blocking_distractor_and_the_corrected_tree_reaches_the_goal(tmp_path: Path, capsys) -> None:
+def test_run_names_the_blocking_scene_condition_and_the_corrected_tree_reaches_the_goal(tmp_path: Path,
+                                                                                        capsys) -> None:
+    """The README's worked example: participant p08's tree without the task pre-selection waits for the
+    hand's distance to the table's reference marker, a relation of where the trash happened to lie."""
     task = get_task("trash")
     for d in range(3):
-        demo = simulate_demonstration(task, 6, d)  # participant p07
+        demo = simulate_demonstration(task, 7, d)  # participant p08
         write_demonstration(demo, tmp_path / "data" / demo.participant / f"{demo.name}.csv")
     out = tmp_path / "learned"
-    # VAD without the task pre-selection takes the lamp for a condition (the default does not)
-    assert cli.main(["learn", str(tmp_path / "data" / "p07"), "--preselect", "none", "--threshold", "1e-3",
+    # VAD without the task pre-selection takes the scene for a condition (the default does not)
+    assert cli.main(["learn", str(tmp_path / "data" / "p08"), "--preselect", "none", "--threshold", "1e-3",
                      "--out", str(out)]) == 0
     capsys.readouterr()
     code = cli.main(["run", str(out), "--task", "trash"])
     lines = capsys.readouterr().out.splitlines()
     assert code == 1
     assert lines[0].startswith("stuck after ")
-    assert lines[1].startswith("blocked: Move-to-Trashcan pre d_hand_lamp in [")
-    assert cli.main(["edit", str(out), "--drop", "Move-to-Trashcan:pre:d_hand_lamp"]) == 0
+    assert lines[1].startswith("blocked: Move-to-Trashcan pre d_hand_table in [")
+    assert cli.main(["edit", str(out), "--drop", "Move-to-Trashcan:pre:d_hand_table"]) == 0
     capsys.readouterr()
     code = cli.main(["run", str(out), "--task", "trash"])
     stdout = capsys.readouterr().out

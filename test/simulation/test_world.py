@@ -9,7 +9,7 @@ import pytest
 
 from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.errors import ConfigError
-from bt_learner_ros.simulation.tasks import get_task
+from bt_learner_ros.simulation.tasks import GRASP_HEIGHT, GRASP_HEIGHT_TOLERANCE, GRASP_LIFT, PREGRASP_HEIGHT, get_task
 from bt_learner_ros.simulation.world import World
 
 
@@ -109,3 +109,41 @@ def test_perturbations_do_what_they_say() -> None:
     assert "knocked out of the hand" in world.perturb()
     assert world.held is None and world.poll("Move-to-Trashcan") is SkillState.FAILED
     assert world.feature("dz_table_trash") == pytest.approx(0.03)
+
+
+def test_lift_style_reach_ends_at_the_grasp_pose_and_the_grasp_closes_and_lifts() -> None:
+    task = get_task("trash", "lift")
+    trash = task.index("trash")
+    world = World(task, seed=0)
+    assert _run_skill(world, "Move-to-Trash") is SkillState.SUCCEEDED
+    assert world.feature("dz_hand_trash") == pytest.approx(-GRASP_HEIGHT, abs=1e-3)  # at the grasp pose
+    assert world.feature("d_hand_trash") == pytest.approx(GRASP_HEIGHT, abs=1e-3)
+    lying = world.positions[trash].copy()
+    offset = world.positions[trash] - world.positions[0]
+    assert _run_skill(world, "Grasp-Trash") is SkillState.SUCCEEDED
+    assert world.held == trash
+    np.testing.assert_allclose(world.positions[trash] - world.positions[0], offset, atol=1e-12)  # offset kept
+    np.testing.assert_allclose(world.positions[trash] - lying, [0.0, 0.0, GRASP_LIFT], atol=1e-12)  # lifted
+    assert world.feature("dz_table_trash") == pytest.approx(0.03 + GRASP_LIFT, abs=1e-9)
+    assert not world.carrying()  # a grasp is not yet a carry
+    assert _run_skill(world, "Move-to-Trashcan") is SkillState.SUCCEEDED
+    assert world.feature("d_trash_trashcan") == pytest.approx(0.31, abs=1e-3)
+    assert _run_skill(world, "Drop-Trash") is SkillState.SUCCEEDED
+    assert world.goal_reached()
+
+
+def test_lift_style_grasp_fails_from_the_pre_grasp_pose_and_succeeds_at_the_grasp_pose() -> None:
+    lift, descend = get_task("trash", "lift"), get_task("trash")
+    trash = lift.index("trash")
+    for height, ok in ((PREGRASP_HEIGHT, False), (GRASP_HEIGHT + GRASP_HEIGHT_TOLERANCE + 0.002, False),
+                       (GRASP_HEIGHT + GRASP_HEIGHT_TOLERANCE - 0.002, True), (GRASP_HEIGHT, True)):
+        world = World(lift, seed=0)
+        world.positions[0] = world.positions[trash] + [0.0, 0.0, height]
+        world.start("Grasp-Trash")
+        assert world.poll("Grasp-Trash") is (SkillState.RUNNING if ok else SkillState.FAILED), height
+    # the descend style grasps from its pre-grasp pose (and descends to the grasp height)
+    world = World(descend, seed=0)
+    world.positions[0] = world.positions[trash] + [0.0, 0.0, PREGRASP_HEIGHT]
+    assert _run_skill(world, "Grasp-Trash") is SkillState.SUCCEEDED
+    assert world.feature("d_hand_trash") == pytest.approx(GRASP_HEIGHT, abs=1e-9)
+    assert world.feature("dz_table_trash") == pytest.approx(0.03, abs=1e-9)  # nothing lifted
