@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Sequence
 
 import numpy as np
@@ -22,9 +23,10 @@ from bt_learner_ros.bt.tree import Condition
 from bt_learner_ros.data.features import feature_kind, feature_objects
 from bt_learner_ros.learning.backchain import ActionModel, GoalCondition, PreCondition
 from bt_learner_ros.errors import LearningError
-from bt_learner_ros.learning.config import DEFAULT_ACTOR, DEFAULT_INVARIANT_SHARE, DEFAULT_N_P
+from bt_learner_ros.learning.config import (DEFAULT_ACTOR, DEFAULT_INVARIANT_SHARE, DEFAULT_MARGIN, DEFAULT_N_P,
+                                           DEFAULT_TOLERANCE_INTERVAL)
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, where
-from bt_learner_ros.learning.ranges import ActionConditions
+from bt_learner_ros.learning.ranges import ActionConditions, end_state_ranges
 
 
 def in_range_since(series: np.ndarray, index: int, low: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -231,3 +233,25 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
         makers = sorted({made_true_by(aligned, d, i, c) or "" for d, i in ends}, key=lambda a: position.get(a, -1))
         ranked.append((position.get(makers[-1], -1), float(order), c))
     return [GoalCondition(c, float(rank) + order) for rank, order, c in sorted(ranked, key=lambda r: r[:2])]
+
+
+def goal_at_rest(aligned: AlignedDemonstrations, goal: list[GoalCondition], actor: str = DEFAULT_ACTOR,
+                 n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN,
+                 tolerance_interval: bool = DEFAULT_TOLERANCE_INTERVAL) -> list[GoalCondition]:
+    """The goal with each bounded relation between two objects (neither the ``actor``) narrowed to the range
+    the demonstrations' end states support (:func:`~bt_learner_ros.learning.ranges.end_state_ranges`:
+    in the end state nothing moves, and how two objects rest against each other is set by contact, not
+    by where a skill stopped). The new range is the intersection with the learned one: never wider, and
+    the end values stay inside it (the goal holds at every demonstration's end). The actor's
+    conditions and the open-ended "hand away" conditions are kept as they are."""
+    narrowed = [g for g in goal if math.isfinite(g.condition.max) and math.isfinite(g.condition.min)
+                and actor not in (feature_objects(g.condition.feature) or ())]
+    ends = end_state_ranges(aligned, [g.condition.feature for g in narrowed], n_p, margin, tolerance_interval)
+    result = []
+    for g in goal:
+        if g.condition.feature in ends:
+            low, high = ends[g.condition.feature]
+            c = g.condition
+            g = replace(g, condition=replace(c, min=max(c.min, low), max=min(c.max, high)))
+        result.append(g)
+    return result

@@ -84,6 +84,9 @@ DEFAULT_TOLERANCE_INTERVAL = True
 """Widen each range to the tolerance interval of the demonstrations (see :func:`~.ranges.condition_ranges`)."""
 DEFAULT_DISCRIMINATE = True
 """Keep every widened condition set off the states before the action that achieves it (see :mod:`.ranges`)."""
+DEFAULT_REST_GOAL = True
+"""The goal's relations between objects take the range of the demonstrations' end states, without the
+relative margin (:func:`~bt_learner_ros.learning.ranges.end_state_ranges`). Not in the paper."""
 DEFAULT_CHECK_EFFECTS = True
 """Give an action whose post-conditions held at its start the effect it shows (see :mod:`.effects`)."""
 DEFAULT_ACTOR = "hand"
@@ -117,7 +120,7 @@ MIN_DEMONSTRATIONS = 2
 
 
 PAPER_STEPS: dict[str, object] = {"relative_margin": 0.0, "tolerance_interval": False, "discriminate": False,
-                                  "check_effects": False, "actor": "",
+                                  "check_effects": False, "rest_goal": False, "actor": "",
                                   "invariant_share": None, "recovery_budget": 1.0,
                                   "scope_conditions": False}
 """The :class:`LearnConfig` values that turn our additions off, for the paper's methods."""
@@ -158,6 +161,9 @@ class LearnConfig:
             (where selection left only conditions that already held, the feature the action changes most
             consistently is added), and the goal fails at the start of every demonstration; otherwise a
             :class:`LearningError` (default), see :mod:`bt_learner_ros.learning.effects`.
+        rest_goal: the goal's relations between two objects (not the actor) get the range the
+            demonstrations' end states support, without the relative margin (default), see
+            :func:`bt_learner_ros.learning.ranges.end_state_ranges`.
         invariant_share: re-check a pre-condition while its action runs only when the feature stays put
             (moves by at most this share of its range; default 0.25; None = the paper's layout: in range
             is enough), see :func:`bt_learner_ros.learning.action_models.action_models`.
@@ -194,6 +200,7 @@ class LearnConfig:
     tolerance_interval: bool = DEFAULT_TOLERANCE_INTERVAL
     discriminate: bool = DEFAULT_DISCRIMINATE
     check_effects: bool = DEFAULT_CHECK_EFFECTS
+    rest_goal: bool = DEFAULT_REST_GOAL
     invariant_share: float | None = DEFAULT_INVARIANT_SHARE
     actor: str = DEFAULT_ACTOR
     contact_radius: float = DEFAULT_CONTACT_RADIUS

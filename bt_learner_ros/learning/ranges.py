@@ -227,3 +227,68 @@ def condition_ranges(aligned: AlignedDemonstrations, pre: dict[str, list[str]], 
                 target[name] = (float(low), float(high))
         result[action] = conditions
     return result
+
+
+GOAL_NOISE_Z = 4.0
+"""Standard deviations of the marker noise by which a goal range reaches beyond the end states shown.
+
+Derivation: the goal is checked at every tick of a run (10 Hz, runs up to 60 s: 600 ticks), and one tick
+with a condition out of range makes a reactive tree redo an achiever (the cup taken back out of the bin
+it rests in). For a condition to stay in range through a whole run with 95 %, one tick may leave it with
+at most 0.05 / 600 = 8e-5, the two-sided normal tail beyond 3.9 standard deviations: 4. The noise is the
+recording's own (the samples' spread about each demonstration's end value, the objects at rest), so the
+same camera's noise at run time is what is tolerated."""
+
+
+def end_state_ranges(aligned: AlignedDemonstrations, features: list[str], n_p: int = DEFAULT_N_P,
+                     margin: float = DEFAULT_MARGIN, tolerance_interval: bool = DEFAULT_TOLERANCE_INTERVAL
+                     ) -> dict[str, tuple[float, float]]:
+    """The ranges the demonstrations' end states support: ``feature -> (min, max)``, metres.
+
+    **The goal at rest** (``rest_goal=True``, the default of :class:`~.config.LearnConfig`; not in the
+    paper). The relative margin of :func:`condition_ranges` tolerates a robot whose skill *ends
+    elsewhere* than the person's hand, by more the farther apart the two objects are. In the end state
+    of the task nothing is held and nothing moves: how two objects rest against each other (a cube on
+    the cube under it: 5 cm between the markers, whatever the hand did) is set by contact, not by where
+    a skill stopped, and the demonstrations show it directly. Widened by 50 % of that 5 cm, "cube3 on
+    cube2" (``dz_cube2_cube3`` 0.050 m) accepted 0.085 m -- the robot's cube held 3.5 cm over the stack
+    at the end of its carry, before the place -- and the tree returned SUCCESS with the cube in the
+    hand. So a goal condition between two objects (not the actor) gets the range of its values over the
+    last ``n_p`` labelled samples of every demonstration, ``[min - w, max + w]`` with ``w`` the larger of
+    ``margin`` and :data:`GOAL_NOISE_Z` times the marker noise those samples show, widened (with
+    ``tolerance_interval``) to the tolerance interval ``mean +- k s`` of the demonstrations' end means
+    (:func:`tolerance_factor` of their number): the person's spread generalised, without the distance
+    term. The caller intersects it with the learned post-condition range (it never widens that).
+
+    Args:
+        aligned: the recorded demonstrations.
+        features: the goal's features between objects.
+        n_p: samples of each demonstration's end, N_p.
+        margin: the noise margin, metres.
+        tolerance_interval: also widen to the tolerance interval of the end means.
+    """
+    index = {n: i for i, n in enumerate(aligned.feature_names)}
+    ranges: dict[str, tuple[float, float]] = {}
+    if not features or not aligned.demos:
+        return ranges
+    columns = [index[f] for f in features]
+    ends = []
+    for prepared in aligned.demos:
+        stop = prepared.segments[-1].stop if prepared.segments else prepared.values.shape[0]
+        ends.append(prepared.values[max(0, stop - max(1, n_p)):stop][:, columns])
+    samples = np.concatenate(ends, axis=0)
+    means = np.array([np.nanmean(e, axis=0) for e in ends])
+    residuals = np.concatenate([e - m for e, m in zip(ends, means)], axis=0)
+    dof = max(1, int(np.isfinite(residuals).sum(axis=0).min()) - len(ends))
+    noise = np.sqrt(np.nansum(residuals ** 2, axis=0) / dof)  # the marker noise of each feature at rest
+    widening = np.maximum(margin, GOAL_NOISE_Z * noise)
+    low = np.nanmin(samples, axis=0) - widening
+    high = np.nanmax(samples, axis=0) + widening
+    if tolerance_interval and len(ends) > 1:
+        centre = means.mean(axis=0)
+        spread = tolerance_factor(len(ends)) * means.std(axis=0, ddof=1)
+        low = np.minimum(low, centre - spread - widening)
+        high = np.maximum(high, centre + spread + widening)
+    for name, lo, hi in zip(features, low, high):
+        ranges[name] = (float(lo), float(hi))
+    return ranges
