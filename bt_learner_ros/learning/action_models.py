@@ -24,6 +24,7 @@ from bt_learner_ros.data.features import feature_kind, feature_objects
 from bt_learner_ros.learning.backchain import ActionModel, GoalCondition, PreCondition
 from bt_learner_ros.errors import LearningError
 from bt_learner_ros.learning.config import (DEFAULT_ACTOR, DEFAULT_INVARIANT_SHARE, DEFAULT_MARGIN, DEFAULT_N_P,
+                                           DEFAULT_REST_GOAL,
                                            DEFAULT_TOLERANCE_INTERVAL)
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, where
 from bt_learner_ros.learning.ranges import ActionConditions, end_state_ranges
@@ -163,7 +164,9 @@ def order_dependent(aligned: AlignedDemonstrations, condition: Condition,
 
 
 def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
-                    actor: str = DEFAULT_ACTOR) -> list[GoalCondition]:
+                    actor: str = DEFAULT_ACTOR, at_rest: bool = DEFAULT_REST_GOAL, n_p: int = DEFAULT_N_P,
+                    margin: float = DEFAULT_MARGIN,
+                    tolerance_interval: bool = DEFAULT_TOLERANCE_INTERVAL) -> list[GoalCondition]:
     """The goal: the post-conditions of the demonstrations' last actions that hold at the end of every
     demonstration, ordered by when they became true for good.
 
@@ -185,6 +188,10 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
     conditions (``[min, inf]``: the hand has let go and is away), or backchaining would leave the last
     action out. Not in the paper, whose goal is every post-condition of the last action. The default ``actor`` is
     :class:`~bt_learner_ros.learning.config.LearnConfig`'s; ``""`` gives the paper's goal.
+
+    With ``at_rest`` (:func:`goal_at_rest`), the relations between two objects then get the range the
+    demonstrations' end states support (``n_p``, ``margin``, ``tolerance_interval``: as there) before the
+    goal is ordered, so that the order is when each became true for good in its final range.
 
     Raises:
         LearningError: a demonstration does not end in the state another one's last action leaves.
@@ -217,6 +224,9 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
         kept.extend(c for c in common if c not in kept and not order_dependent(aligned, c, ends))
     if not kept:
         return []
+    if at_rest:
+        kept = [g.condition for g in goal_at_rest(aligned, [GoalCondition(c) for c in kept], actor, n_p, margin,
+                                                  tolerance_interval)]
     columns = [index[c.feature] for c in kept]
     low = np.array([c.min for c in kept])
     high = np.array([c.max for c in kept])

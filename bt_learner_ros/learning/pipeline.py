@@ -40,7 +40,7 @@ from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.data.features import feature_objects
 from bt_learner_ros.data.files import atomic_write_text, ensure_folder
 from bt_learner_ros.errors import LearningError
-from bt_learner_ros.learning.action_models import action_models, goal_at_rest, goal_conditions
+from bt_learner_ros.learning.action_models import action_models, goal_conditions
 from bt_learner_ros.learning.backchain import BackchainResult, backchain
 from bt_learner_ros.learning.config import MIN_DEMONSTRATIONS, LearnConfig
 from bt_learner_ros.learning.effects import check_goal, ensure_effects
@@ -504,9 +504,8 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
     """
     started = time.perf_counter() if started is None else started
     models = action_models(aligned, conditions, config.n_p, config.invariant_share, config.actor)
-    goal = goal_conditions(aligned, conditions, config.actor)
-    if config.rest_goal:
-        goal = goal_at_rest(aligned, goal, config.actor, config.n_p, config.margin, config.tolerance_interval)
+    goal = goal_conditions(aligned, conditions, config.actor, config.rest_goal, config.n_p, config.margin,
+                           config.tolerance_interval)
     if config.check_effects:
         check_goal(aligned, [g.condition for g in goal])
     initial = dict(zip(aligned.feature_names, aligned.initial_values().tolist()))

@@ -9,7 +9,9 @@ import pytest
 from constructed_demos import constructed
 
 from bt_learner_ros.data.dataset import Demonstration
-from bt_learner_ros.learning.action_models import action_models, goal_conditions, in_range_since
+from bt_learner_ros.bt.tree import Condition
+from bt_learner_ros.learning.action_models import action_models, goal_at_rest, goal_conditions, in_range_since
+from bt_learner_ros.learning.strips import GoalCondition
 from bt_learner_ros.learning.preprocessing import align_actions
 from bt_learner_ros.learning.config import PAPER_STEPS
 from bt_learner_ros.learning.ranges import condition_ranges
@@ -105,3 +107,36 @@ def test_a_precondition_the_motion_moves_is_checked_once_with_an_invariant_share
     ours = {p.condition.feature: p.stable
             for p in action_models(aligned, conditions, n_p=3, invariant_share=0.25)[0].pre}
     assert ours == {"d_hand_cube": True, "dz_box_hand": False}  # the held cube is an invariant, the height is not
+
+
+def _place_demos() -> list[Demonstration]:
+    """Carry a cube over its base (``dz_base_cube`` from 0 to 0.12 m: the person carries high), then Place it
+    (lowered to rest on the base at 0.050 m, 1 mm of marker noise) -- a cube stacked on a cube."""
+    demos = []
+    for i in range(3):
+        s = np.linspace(0, 1, 20)
+        noise = 0.001 * np.where(np.arange(20) % 2, 1.0, -1.0)
+        dz = np.concatenate([0.12 * s, 0.12 - 0.07 * np.clip(s * 1.6, 0.0, 1.0)]) + np.concatenate([0 * s, noise])
+        hand = np.concatenate([np.full(20, 0.04), np.full(20, 0.04)]) + 0.001 * i
+        labels = np.array(["Carry"] * 20 + ["Place"] * 20, dtype=object)
+        demos.append(Demonstration("p", f"d{i}", np.arange(40) * 0.1, labels, ["dz_base_cube", "d_hand_cube"],
+                                   np.stack([dz, hand], axis=1)))
+    return demos
+
+
+def test_the_goal_at_rest_takes_the_end_states_range_not_the_distance_margin() -> None:
+    aligned = align_actions(_place_demos())
+    conditions = condition_ranges(aligned, {}, {"Place": ["dz_base_cube"]}, n_p=5)  # the default widening
+    learned = conditions["Place"].post["dz_base_cube"]
+    # widened by half the 5 cm between the cubes (to 0.076 m; the place's start at 0.12 m is farther): a robot's
+    # cube still held 2 cm over the stack at the end of its lower carry passes as "placed"
+    assert learned[0] <= 0.07 <= learned[1]
+    goal = goal_at_rest(aligned, goal_conditions(aligned, conditions, actor="hand"), "hand", n_p=5)
+    (rest,) = [g.condition for g in goal]
+    # the end states: 0.050 +- 1 mm of noise (sample std 1 mm: 4 of it beyond the extremes, or the 5 mm margin)
+    assert rest.min == pytest.approx(0.049 - 0.005, abs=1e-3) and rest.max == pytest.approx(0.051 + 0.005, abs=1e-3)
+    assert not rest.holds(0.07) and rest.holds(0.050)
+    assert learned[0] <= rest.min and rest.max <= learned[1]  # never wider than the learned range
+    # the actor's relations and the open-ended "hand away" conditions are not touched
+    away = Condition("d_hand_cube", 0.1, math.inf)
+    assert goal_at_rest(aligned, [GoalCondition(away)], "hand", n_p=5)[0].condition == away
