@@ -248,13 +248,21 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
 def goal_at_rest(aligned: AlignedDemonstrations, goal: list[GoalCondition], actor: str = DEFAULT_ACTOR,
                  n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN,
                  tolerance_interval: bool = DEFAULT_TOLERANCE_INTERVAL) -> list[GoalCondition]:
-    """The goal with each bounded relation between two objects (neither the ``actor``) narrowed to the range
-    the demonstrations' end states support (:func:`~bt_learner_ros.learning.ranges.end_state_ranges`:
-    in the end state nothing moves, and how two objects rest against each other is set by contact, not
-    by where a skill stopped). The new range is the intersection with the learned one: never wider, and
-    the end values stay inside it (the goal holds at every demonstration's end). The actor's
-    conditions and the open-ended "hand away" conditions are kept as they are."""
+    """The goal with each bounded height (``dz``) between two objects (neither the ``actor``) narrowed to the
+    range the demonstrations' end states support (:func:`~bt_learner_ros.learning.ranges.end_state_ranges`).
+
+    In the end state nothing is held or moves: an object's height over another resting object is set by
+    contact (the cube on the cube under it, the trash on the bottom of its can), not by where a skill
+    stopped. Its horizontal offsets (``dx``, ``dy``) and distances (``d``) are not: they are where the
+    object was released, and a robot releases elsewhere than the person (the relative margin's case).
+    Measured on ``bt-learn simulate --seed 21``, both styles: narrowing every relation between objects
+    also left the lift-style trash beside the person's one-sided drops (``dy`` all below 0, the robot's
+    at 0) and cost it 3 livelocks; narrowing the heights only keeps trash and tidy as they were.
+    The new range is the intersection with the learned one: never wider, and the end values stay inside
+    it (the goal holds at every demonstration's end). The actor's conditions and the open-ended "hand
+    away" conditions are kept as they are."""
     narrowed = [g for g in goal if math.isfinite(g.condition.max) and math.isfinite(g.condition.min)
+                and feature_kind(g.condition.feature) == "dz"
                 and actor not in (feature_objects(g.condition.feature) or ())]
     ends = end_state_ranges(aligned, [g.condition.feature for g in narrowed], n_p, margin, tolerance_interval)
     result = []

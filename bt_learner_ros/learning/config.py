@@ -85,8 +85,8 @@ DEFAULT_TOLERANCE_INTERVAL = True
 DEFAULT_DISCRIMINATE = True
 """Keep every widened condition set off the states before the action that achieves it (see :mod:`.ranges`)."""
 DEFAULT_REST_GOAL = True
-"""The goal's relations between objects take the range of the demonstrations' end states, without the
-relative margin (:func:`~bt_learner_ros.learning.ranges.end_state_ranges`). Not in the paper."""
+"""The goal's heights between objects take the range of the demonstrations' end states, without the
+relative margin (:func:`~bt_learner_ros.learning.action_models.goal_at_rest`). Not in the paper."""
 DEFAULT_CHECK_EFFECTS = True
 """Give an action whose post-conditions held at its start the effect it shows (see :mod:`.effects`)."""
 DEFAULT_ACTOR = "hand"
@@ -161,7 +161,7 @@ class LearnConfig:
             (where selection left only conditions that already held, the feature the action changes most
             consistently is added), and the goal fails at the start of every demonstration; otherwise a
             :class:`LearningError` (default), see :mod:`bt_learner_ros.learning.effects`.
-        rest_goal: the goal's relations between two objects (not the actor) get the range the
+        rest_goal: the goal's heights (``dz``) between two objects (not the actor) get the range the
             demonstrations' end states support, without the relative margin (default), see
             :func:`bt_learner_ros.learning.ranges.end_state_ranges`.
         invariant_share: re-check a pre-condition while its action runs only when the feature stays put

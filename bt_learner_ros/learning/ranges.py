@@ -253,7 +253,8 @@ def end_state_ranges(aligned: AlignedDemonstrations, features: list[str], n_p: i
     a skill stopped, and the demonstrations show it directly. Widened by 50 % of that 5 cm, "cube3 on
     cube2" (``dz_cube2_cube3`` 0.050 m) accepted 0.085 m -- the robot's cube held 3.5 cm over the stack
     at the end of its carry, before the place -- and the tree returned SUCCESS with the cube in the
-    hand. So a goal condition between two objects (not the actor) gets the range of its values over the
+    hand. So a goal height (``dz``) between two objects (not the actor; the selection is
+    :func:`~.action_models.goal_at_rest`'s) gets the range of its values over the
     last ``n_p`` labelled samples of every demonstration, ``[min - w, max + w]`` with ``w`` the larger of
     ``margin`` and :data:`GOAL_NOISE_Z` times the marker noise those samples show, widened (with
     ``tolerance_interval``) to the tolerance interval ``mean +- k s`` of the demonstrations' end means

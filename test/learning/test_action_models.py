@@ -140,3 +140,7 @@ def test_the_goal_at_rest_takes_the_end_states_range_not_the_distance_margin() -
     # the actor's relations and the open-ended "hand away" conditions are not touched
     away = Condition("d_hand_cube", 0.1, math.inf)
     assert goal_at_rest(aligned, [GoalCondition(away)], "hand", n_p=5)[0].condition == away
+    # nor a horizontal offset or a distance (where the object was released, not set by contact)
+    for feature in ("dx_base_cube", "d_base_cube"):
+        offset = Condition(feature, -0.03, 0.03)
+        assert goal_at_rest(aligned, [GoalCondition(offset)], "hand", n_p=5)[0].condition == offset
