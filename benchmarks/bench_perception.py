@@ -11,7 +11,7 @@ distances ``d_<a>_<b>`` (millimetres), the share of markers detected, and the fr
 whole per-image path (bgr8 image -> grey -> detection -> refinement -> IPPE pose -> features) pinned to
 one CPU core with OpenCV on one thread.
 
-**Real photos** (``../shared/realdata/charuco_photos`` beside the repository, or ``--photos DIR``):
+**Real photos** (``test/data/charuco_photos`` in the repository, or ``--photos DIR``):
 four 640x480 webcam photos of OpenCV's printed ChArUco board (17 DICT_6X6_250 markers of 17.15 mm, a
 known layout), with the camera's published calibration. Every pairwise marker distance (136 per
 photo) against the board's: median and 95th percentile of the error, markers found, frames/s on one
@@ -20,7 +20,7 @@ time, so other processes on the core do not count), and the errors after the
 best single scale factor (the board's absolute size is known to about 1 %). Then ``bt-learn calibrate``'s
 code on the same photos against the published calibration (focal lengths within 2 %, principal
 point within 5 px, reprojection error within 0.1 px of 0.18 px) for three distortion models, and the
-distance errors through each calibration. Skipped, with a message, when the folder is absent.
+distance errors through each calibration. A folder without ``board.json`` fails, with a message.
 
     scripts/with_env.sh python benchmarks/bench_perception.py [--frames 150] [--seed 0] [--photos DIR]
         [--skip-rendered] [--skip-photos]
@@ -65,7 +65,7 @@ TARGET_MEDIAN_MM = 2.0
 TARGET_FPS = 60.0
 PHOTOS_TARGET_MEDIAN_MM = 1.5
 PHOTOS_TARGET_P95_MM = 5.0
-PHOTOS_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "realdata" / "charuco_photos"
+PHOTOS_DIR = Path(__file__).resolve().parents[1] / "test" / "data" / "charuco_photos"
 MARKER_LENGTH = 0.06
 FOCAL_640 = 615.0
 
@@ -163,11 +163,11 @@ def bench_rendered(frames: int, seed: int) -> bool:
 
 
 def bench_photos(directory: Path) -> bool:
-    """The real board photos: every method; True when the targets are met (or the photos are absent)."""
+    """The real board photos: every method; True when the targets are met (False when the photos are absent)."""
     if not (directory / "board.json").is_file():
-        print(f"Real photos: skipped, {directory} is absent (it is shared/realdata/charuco_photos beside the "
-              "repository; pass --photos DIR)")
-        return True
+        print(f"Real photos: FAIL, no board.json in {directory} (the repository's photos are in "
+              "test/data/charuco_photos; pass --photos DIR)")
+        return False
     photos = load_board_photos(directory)
     size = next(iter(photos.photos.values())).shape
     print(f"Real photos: {len(photos.photos)} photos {size[1]}x{size[0]} of a {photos.squares[0]}x{photos.squares[1]} "

@@ -1,7 +1,7 @@
-"""Perception on real photos: four webcam photos of OpenCV's printed ChArUco board (``shared/realdata``).
+"""Perception on real photos: four webcam photos of OpenCV's printed ChArUco board.
 
-The folder is ``<repository>/../shared/realdata/charuco_photos``; the tests skip, saying so, when it is
-absent. Ground truth: the board's layout (17 DICT_6X6_250 markers, square 34.3 mm +-1 %, marker 17.15 mm).
+The photos are part of the repository, ``test/data/charuco_photos`` (source and licence in its README).
+Ground truth: the board's layout (17 DICT_6X6_250 markers, square 34.3 mm +-1 %, marker 17.15 mm).
 """
 
 from __future__ import annotations
@@ -14,10 +14,7 @@ import pytest
 from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.perception.board_photos import load_board_photos, measure_distances
 
-PHOTOS = Path(__file__).resolve().parents[2].parent / "shared" / "realdata" / "charuco_photos"
-
-needs_photos = pytest.mark.skipif(not (PHOTOS / "board.json").is_file(),
-                                  reason=f"real board photos absent: {PHOTOS} (shared/realdata beside the repository)")
+PHOTOS = Path(__file__).resolve().parents[1] / "data" / "charuco_photos"
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +22,14 @@ def photos():
     return load_board_photos(PHOTOS)
 
 
-@needs_photos
+def test_the_photos_are_in_the_repository() -> None:
+    names = sorted(p.name for p in PHOTOS.iterdir())
+    assert names == ["README.md", "board.json", "camera_opencv.yml", "img_00.jpg", "img_01.jpg", "img_02.jpg",
+                     "img_03.jpg"], names
+    readme = (PHOTOS / "README.md").read_text(encoding="utf-8")
+    assert "db16caf6ceee76b43b94c846be276e92a43e9700" in readme and "Apache License 2.0" in readme
+
+
 def test_photos_and_ground_truth_load(photos) -> None:
     assert len(photos.photos) == 4 and photos.ids == list(range(17))
     assert photos.camera is not None and (photos.camera.width, photos.camera.height) == (640, 480)
@@ -38,7 +42,6 @@ def test_photos_and_ground_truth_load(photos) -> None:
     assert truth.min() == pytest.approx(0.0343 * np.sqrt(2)) and truth.max() == pytest.approx(0.0343 * np.hypot(2, 6))
 
 
-@needs_photos
 def test_default_refinement_meets_the_real_photo_targets(photos) -> None:
     """Median <= 1.5 mm, p95 <= 5 mm over the 544 pair distances, every marker found."""
     result = measure_distances(photos, photos.markers())
@@ -49,7 +52,21 @@ def test_default_refinement_meets_the_real_photo_targets(photos) -> None:
     assert abs(result.scale - 1.0) < 0.01
 
 
-@needs_photos
+def test_default_refinement_gives_the_published_figures(photos) -> None:
+    """The README's and docs/perception.md's real-photo figures: median 0.72 mm, p95 3.02 mm, 68/68 found.
+
+    The measurement is deterministic (same photos, same calibration, no randomness: two runs agree to every
+    digit), so the figures are asserted to the two decimals they are published with, i.e. within +-0.005 mm.
+    A change of perception that moves them fails here: measure again with
+    ``benchmarks/bench_perception.py --skip-rendered`` and update the published figures with it.
+    """
+    result = measure_distances(photos, photos.markers())
+    errors = result.errors * 1000.0
+    assert errors.shape == (4 * 136,) and int(result.found.sum()) == 68
+    assert round(float(np.median(errors)), 2) == 0.72, np.median(errors)
+    assert round(float(np.percentile(errors, 95)), 2) == 3.02, np.percentile(errors, 95)
+
+
 def test_default_refinement_beats_opencvs_best_on_real_photos(photos) -> None:
     ours = measure_distances(photos, photos.markers()).errors
     apriltag = measure_distances(photos, photos.markers("apriltag")).errors

@@ -23,7 +23,7 @@ from bt_learner_ros.perception.calibration import (
 from bt_learner_ros.perception.config import load_camera
 from bt_learner_ros.perception.errors import CalibrationError, ImageError
 
-PHOTOS = Path(__file__).resolve().parents[2].parent / "shared" / "realdata" / "charuco_photos"
+PHOTOS = Path(__file__).resolve().parents[1] / "data" / "charuco_photos"
 
 
 def test_known_intrinsics_are_recovered_and_written_as_camera_info(tmp_path: Path) -> None:
@@ -69,8 +69,6 @@ def test_board_parameters_are_checked() -> None:
         CharucoSpec((5, 7), 0.04, 0.04, "DICT_6X6_250")
 
 
-@pytest.mark.skipif(not (PHOTOS / "board.json").is_file(),
-                    reason=f"real board photos absent: {PHOTOS} (shared/realdata beside the repository)")
 def test_real_photos_reproduce_the_published_calibration() -> None:
     photos = load_board_photos(PHOTOS)
     spec = CharucoSpec(photos.squares, photos.square_length, photos.marker_length, photos.dictionary)
