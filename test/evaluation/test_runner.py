@@ -7,37 +7,72 @@ from pathlib import Path
 
 import pytest
 
+from bt_learner_ros.bt.tree import count_nodes
 from bt_learner_ros.data.dataset import read_dataset
 from bt_learner_ros.errors import ConfigError, DatasetError
 from bt_learner_ros.evaluation.methods import THRESHOLDS, Method
 from bt_learner_ros.evaluation.runner import evaluate
 from bt_learner_ros.evaluation.tables import format_table, write_evaluation
+from bt_learner_ros.learning.config import LearnConfig
+from bt_learner_ros.learning.pipeline import learn
+
+
+def reference_n_cs(conditions: dict, needed: list[tuple[str, str, str]]) -> float:
+    """N_cs by its definition (paper, section 3): found necessary conditions / all of them."""
+    found = [c for c in needed if c[2] in getattr(conditions.get(c[0]), c[1], ())]
+    return len(found) / len(needed)
 
 
 def test_evaluation_scores_each_participant_and_runs_the_trees(stacking: Path) -> None:
     dataset = read_dataset(stacking)
+    spec = dataset.task
+    needed = [(c.action, c.kind, c.feature) for c in spec.necessary_conditions]
+    n_scenes = 2
     methods = [Method("vad", THRESHOLDS["vad"][1]), Method("vad", 1e-7), Method("baseline")]
-    evaluation = evaluate(dataset, methods, workers=1, n_scenes=2, progress=False)
+    evaluation = evaluate(dataset, methods, workers=1, n_scenes=n_scenes, progress=False)
     assert evaluation.participants == ["p01", "p02"]
     permissive, tiny, baseline = evaluation.methods
-    for result in evaluation.methods:
-        assert len(result.participants) == 2
-        assert 0.0 <= result.n_cs <= 1.0
+    # the baseline checks every one of its pre-defined features before and after every action (ILBERT), so
+    # its N_cs is the share of the necessary conditions on those features, whoever demonstrated
+    covered = sum(feature in set(spec.baseline_features()) for _, _, feature in needed)
+    assert (covered, len(needed)) == (34, 44)
+    assert [p.n_cs for p in baseline.participants] == [34 / 44, 34 / 44] and baseline.n_cs == 34 / 44
+    # 11 features as pre- and as post-conditions of each of the 8 actions (stacking: move, grasp, carry,
+    # place; for two cubes)
+    assert baseline.n_sbb == 1.0 and [p.n_conditions for p in baseline.participants] == [2 * 11 * 8] * 2
+    for method, result in zip(methods, evaluation.methods):
+        config = LearnConfig.from_options(task=spec, selector=method.selector, threshold=method.threshold,
+                                          preselect=method.preselect, seed=0).as_in_paper()
         for p in result.participants:
-            assert p.executed and 0.0 <= p.success <= 1.0 and 0.0 <= p.success_perturbed <= 1.0
-            assert p.demo_success is not None
+            # N_cs and the tree, against a learning run of the test's own and N_cs counted by hand
+            learned = learn(dataset.of_participant(p.participant), config)
+            assert p.n_cs == reference_n_cs(learned.conditions, needed), (method, p.participant)
+            assert p.built == learned.built and p.n_nodes == (count_nodes(learned.tree) if learned.built else 0)
+            assert p.executed
             if not p.built:
-                assert p.success == 0.0 and p.demo_success is False and p.n_nodes == 0
-            else:  # the first scene ran in both engines, undisturbed and perturbed
-                assert p.engine_runs == 2 and p.engine_agree == 2
+                assert p.success == 0.0 and p.success_perturbed == 0.0 and p.demo_success is False
+                continue
+            # shares of 2 new scenes each; the failed runs are the ones the record lists (at most 3)
+            failed = n_scenes * (1 - p.success) + n_scenes * (1 - p.success_perturbed)
+            assert {p.success * n_scenes, p.success_perturbed * n_scenes} <= {0.0, 1.0, 2.0}
+            assert len(p.failures) == min(3, round(failed)), p.failures
+            assert p.demo_success in (True, False) and p.demo_success_perturbed in (True, False)
+            # the first scene ran in both engines, undisturbed and perturbed, and they agreed
+            assert p.engine_runs == 2 and p.engine_agree == 2
+        # the summary is the mean over participants of their records (N_nbt over the built trees only)
+        assert result.n_cs == pytest.approx(sum(p.n_cs for p in result.participants) / 2, abs=1e-12)
+        assert result.n_sbb == sum(p.built for p in result.participants) / 2
+        sizes = [p.n_nodes for p in result.participants if p.built]
+        if sizes:
+            assert result.n_nbt == pytest.approx(sum(sizes) / len(sizes))
+        assert result.exec_success == pytest.approx(sum(p.success or 0.0 for p in result.participants) / 2)
     assert permissive.n_cs > tiny.n_cs  # a permissive threshold finds more necessary conditions
-    assert baseline.n_sbb == 1.0 and baseline.n_nbt > 0
-    assert baseline.n_cs == pytest.approx(0.77, abs=0.1)  # the 11 baseline features cover 34 of 44
     text = format_table(evaluation.methods)
     lines = text.splitlines()
     assert lines[1].split()[0] == "threshold" and [line.split()[0] for line in lines[2:5]] == ["N_cs", "N_sbb",
                                                                                                  "N_nbt"]
     assert "ILBERT" in lines[0] and "multiple" in lines[1]
+    assert lines[2].split()[-1] == f"{34 / 44:.2f}"  # the baseline's column is the last one
 
 
 def test_evaluation_files_and_parallel_workers_agree(stacking: Path, tmp_path: Path) -> None:
