@@ -20,13 +20,25 @@ from bt_learner_ros.simulation.world import World, run_simulated
 def test_new_scenes_displace_every_distractor_and_are_reproducible() -> None:
     task = get_task("trash")
     assert task.distractors == ["mug", "box", "book", "lamp"]
-    positions = new_scene(task, np.random.default_rng(3))
+    assert DISTRACTOR_SCENE_SHIFT == (0.03, 0.08)  # the protocol: each distractor 3-8 cm from where it stood
     nominal = task.nominal_positions()
-    for name in task.distractors:
-        i = task.index(name)
-        shift = np.linalg.norm(positions[i, :2] - nominal[i, :2])
-        assert DISTRACTOR_SCENE_SHIFT[0] - 0.01 <= shift <= DISTRACTOR_SCENE_SHIFT[1] + 0.01 or name == "lamp", name
-        assert positions[i, 2] == nominal[i, 2]  # still on the table
+    edge = np.asarray(task.table_extent) - 0.05  # kept 5 cm inside the table's edge
+    # the start scene bumps a desk object by a normal of 1 mm per axis (the tasks' spread): 5 sigma on each
+    # axis is 5 * sqrt(2) = 7 mm of the distance
+    bump = 5 * np.sqrt(2) * 0.001
+    clipped = 0
+    for seed in range(20):
+        positions = new_scene(task, np.random.default_rng(seed))
+        for name in task.distractors:
+            i = task.index(name)
+            shift = np.linalg.norm(positions[i, :2] - nominal[i, :2])
+            at_edge = bool(np.isclose(np.abs(positions[i, :2]), edge).any())
+            # 3-8 cm away, or pushed back onto the table (then closer, never farther)
+            assert 0.03 - bump <= shift <= 0.08 + bump or (at_edge and shift <= 0.08 + bump), (seed, name, shift)
+            assert (np.abs(positions[i, :2]) <= edge + 1e-9).all(), (seed, name)
+            assert positions[i, 2] == nominal[i, 2]  # still on the table
+            clipped += at_edge
+    assert 0 < clipped < 20  # the lamp stands near a corner: sometimes, not always, pushed back
     scenes = make_scenes(task, seed=7, n_scenes=5)
     again = make_scenes(task, seed=7, n_scenes=5)
     assert [s.seed for s in scenes] == [s.seed for s in again]
@@ -112,4 +124,6 @@ def test_a_default_learned_trash_tree_does_the_task_in_new_scenes() -> None:
     assert result.built, result.reason
     assert not {"mug", "box", "book", "lamp"} & set(result.task_objects)
     successes = [run_scene(result.tree, task, scene).success for scene in make_scenes(task, seed=3, n_scenes=10)]
+    # The issue's target for trash is exec >= 0.95 in new scenes: a learner at 0.95 succeeds in at least 9 of
+    # 10 scenes with probability 0.95^10 + 10 * 0.95^9 * 0.05 = 0.91; one at 0.80, with probability 0.38.
     assert sum(successes) >= 9, successes
