@@ -45,6 +45,7 @@ def main() -> int:
             msg.header.stamp.sec = 42
             if args.latched:
                 pub.publish(msg)
+                print("published the latched frame", flush=True)  # what a late subscriber waits for
             else:
                 node.create_timer(0.05, lambda: pub.publish(msg))
             rclpy.spin(node)

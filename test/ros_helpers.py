@@ -34,8 +34,13 @@ class Process:
         )
 
     def output(self) -> str:
-        self._handle.flush()
-        return self.log.read_text(errors="replace")
+        """What the process printed so far (also after it was stopped: the log file stays)."""
+        if not self._handle.closed:
+            self._handle.flush()
+        try:
+            return self.log.read_text(errors="replace")
+        except OSError as err:
+            return f"(no output: {err})"
 
     def alive(self) -> bool:
         return self.popen.poll() is None

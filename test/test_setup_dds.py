@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import sys
-import time
 from pathlib import Path
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -30,9 +29,9 @@ def test_two_processes_exchange_a_feature_frame(tmp_path: Path) -> None:
 def test_latched_topic_reaches_a_late_subscriber(tmp_path: Path) -> None:
     with spawn([sys.executable, PEER, "publish", "/setup_test/latched", "--latched"], tmp_path, "publisher") as pub:
         with RosPeer("late_subscriber") as peer:
-            # wait until the publisher is up and has published its only message
-            assert wait_until(lambda: peer.node.count_publishers("/setup_test/latched") == 1, 20), pub.output()
-            time.sleep(0.5)
+            # wait until the publisher is up and has published its only message: then subscribe, late
+            assert wait_until(lambda: peer.node.count_publishers("/setup_test/latched") == 1
+                              and "published the latched frame" in pub.output(), 20), pub.output()
             received: list[FeatureFrame] = []
             latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)

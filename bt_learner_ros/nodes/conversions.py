@@ -92,10 +92,13 @@ def condition_set_msg(result: LearnResult, stamp: Time) -> ConditionSet:
 # --- recorder and executor: core state -> status messages ----------------------------------------
 
 def recorder_status_msg(progress: RecordingProgress | None, output_dir: str, demonstrations: Sequence[str],
-                        interrupted: Sequence[str], message: str, stamp: Time) -> RecorderStatus:
-    """A RecorderStatus for the demonstration being recorded (None = idle) and what is on disk."""
+                        interrupted: Sequence[str], message: str, stamp: Time,
+                        action_label: str = "") -> RecorderStatus:
+    """A RecorderStatus for the demonstration being recorded (None = idle), the latest action label and
+    what is on disk."""
     msg = RecorderStatus()
     msg.header.stamp = stamp
+    msg.action_label = action_label
     msg.recording = progress is not None
     if progress is not None:
         msg.participant = progress.participant

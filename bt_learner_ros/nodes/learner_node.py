@@ -200,12 +200,17 @@ class LearnerNode(Node):
         finished = set(status.demonstrations)
         if self._known_demonstrations is None:
             self._known_demonstrations = finished
+            self.get_logger().info(f"the recorder holds {len(finished)} finished demonstration(s): learning when "
+                                   "a new one is reported")
             return
         new = finished - self._known_demonstrations
         self._known_demonstrations = finished
         if new and len(finished) >= self.params.min_demonstrations:
             self.get_logger().info(f"new demonstration(s) {sorted(new)}: learning again")
             self.learn([])
+        elif new:
+            self.get_logger().info(f"new demonstration(s) {sorted(new)}: {len(finished)} of min_demonstrations="
+                                   f"{self.params.min_demonstrations}, not learning yet")
 
 
 def main(args: list[str] | None = None) -> None:

@@ -73,8 +73,8 @@ class RecorderNode(Node):
             nothing, when no sample carries an action label.
 
     Publishers:
-        ~/status (bt_learner_msgs/RecorderStatus, transient-local): on start-up, on every change, and
-            every ``status_period_s`` while recording.
+        ~/status (bt_learner_msgs/RecorderStatus, transient-local): on start-up, on every change (a new
+            action label included), and every ``status_period_s`` while recording.
     """
 
     def __init__(self) -> None:
@@ -136,11 +136,14 @@ class RecorderNode(Node):
 
     def _on_label(self, data: bytes) -> None:
         msg = deserialize_message(data, String)
-        if msg.data.strip() != self.recorder.label:
+        changed = msg.data.strip() != self.recorder.label
+        if changed:
             self.get_logger().info(f"action label: {msg.data.strip() or '(none)'}")
         self.recorder.set_label(msg.data)
         if self.recorder.recording:
             self.recorder.write_raw(self._label_topic, self.get_clock().now().nanoseconds, data)
+        if changed:
+            self.publish_status()
 
     def _on_start(self, request: StartDemonstration.Request,
                   response: StartDemonstration.Response) -> StartDemonstration.Response:
@@ -208,7 +211,7 @@ class RecorderNode(Node):
     def publish_status(self) -> None:
         self.status_pub.publish(recorder_status_msg(
             self.recorder.progress, str(self.config.output_dir), self.recorder.finished(), self._interrupted,
-            self._message, self.get_clock().now().to_msg()))
+            self._message, self.get_clock().now().to_msg(), self.recorder.label))
 
     def destroy_node(self) -> None:
         if self.recorder.recording:

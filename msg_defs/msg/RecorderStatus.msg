@@ -13,6 +13,9 @@ string demonstration
 # Samples recorded so far in the current demonstration.
 uint32 n_samples
 
+# The latest action label received (what the next frames are recorded with; empty = none).
+string action_label
+
 # Folder the demonstrations are written to.
 string output_dir
 

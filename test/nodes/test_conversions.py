@@ -91,10 +91,11 @@ def test_condition_set_message_and_the_post_conditions_the_executor_sends_with_e
 def test_recorder_status_idle_and_recording() -> None:
     idle = recorder_status_msg(None, "/demos", ["p01/demo_001"], [], "ready", Time())
     assert not idle.recording and idle.participant == "" and list(idle.demonstrations) == ["p01/demo_001"]
+    assert idle.action_label == ""
     busy = recorder_status_msg(RecordingProgress("p02", "demo_003", n_samples=42), "/demos", [], ["p01/x"], "rec",
-                               Time(sec=5))
+                               Time(sec=5), "Grasp-Trash")
     assert busy.recording and (busy.participant, busy.demonstration, busy.n_samples) == ("p02", "demo_003", 42)
-    assert list(busy.interrupted) == ["p01/x"] and busy.message == "rec"
+    assert list(busy.interrupted) == ["p01/x"] and busy.message == "rec" and busy.action_label == "Grasp-Trash"
 
 
 def test_node_status_messages_are_made_once_and_updated_in_place() -> None:

@@ -3,7 +3,6 @@ build keeps the previous tree."""
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -101,8 +100,10 @@ def test_learns_again_when_the_recorder_reports_a_new_demonstration(tmp_path: Pa
         peer.node.create_subscription(LearnedTree, "/lt2/learner/result", trees.append, LATCHED)
         assert wait_until(lambda: status_pub.get_subscription_count() == 1, 20), learner.output()
         status_pub.publish(RecorderStatus(demonstrations=["p01/demo1"]))  # what the recorder holds at start
-        time.sleep(1.0)
-        assert trees == []  # nothing new yet
+        # the learner took it as what was there before, decided not to learn, and said so
+        assert wait_until(lambda: "recorder holds 1 finished demonstration(s): learning when a new one is "
+                          "reported" in learner.output(), 30), learner.output()
+        assert trees == [] and "learning again" not in learner.output()  # nothing new yet
         for demo, path in written[1:]:
             write_demonstration(demo, path)
         status_pub.publish(RecorderStatus(demonstrations=["p01/demo1", "p01/demo2", "p01/demo3"]))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import pytest
@@ -40,6 +39,7 @@ class RecorderClient:
         self.statuses: list[RecorderStatus] = []
         node.create_subscription(RecorderStatus, f"{ns}/recorder/status", self.statuses.append, LATCHED)
         self.t = 1000.0
+        self.sent = 0  # frames published since the last start (what the recorder must hold)
 
     def ready(self, process: Process) -> None:
         assert self.start_client.wait_for_service(timeout_sec=30), process.output()
@@ -52,37 +52,50 @@ class RecorderClient:
         return future.result()
 
     def start(self, process: Process, participant: str = "", demonstration: str = "") -> StartDemonstration.Response:
-        return self.call(self.start_client, StartDemonstration.Request(participant=participant,
-                                                                       demonstration=demonstration), process)
+        response = self.call(self.start_client, StartDemonstration.Request(participant=participant,
+                                                                           demonstration=demonstration), process)
+        if response.success:
+            self.sent = 0
+            assert wait_until(lambda: self.last() is not None and self.last().recording
+                              and self.last().demonstration == response.demonstration.split("/")[-1], 20), (
+                f"status {self.last()}\n{process.output()}")
+        return response
 
     def stop(self, process: Process, discard: bool = False) -> StopDemonstration.Response:
         return self.call(self.stop_client, StopDemonstration.Request(discard=discard), process)
 
-    def label(self, text: str) -> None:
+    def label(self, text: str, process: Process) -> None:
+        """Publish an action label once the recorder holds every frame sent so far, and wait until its
+        status shows the label: labels and frames travel on two topics, which DDS does not order."""
+        self.wait_samples(self.sent, process)
         self.labels.publish(String(data=text))
-        time.sleep(0.1)  # labels and frames travel on two topics: let the label land first
+        assert wait_until(lambda: self.last() is not None and self.last().action_label == text.strip(), 20), (
+            f"label {text!r} not received: status {self.last()}\n{process.output()}")
 
     def frames(self, n: int, value: float = 0.1) -> None:
         for i in range(n):
             self.t += 0.01
             self.features.publish(feature_frame(NAMES, [value + i * 0.001, math.nan if i % 2 else 0.5],
                                                 seconds_to_stamp(self.t)))
-            time.sleep(0.005)
+        self.sent += n
 
     def last(self) -> RecorderStatus | None:
         return self.statuses[-1] if self.statuses else None
 
     def wait_samples(self, n: int, process: Process) -> None:
+        """Wait until the recorder's status shows ``n`` samples of the demonstration being recorded."""
+        if self.last() is not None and not self.last().recording and n == 0:
+            return
         assert wait_until(lambda: self.last() is not None and self.last().n_samples == n, 20), (
             f"status {self.last()}\n{process.output()}")
 
 
 def record_demo(client: RecorderClient, process: Process, n_each: int = 5) -> StopDemonstration.Response:
-    client.label("")
+    client.label("", process)
     client.frames(n_each)
-    client.label("Grasp-Trash")
+    client.label("Grasp-Trash", process)
     client.frames(n_each, 0.02)
-    client.label("Drop-Trash")
+    client.label("Drop-Trash", process)
     client.frames(n_each, 0.3)
     client.wait_samples(3 * n_each, process)
     return client.stop(process)
@@ -133,7 +146,7 @@ def test_stop_without_labelled_sample_fails_and_writes_nothing(tmp_path: Path) -
         not_recording = client.stop(recorder)
         assert not not_recording.success and "not recording" in not_recording.message
         assert client.start(recorder, participant="bob", demonstration="first").success
-        client.label("")
+        client.label("", recorder)
         client.frames(4)
         client.wait_samples(4, recorder)
         stopped = client.stop(recorder)
@@ -157,7 +170,7 @@ def test_kill_9_mid_demonstration_loses_nothing_finished(tmp_path: Path) -> None
             finished_csv = (out / "alice" / "demo_001.csv").read_bytes()
             started = client.start(recorder)
             assert started.demonstration == "alice/demo_002"
-            client.label("Grasp-Trash")
+            client.label("Grasp-Trash", recorder)
             client.frames(30)
             client.wait_samples(30, recorder)
             recorder.kill9()
