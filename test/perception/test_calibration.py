@@ -78,7 +78,9 @@ def test_real_photos_reproduce_the_published_calibration() -> None:
     assert [v.n_corners for v in views] == [24, 24, 24, 24]
     np.testing.assert_allclose(np.diag(ours.matrix)[:2], np.diag(published.matrix)[:2], rtol=0.02)
     np.testing.assert_allclose(ours.matrix[:2, 2], published.matrix[:2, 2], atol=5.0)
-    assert calibration.rms == pytest.approx(0.182, abs=0.1)
+    # the published figures of docs/perception.md (deterministic: asserted to the digits they are given with)
+    assert round(calibration.rms, 3) == 0.188, calibration.rms
+    assert [round(v, 1) for v in (*np.diag(ours.matrix)[:2], *ours.matrix[:2, 2])] == [457.3, 461.3, 317.2, 275.6]
     # distances measured through our calibration are as accurate as through the published one
     with_ours = measure_distances(photos, photos.markers(), ours).errors * 1000.0
     with_published = measure_distances(photos, photos.markers(), published).errors * 1000.0
