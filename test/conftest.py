@@ -1,17 +1,42 @@
 """Shared test set-up.
 
-Every pytest session talks DDS on a domain of its own (ROS_DOMAIN_ID drawn from the process id) and
-only on this machine, so parallel runs and other ROS users on the network never see each other.
+Every pytest session talks DDS on a domain of its own and only on this machine, so parallel runs and
+other ROS users on the network never see each other: the session takes the first ROS_DOMAIN_ID in
+1..101 whose lock file (in the temporary folder) no other session holds, and holds it until it ends.
+Two sessions drawing a domain from their process ids would share one now and then, and then the same
+test of both (same topics) would cross-talk. A ROS_DOMAIN_ID set by the caller is kept.
 """
 
 from __future__ import annotations
 
+import fcntl
 import os
+import tempfile
 from pathlib import Path
+from typing import IO
 
 import pytest
 
-os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+_DOMAIN_LOCK: IO[bytes] | None = None
+
+
+def _free_domain() -> str:
+    """The first DDS domain in 1..101 (the range that is safe on Linux) that no other session holds."""
+    global _DOMAIN_LOCK
+    for domain in range(1, 102):
+        handle = open(Path(tempfile.gettempdir()) / f"bt_learner_ros_test_domain_{domain}.lock", "ab")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        _DOMAIN_LOCK = handle  # held (open) for the whole session; the system releases it at exit
+        return str(domain)
+    return str(1 + os.getpid() % 100)
+
+
+if "ROS_DOMAIN_ID" not in os.environ:
+    os.environ["ROS_DOMAIN_ID"] = _free_domain()
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 

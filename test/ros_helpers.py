@@ -98,6 +98,35 @@ def wait_until(predicate: Callable[[], bool], timeout: float, interval: float = 
     return bool(predicate())
 
 
+def call_until_answered(client, request, timeout: float = 60.0, resend_every: float = 5.0):  # noqa: ANN001, ANN201
+    """Call a service with a request that changes nothing twice over (refused, or idempotent) and resend
+    it until one of the calls is answered; returns that answer (None after ``timeout`` seconds).
+
+    ``wait_for_service`` only says the client's request reaches the server. The answer travels on a
+    second topic, whose writer on the server side may not have discovered the client's reader yet: Fast
+    DDS waits only briefly for it before sending, and on a loaded machine an answer can be lost that way.
+    Once one answer arrived, the reply path is matched and later calls of the client are safe. Tests
+    make such a call first (:func:`warm_up`) and then call normally.
+    """
+    if not client.wait_for_service(timeout_sec=timeout):
+        return None
+    deadline = time.monotonic() + timeout
+    futures = []
+    while time.monotonic() < deadline:
+        futures.append(client.call_async(request))
+        if wait_until(lambda: any(f.done() for f in futures), min(resend_every, deadline - time.monotonic())):
+            return next(f for f in futures if f.done()).result()
+    return None
+
+
+def warm_up(client, request, log: Callable[[], str], timeout: float = 60.0):  # noqa: ANN001, ANN201
+    """:func:`call_until_answered` for a harmless ``request``, failing the test (with ``log()``) when no
+    answer comes; returns the answer."""
+    answer = call_until_answered(client, request, timeout)
+    assert answer is not None, f"service {client.srv_name} never answered\n{log()}"
+    return answer
+
+
 class RosPeer:
     """An rclpy node of the test process, spinning in a background thread in its own context."""
 

@@ -4,36 +4,34 @@ simulated robot, the trash slips out of the hand while it is carried, and the tr
 
 from __future__ import annotations
 
-import subprocess
-import sys
+import re
 from pathlib import Path
 
 import pytest
+from demo_run import PROCESS_TIMEOUT_S, actions_run, check_recovered_run, demonstrated_actions, run_demo
 
 from bt_learner_ros.bt.tree import count_nodes, from_xml
 from bt_learner_ros.data.dataset import read_dataset
 
+TRASH = ["Move-to-Trash", "Grasp-Trash", "Move-to-Trashcan", "Drop-Trash"]
 
-@pytest.mark.timeout(300)
+
+@pytest.mark.timeout(PROCESS_TIMEOUT_S + 60)
 def test_demonstrate_learn_execute_perturb_recover(tmp_path: Path) -> None:
     out = tmp_path / "demo"
-    result = subprocess.run(
-        [sys.executable, "-m", "bt_learner_ros.demo", "--out", str(out), "--features-only",
-         "--replay-speed", "4",
-         "--time-limit", "90"],
-        capture_output=True, text=True, timeout=240)
-    logs = "\n".join(f"--- {p.name}\n{p.read_text()[-3000:]}" for p in sorted((out / "logs").glob("*.log")))
+    result, logs = run_demo(out, "--features-only")
     assert result.returncode == 0, result.stdout[-4000:] + result.stderr[-2000:] + logs
     lines = result.stdout.splitlines()
     assert lines[-1] == "goal reached"
     # the perturbation happened while the trash was carried, and the robot went back for it
     assert any("perturbation! drop: trash knocked out of the hand" in line for line in lines)
-    ran = next(line for line in lines if line.strip().startswith("actions run:")).split(":", 1)[1]
-    actions = [a.strip() for a in ran.split("->")]
-    # each action once, then -- after the trash fell -- back to it, and on; no action started in between
-    # (the executor waits for the frame that shows a finished skill's effect before it ticks again)
-    assert actions == ["Move-to-Trash", "Grasp-Trash", "Move-to-Trashcan",
-                       "Move-to-Trash", "Grasp-Trash", "Move-to-Trashcan", "Drop-Trash"], actions
+    demonstrated = demonstrated_actions(out / "learned")
+    assert demonstrated == TRASH
+    actions = actions_run(lines)
+    run = check_recovered_run(actions, demonstrated)
+    # the trash fell out of the hand, so it was grasped again; and the drop that reached the goal was the
+    # last action the executor started (it waits for the frame that shows a finished skill's effect)
+    assert run.count("Grasp-Trash") >= 2 and run == actions, actions
     # what the recorder wrote is a dataset of the contract; the tree is the one the learner wrote
     dataset = read_dataset(out / "demonstrations")
     assert [d.label for d in dataset.demonstrations] == ["p04/demo1", "p04/demo2", "p04/demo3"]
@@ -44,3 +42,25 @@ def test_demonstrate_learn_execute_perturb_recover(tmp_path: Path) -> None:
     # the tree picture, drawn without Graphviz, with the executor's last statuses
     picture = out / "learned" / "tree.png"
     assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f"tree picture:    {picture}" in result.stdout
+
+
+@pytest.mark.parametrize("actions", [
+    TRASH[:3] + TRASH,                                       # the nominal recovery
+    TRASH[:3] + TRASH[:2] + TRASH[1:2] + TRASH[2:],           # the grasp restarted once more under load
+    TRASH[:3] + TRASH[1:] + ["Move-to-Trash"],                # the part after the goal's achiever is not checked
+])
+def test_a_recovered_run_is_accepted(actions: list[str]) -> None:
+    assert check_recovered_run(actions, TRASH)[-1] == "Drop-Trash"
+
+
+@pytest.mark.parametrize("actions, expected", [
+    (TRASH, "no recovery"),
+    (TRASH[:1] + TRASH[2:3] + TRASH[:4], "skipped ahead [('Move-to-Trash', 'Move-to-Trashcan')]"),
+    (TRASH[1:3] + TRASH, "starts with Grasp-Trash"),
+    (TRASH[:3] + TRASH[:1], "never ran"),
+    (["Move-to-Trash", "Move-to-Trash", "Grasp-Trash", "Move-to-Trash", "Move-to-Trashcan"], "never ran"),
+    (TRASH[:2] + ["Teleport"] + TRASH, "Teleport"),
+])
+def test_a_run_that_skips_or_does_not_recover_is_refused(actions: list[str], expected: str) -> None:
+    with pytest.raises(AssertionError, match=re.escape(expected)):
+        check_recovered_run(actions, TRASH)

@@ -35,10 +35,20 @@ def grasp_xml(action: str = "Grasp-Trash") -> str:
     ]))
 
 
+# The executor's feature time-out in the tests that are not about staleness: the features are published by
+# a 20 ms timer of the test process, and a loaded machine may stall that process for a good part of a
+# second; with this time-out only a test that stops publishing makes the features stale.
+ROBUST_TIMEOUT_S = 5.0
+# The staleness test's time-out: short, so the test is quick, and still several times a stall of the
+# publisher seen under two extra CPU-bound processes; the test checks nothing went stale before it stops.
+STALE_TIMEOUT_S = 1.0
+
+
 class ExecutorRig:
     """Executor + skill server processes, and the test's publishers/subscribers in a RosPeer."""
 
-    def __init__(self, tmp_path: Path, ns: str, feature_timeout_s: float = 0.3, extra: tuple[str, ...] = ()) -> None:
+    def __init__(self, tmp_path: Path, ns: str, feature_timeout_s: float = ROBUST_TIMEOUT_S,
+                 extra: tuple[str, ...] = ()) -> None:
         self.skills = spawn([sys.executable, SKILL_PEER, f"{ns}/execute_skill", f"{ns}/skill_events"], tmp_path,
                             "skill_server")
         self.executor = spawn([executable("executor_node"), "--ros-args", "-r", f"__ns:={ns}",
@@ -121,21 +131,29 @@ def test_runs_skill_and_cancels_it_when_the_tree_halts_it(tmp_path: Path) -> Non
         assert nodes[1].status == NodeStatus.STATUS_FAILURE and nodes[1].message == "d_hand_trash = 0.3"
         assert "RunAction Grasp-Trash [RUNNING" in rig.snapshot.snapshot
         assert not rig.status.features_stale and rig.status.tick_count > 0
+        assert rig.events == ["goal Grasp-Trash post=d_hand_trash:0:0.05"], rig.logs()  # nothing stopped it yet
 
         rig.values["d_hand_trash"] = 0.01  # the goal holds: the reactive fallback halts the running skill
         rig.wait_event("cancel Grasp-Trash")
         rig.wait(lambda: rig.status.state == ExecutorStatus.STATE_SUCCESS and rig.status.current_action == "")
+        # halted because the goal holds (on live features), not because the features went stale
+        assert not rig.status.features_stale and rig.events[1:] == ["cancel Grasp-Trash"], rig.logs()
+        rig.wait(lambda: rig.snapshot.state == ExecutorStatus.STATE_SUCCESS
+                 and rig.snapshot.nodes[1].status == NodeStatus.STATUS_SUCCESS)
+        assert rig.snapshot.nodes[1].message == "d_hand_trash = 0.01", rig.logs()
         rig.values["d_hand_trash"] = 0.3  # a perturbation after SUCCESS: the tree keeps ticking, recovers
         rig.wait(lambda: sum(e.startswith("goal Grasp-Trash") for e in rig.events) == 2)
 
 
 def test_stale_features_fail_conditions_and_cancel_the_skill(tmp_path: Path) -> None:
-    with ExecutorRig(tmp_path, "/ex2") as rig:
+    with ExecutorRig(tmp_path, "/ex2", feature_timeout_s=STALE_TIMEOUT_S) as rig:
         rig.ready()
         rig.publish_tree(grasp_xml())
         rig.publishing.set()
         rig.wait_event("goal Grasp-Trash")
-        rig.publishing.clear()  # perception stops: after 0.3 s the features are unknown
+        rig.wait(lambda: rig.status.current_action == "Grasp-Trash" and not rig.status.features_stale)
+        assert rig.events == ["goal Grasp-Trash"], rig.logs()  # running on live features
+        rig.publishing.clear()  # perception stops: after the time-out the features are unknown
         rig.wait_event("cancel Grasp-Trash")
         rig.wait(lambda: rig.status.features_stale and rig.status.state == ExecutorStatus.STATE_FAILURE
                  and rig.status.current_action == "")
@@ -148,9 +166,9 @@ def test_stale_features_fail_conditions_and_cancel_the_skill(tmp_path: Path) -> 
 
 
 def test_invalid_tree_is_rejected_and_a_valid_one_swapped_in(tmp_path: Path) -> None:
-    # Not a staleness test: a generous feature timeout, so that a loaded machine's stall of the test's
+    # Not a staleness test: the generous feature timeout, so that a loaded machine's stall of the test's
     # publisher does not cancel the skill (and change the status) between two rejections.
-    with ExecutorRig(tmp_path, "/ex3", feature_timeout_s=2.0) as rig:
+    with ExecutorRig(tmp_path, "/ex3") as rig:
         rig.ready()
         rig.publish_tree(grasp_xml())
         rig.publishing.set()

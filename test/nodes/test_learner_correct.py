@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from bt_learner_msgs.msg import ConditionSet, LearnedTree
@@ -14,15 +15,21 @@ from bt_learner_ros.bt.tree import Condition, from_xml, iter_nodes
 from bt_learner_ros.data.dataset import write_demonstration
 from bt_learner_ros.simulation.demonstrations import simulate_demonstration
 from bt_learner_ros.simulation.tasks import get_task
-from ros_helpers import RosPeer, executable, spawn, wait_until
+from ros_helpers import RosPeer, executable, spawn, wait_until, warm_up
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+# A learn or a correction answers after the learner drew its pictures (write_plots): about 30 s of CPU
+# for the nine pictures of this task; under two busy processes on two cores, several times that in
+# wall-clock time. The bound only catches a hang.
+ANSWER_TIMEOUT_S = 300.0
 
 
 def call(client, request, log: str):  # noqa: ANN001, ANN201
     assert client.wait_for_service(timeout_sec=30), log
     future = client.call_async(request)
-    assert wait_until(future.done, 90), log
+    assert wait_until(future.done, ANSWER_TIMEOUT_S), log
     return future.result()
 
 
@@ -30,6 +37,7 @@ def features(xml: str) -> set[str]:
     return {n.feature for n in iter_nodes(from_xml(xml)) if isinstance(n, Condition)}
 
 
+@pytest.mark.timeout(3 * ANSWER_TIMEOUT_S)
 def test_correct_rebuilds_publishes_and_records_the_edit(tmp_path: Path) -> None:
     demos, learned = tmp_path / "demos", tmp_path / "learned"
     task = get_task("trash")
@@ -48,9 +56,12 @@ def test_correct_rebuilds_publishes_and_records_the_edit(tmp_path: Path) -> None
         peer.node.create_subscription(LearnedTree, "/lc/learner/tree", trees.append, LATCHED)
         peer.node.create_subscription(ConditionSet, "/lc/learner/conditions", conditions.append, LATCHED)
 
-        # nothing learned yet: the correction is refused with the reason
-        response = call(correct, Correct.Request(edits=["drop Move-to-Trashcan:pre:d_hand_lamp"]), learner.output())
+        # nothing learned yet: the correction is refused with the reason (a harmless first call of each
+        # service, resent until answered: see ros_helpers.call_until_answered)
+        response = warm_up(correct, Correct.Request(edits=["drop Move-to-Trashcan:pre:d_hand_lamp"]), learner.output)
         assert not response.ok and "report.json: no such file" in response.message
+        refused = warm_up(learn, Learn.Request(demonstrations=["p99/none"]), learner.output)
+        assert not refused.success and "unknown demonstration 'p99/none'" in refused.message
 
         response = call(learn, Learn.Request(), learner.output())
         assert response.success, response.message

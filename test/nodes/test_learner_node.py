@@ -14,7 +14,7 @@ from bt_learner_ros.bt.tree import count_nodes, from_xml
 from bt_learner_ros.data.dataset import write_demonstration
 from bt_learner_ros.simulation.demonstrations import simulate_demonstration
 from bt_learner_ros.simulation.tasks import get_task
-from ros_helpers import RosPeer, executable, spawn, wait_until
+from ros_helpers import RosPeer, executable, spawn, wait_until, warm_up
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -33,8 +33,8 @@ def test_learn_service_errors_latched_tree_and_kept_tree(tmp_path: Path) -> None
     with learner, RosPeer("learner_test") as peer:
         client = peer.node.create_client(Learn, "/lt/learner/learn")
 
-        # 1. nothing recorded yet
-        response = call(peer, client, Learn.Request(), learner.output())
+        # 1. nothing recorded yet (a harmless first call, resent until answered: see call_until_answered)
+        response = warm_up(client, Learn.Request(), learner.output)
         assert not response.success and response.message.startswith("no demonstrations")
 
         # 2. three demonstrations of one participant: a tree, latched for late subscribers, on disk

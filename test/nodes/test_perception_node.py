@@ -134,14 +134,17 @@ def test_node_reads_a_video_file_and_exits_at_its_end(tmp_path: Path) -> None:
     with RosPeer("perception_test_video") as peer:
         frames: list[FeatureFrame] = []
         peer.node.create_subscription(FeatureFrame, f"{ns}/features", frames.append, 50)
+        # the node starts publishing as soon as it is up, before the test's subscription may be matched on a
+        # loaded machine: played at 10 frames/s, the 40 frames last 4 s, and the test needs one of them
         node = spawn([executable("perception_node"), "--ros-args", "-r", f"__ns:={ns}", "-p",
-                      f"markers_file:={markers}", "-p", f"camera_file:={camera_file}", "-p", f"video:={video}"],
-                     tmp_path, "node")
+                      f"markers_file:={markers}", "-p", f"camera_file:={camera_file}", "-p", f"video:={video}",
+                      "-p", "video_rate:=10.0"], tmp_path, "node")
         with node:
-            assert wait_until(lambda: not node.alive(), 30), node.output()
+            assert wait_until(lambda: not node.alive(), 60), node.output()
             assert node.popen.returncode == 0, node.output()
-        assert peer.wait_for(lambda: len(frames) >= 10, 5), node.output()
-    assert "after 40 frames" in node.log.read_text()
+        assert peer.wait_for(lambda: len(frames) >= 1, 5), node.output()
+    assert "end of" in node.log.read_text() and "after 40 frames" in node.log.read_text()  # every frame, then exit
+    assert len(frames) <= 40
     assert_right_features(frames[-1])
 
 

@@ -13,7 +13,7 @@ from bt_learner_msgs.msg import FeatureFrame, RecorderStatus
 from bt_learner_msgs.srv import StartDemonstration, StopDemonstration
 from bt_learner_ros.data.dataset import read_demonstration
 from bt_learner_ros.nodes.conversions import feature_frame, seconds_to_stamp
-from ros_helpers import Process, RosPeer, executable, spawn, wait_until
+from ros_helpers import Process, RosPeer, executable, spawn, wait_until, warm_up
 
 NAMES = ["d_hand_trash", "dz_hand_trash"]
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -45,6 +45,10 @@ class RecorderClient:
         assert self.start_client.wait_for_service(timeout_sec=30), process.output()
         assert wait_until(lambda: self.features.get_subscription_count() == 1
                           and self.labels.get_subscription_count() == 1, 20), process.output()
+        # a harmless first call of each service, resent until answered (see call_until_answered)
+        refused = warm_up(self.start_client, StartDemonstration.Request(demonstration="../warm-up"), process.output)
+        assert not refused.success and "demonstration name" in refused.message
+        assert not warm_up(self.stop_client, StopDemonstration.Request(), process.output).success
 
     def call(self, client, request, process: Process):  # noqa: ANN001, ANN201
         future = client.call_async(request)
@@ -181,12 +185,14 @@ def test_kill_9_mid_demonstration_loses_nothing_finished(tmp_path: Path) -> None
         client.statuses.clear()
         restarted = start_recorder(tmp_path, "/rec3", out, "recorder_restarted")
         with restarted:
-            client.ready(restarted)
-            assert wait_until(lambda: client.last() is not None, 20), restarted.output()
+            # its start-up status (before the warm-up calls of ready() change its message)
+            assert wait_until(lambda: client.last() is not None, 30), restarted.output()
             status = client.last()
             assert status.demonstrations == ["alice/demo_001"]
             assert status.interrupted == ["alice/demo_002"] and "interrupted" in status.message
             assert "discarded 1 interrupted" in restarted.output()
+            client.ready(restarted)
+            assert client.last().interrupted == ["alice/demo_002"]  # still listed
             taken = client.start(restarted, demonstration="demo_001")
             assert not taken.success and "exists already" in taken.message
             again = client.start(restarted)
