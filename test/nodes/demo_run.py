@@ -14,16 +14,17 @@ import sys
 from pathlib import Path
 
 # The time the robot gets to reach the goal, and the bound of the whole demo process. They only bound
-# a hang: alone, the features-only demo takes about 40 s in all and the robot about 15 s of it; under
-# two extra CPU-bound processes on two cores both take less than twice as long.
+# a hang: on this 2-core machine shared with other work (load average 11-20), the features-only demo
+# took 34-41 s in all and the one through the camera 35-60 s.
 TIME_LIMIT_S = 240.0
 PROCESS_TIMEOUT_S = 420.0
 
 
-def run_demo(out: Path, *args: str) -> tuple[subprocess.CompletedProcess[str], str]:
-    """Run the demo into ``out``; returns the finished process and the tail of every node's log."""
+def run_demo(out: Path, *args: str, replay_speed: float = 4.0) -> tuple[subprocess.CompletedProcess[str], str]:
+    """Run the demo into ``out``, the demonstrations replayed ``replay_speed`` times faster than they were
+    made; returns the finished process and the tail of every node's log."""
     result = subprocess.run(
-        [sys.executable, "-m", "bt_learner_ros.demo", "--out", str(out), "--replay-speed", "4",
+        [sys.executable, "-m", "bt_learner_ros.demo", "--out", str(out), "--replay-speed", f"{replay_speed:g}",
          "--time-limit", f"{TIME_LIMIT_S:g}", *args],
         capture_output=True, text=True, timeout=PROCESS_TIMEOUT_S)
     logs = "\n".join(f"--- {p.name}\n{p.read_text()[-3000:]}" for p in sorted((out / "logs").glob("*.log")))

@@ -94,7 +94,10 @@ def test_unplugged_camera_stops_the_skill_and_the_tree_resumes_when_frames_come_
 @pytest.mark.timeout(PROCESS_TIMEOUT_S + 60)
 def test_demo_through_the_camera_reaches_the_goal_and_reports_what_perception_cost(tmp_path: Path) -> None:
     out = tmp_path / "demo"
-    result, logs = run_demo(out)
+    # What is recorded through the camera is what perception keeps up with: replayed at 4x on a machine
+    # loaded by other work (load average 20), a demonstration gave 65-67 feature frames, and three such
+    # sparse ones learned no tree. At 2x each demonstration has twice the frames whatever the load.
+    result, logs = run_demo(out, replay_speed=2.0)
     assert result.returncode == 0, result.stdout[-4000:] + result.stderr[-2000:] + logs
     lines = result.stdout.splitlines()
     assert lines[-1] == "goal reached"

@@ -191,5 +191,6 @@ def test_invalid_tree_is_rejected_and_a_valid_one_swapped_in(tmp_path: Path) -> 
         # the cancel and the new goal travel on different services: the server may see either first
         assert sorted(rig.events) == sorted(["goal Grasp-Trash", "cancel Grasp-Trash", "goal Push-Trash"])
         rig.wait(lambda: rig.status.tree_rejected == "" and rig.status.current_action == "Push-Trash")
-        assert rig.executor.stop() == 0
+        # Ctrl-C: a clean exit (the bound only catches a hang: a loaded machine took over 10 s to shut down)
+        assert rig.executor.stop(timeout=60.0) == 0
         rig.wait_event("cancel Push-Trash")  # stopping the executor (Ctrl-C) cancels the running skill
