@@ -12,7 +12,7 @@ from bt_learner_ros.learning.pipeline import learn
 from bt_learner_ros.simulation.demonstrations import simulate_demonstration
 from bt_learner_ros.simulation.scenes import make_scenes, scene_world
 from bt_learner_ros.simulation.tasks import get_task
-from bt_learner_ros.simulation.world import run_simulated
+from bt_learner_ros.simulation.harness import run_simulated
 
 # The task's geometry as the task text gives it (simulation/tasks.py): both containers are desk bins of
 # radius 10 cm with the rim 22 cm above the table; paper and cup are balls of radius 3 cm.
