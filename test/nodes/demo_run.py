@@ -48,8 +48,9 @@ def check_recovered_run(actions: list[str], demonstrated: list[str]) -> list[str
 
     In that part of the run, as a backchained tree of a sequential task allows it:
     - the first action is the first demonstrated one (nothing else holds its pre-conditions at the start);
-    - no action skips ahead: each is at most one step after the previous one in the demonstrated order
-      (an action's pre-conditions are what the one before it achieves), or the same, or earlier (a recovery);
+    - no action skips ahead: each action's demonstrated predecessor ran before it (an action's
+      pre-conditions are what the one before it achieves); going back is allowed (a recovery, or the
+      tree reacting to what it perceives), and so is going on from there to an effect that still holds;
     - at least one step goes back (the disturbance undid an effect, and the tree went back to redo it);
     - every demonstrated action ran.
     """
@@ -59,7 +60,8 @@ def check_recovered_run(actions: list[str], demonstrated: list[str]) -> list[str
     run = actions[:actions.index(last) + 1]
     index = [demonstrated.index(a) for a in run]
     assert index[0] == 0, f"the run starts with {run[0]}, not with {demonstrated[0]}: {actions}"
-    skips = [(run[k], run[k + 1]) for k in range(len(run) - 1) if index[k + 1] > index[k] + 1]
+    skips = [(run[k], run[k + 1]) for k in range(len(run) - 1)
+             if index[k + 1] > 0 and demonstrated[index[k + 1] - 1] not in run[:k + 1]]
     assert not skips, f"the tree skipped ahead {skips}: {actions}"
     assert any(index[k + 1] < index[k] for k in range(len(run) - 1)), f"no recovery in {actions}"
     assert set(run) == set(demonstrated), f"not every demonstrated action ran: {actions}"

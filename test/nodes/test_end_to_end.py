@@ -48,6 +48,8 @@ def test_demonstrate_learn_execute_perturb_recover(tmp_path: Path) -> None:
     TRASH[:3] + TRASH,                                       # the nominal recovery
     TRASH[:3] + TRASH[:2] + TRASH[1:2] + TRASH[2:],           # the grasp restarted once more under load
     TRASH[:3] + TRASH[1:] + ["Move-to-Trash"],                # the part after the goal's achiever is not checked
+    # back to the trash while still holding it (perceived features), then on: the grasp still holds
+    TRASH[:2] + TRASH[:1] + TRASH[2:3] + TRASH[:2] + TRASH[:1] + TRASH[1:],
 ])
 def test_a_recovered_run_is_accepted(actions: list[str]) -> None:
     assert check_recovered_run(actions, TRASH)[-1] == "Drop-Trash"
