@@ -1,10 +1,12 @@
 """Shared test set-up.
 
 Every pytest session talks DDS on a domain of its own and only on this machine, so parallel runs and
-other ROS users on the network never see each other: the session takes the first ROS_DOMAIN_ID in
+other ROS users on the network never see each other: the session takes the highest ROS_DOMAIN_ID in
 1..101 whose lock file (in the temporary folder) no other session holds, and holds it until it ends.
-Two sessions drawing a domain from their process ids would share one now and then, and then the same
-test of both (same topics) would cross-talk. A ROS_DOMAIN_ID set by the caller is kept.
+Two sessions drawing a domain from their process ids (as this file did before) share one now and then,
+and then the same test of both (same namespaces, same topics) cross-talks: a test got the answer of
+another session's learner. Counting down from 101 also keeps clear of sessions that still draw 1..100
+from their process ids. A ROS_DOMAIN_ID set by the caller is kept.
 """
 
 from __future__ import annotations
@@ -21,9 +23,9 @@ _DOMAIN_LOCK: IO[bytes] | None = None
 
 
 def _free_domain() -> str:
-    """The first DDS domain in 1..101 (the range that is safe on Linux) that no other session holds."""
+    """The highest DDS domain in 1..101 (the range that is safe on Linux) that no other session holds."""
     global _DOMAIN_LOCK
-    for domain in range(1, 102):
+    for domain in range(101, 0, -1):
         handle = open(Path(tempfile.gettempdir()) / f"bt_learner_ros_test_domain_{domain}.lock", "ab")
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
