@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import threading
 import time
 from dataclasses import dataclass
@@ -310,10 +311,21 @@ class ExecutorNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    # Ctrl-C raises KeyboardInterrupt with the context still up, so the running skill can be cancelled.
+    # Ctrl-C (or SIGTERM) only sets a flag that the spin loop checks: the context stays up, so the running
+    # skill can be cancelled. (A KeyboardInterrupt raised wherever the main thread was -- rclpy's default
+    # without its handler -- could land inside rclpy's executor, and the process then hung in its exit:
+    # seen in test/nodes under load, SIGINT unanswered after 60 s.)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = ExecutorNode()
-    spin_until_shutdown(node, on_exit=node.stop_skills)
+    stop = threading.Event()
+    for number in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(number, lambda *_: stop.set())
+
+    def spin() -> None:
+        while not stop.is_set() and node.context.ok():
+            rclpy.spin_once(node, timeout_sec=0.1)
+
+    spin_until_shutdown(node, spin, on_exit=node.stop_skills)
 
 
 if __name__ == "__main__":
