@@ -10,7 +10,13 @@ PNG and returns the data it drew, so that tests (and callers) check values, not 
   pre- and post-condition phases shaded.
 - :func:`plot_criteria` -- one PNG per action: every candidate feature's criterion value (VAD, SSD or
   VCA, mm^2) in the pre- and the post-condition phase against the threshold that was used; the
-  features that are conditions (in ``conditions.json``, so corrections show) are marked.
+  features that are conditions (in ``conditions.json``, so corrections show) are marked. The values are
+  the fitted selector's ``scores_`` (:func:`criterion_values`): the selector is fitted exactly as
+  :func:`~bt_learner_ros.learning.pipeline.learn` fits it (:func:`~bt_learner_ros.learning.pipeline.select_conditions`),
+  so the picture shows what learning selected, automatic threshold and jittering included.
+- :func:`plot_replay` -- one PNG per demonstration: the person's action and the action the tree would
+  run at each sample when replayed on it (:mod:`bt_learner_ros.learning.replay`), the samples where they
+  differ and where the root returns SUCCESS marked.
 - :func:`write_plots` -- all of them, and the tree (:func:`bt_learner_ros.bt.pictures.plot_tree`), for a
   folder written by ``bt-learn learn`` (``bt-learn plot``).
 """
@@ -33,25 +39,24 @@ from matplotlib.patches import Patch  # noqa: E402
 from bt_learner_ros.bt.pictures import DrawnNode, plot_tree  # noqa: E402
 from bt_learner_ros.bt.tree import from_xml  # noqa: E402
 from bt_learner_ros.data.dataset import Demonstration  # noqa: E402
-from bt_learner_ros.learning.config import DEFAULT_THRESHOLDS, LearnConfig  # noqa: E402
-from bt_learner_ros.learning.corrections import (  # noqa: E402
+from bt_learner_ros.learning.config import DEFAULT_THRESHOLDS  # noqa: E402
+from bt_learner_ros.errors import CorrectionError  # noqa: E402
+from bt_learner_ros.learning.learned_files import (  # noqa: E402
     CONDITIONS_FILE,
     REPORT_FILE,
-    CorrectionError,
     config_from_report,
     parse_conditions,
     report_demonstrations,
 )
-from bt_learner_ros.learning.criteria import max_clusters, vad, vwd  # noqa: E402
-from bt_learner_ros.learning.kmeans import kmeans_1d_wcss_by_k  # noqa: E402
+from bt_learner_ros.learning.pipeline import Selection, select_conditions  # noqa: E402
 from bt_learner_ros.learning.preprocessing import (  # noqa: E402
     AlignedDemonstrations,
     align_actions,
-    jitter,
     postcondition_phase,
     precondition_phase,
 )
 from bt_learner_ros.learning.ranges import ActionConditions  # noqa: E402
+from bt_learner_ros.learning.replay import DemonstrationReplay, replay_recorded  # noqa: E402
 
 MM = 1000.0
 """Millimetres per metre (features are stored in metres, plotted in millimetres)."""
@@ -176,11 +181,13 @@ class CriterionValues:
         action, phase: which (``pre`` or ``post``).
         selector: ``vad`` | ``ssd`` | ``vca``.
         threshold: the threshold M that was used, m^2.
-        features: the candidates.
-        values: shape (n_features,), m^2: VAD -- the largest VAD over the phase (selected iff below
-            M, eq. 3/4); SSD -- the smallest SSD(K), K = 1..K_max (selected iff below M, eq. 5); VCA --
-            the smallest VWD - VAD over the phase (selected iff above M, eq. 8).
-        passes: whether each value passes the threshold (the selector's verdict).
+        features: the candidates (F-hat), in column order.
+        values: shape (n_features,), m^2, the fitted selector's ``scores_``: VAD -- the largest VAD over
+            the phase (selected iff below M, eq. 3/4); SSD -- the smallest SSD(K), K = 1..K_max (selected
+            iff below M, eq. 5); VCA -- the smallest VWD - VAD over the phase (selected iff above M,
+            eq. 8; the selector's score with the sign turned).
+        passes: whether the selector selected each feature (its fitted ``pre_`` / ``post_``, before the
+            conditions were scoped to the task's objects).
         conditions: whether each feature is a condition in the conditions file (after corrections).
     """
 
@@ -194,35 +201,35 @@ class CriterionValues:
     conditions: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
 
 
-def criterion_values(aligned: AlignedDemonstrations, action: str, phase: str, features: Sequence[str],
-                     selector: str, threshold: float | None = None, n_p: int = 5,
-                     window: int = 10) -> CriterionValues:
-    """The criterion of ``selector`` for every feature of ``features`` (see :class:`CriterionValues`).
+def criterion_values(selection: Selection, action: str, phase: str) -> CriterionValues:
+    """The fitted selector's criterion for every candidate in one phase of one action (see
+    :class:`CriterionValues`): its ``scores_`` and ``threshold_`` as :func:`~.pipeline.learn` fitted them
+    (:func:`~.pipeline.select_conditions`), not computed again. VCA's score ``max(VAD - VWD)`` is shown
+    as ``min(VWD - VAD)`` against M (eq. 8).
+
+    Args:
+        selection: steps 1-4 of learning, as :func:`~.pipeline.select_conditions` returns them.
+        action: the action.
+        phase: ``pre`` or ``post``.
 
     Raises:
-        CorrectionError: ``selector`` is not ``vad``, ``ssd`` or ``vca`` (the baseline has no criterion).
+        CorrectionError: the selector has no criterion (the baseline), or no such action or phase.
     """
-    if selector not in DEFAULT_THRESHOLDS:
-        raise CorrectionError(f"selector {selector!r} has no criterion to plot (expected vad, ssd or vca)")
-    threshold = DEFAULT_THRESHOLDS[selector] if threshold is None else float(threshold)
-    block = aligned.aligned[action]
-    columns = [aligned.feature_names.index(f) for f in features]
-    values = block.values[:, :, columns]
-    span = precondition_phase(block.length, n_p) if phase == "pre" else postcondition_phase(block.length, n_p)
-    if selector == "vad":
-        crit = vad(values[:, span]).max(axis=0)
-        passes = crit < threshold
-    elif selector == "ssd":
-        points = values[:, span].reshape(-1, len(columns))
-        n = points.shape[0]
-        k_max = max_clusters(n)
-        ssd = kmeans_1d_wcss_by_k(points, k_max) / (np.arange(1, k_max + 1)[:, None] * n)
-        crit = ssd.min(axis=0)
-        passes = crit < threshold
-    else:
-        crit = (vwd(values.mean(axis=0), window)[span] - vad(values[:, span])).min(axis=0)
-        passes = crit > threshold
-    return CriterionValues(action, phase, selector, threshold, list(features), crit, passes)
+    selector = selection.selector
+    if selector.name not in DEFAULT_THRESHOLDS:
+        raise CorrectionError(f"selector {selector.name!r} has no criterion to plot (expected vad, ssd or vca)")
+    scores = selector.scores_.get((action, phase))  # type: ignore[union-attr]
+    if scores is None:
+        raise CorrectionError(f"no criterion of {action!r} in phase {phase!r}; the actions are "
+                              f"{', '.join(selection.recorded.actions)}, the phases pre and post")
+    features = list(scores)
+    values = np.array([scores[f] for f in features], dtype=float)
+    if selector.name == "vca":
+        values = -values
+    chosen = set((selector.pre_ if phase == "pre" else selector.post_)[action])
+    passes = np.array([f in chosen for f in features], dtype=bool)
+    return CriterionValues(action, phase, selector.name, float(selector.threshold_),  # type: ignore[union-attr]
+                           features, values, passes)
 
 
 def plot_criteria(pre: CriterionValues, post: CriterionValues, path: Path | str) -> tuple[CriterionValues, ...]:
@@ -266,6 +273,89 @@ def plot_criteria(pre: CriterionValues, post: CriterionValues, path: Path | str)
 
 
 # ---------------------------------------------------------------------------------------------
+# The tree replayed on a demonstration.
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class ReplaySeries:
+    """What :func:`plot_replay` shows.
+
+    Attributes:
+        demonstration: the demonstration's label.
+        actions: the actions, bottom to top (the y axis; ``none`` below them).
+        t: sample times, s, shape (T,).
+        person: the person's action at each sample as an index into ``actions``, -1 = unlabelled, shape (T,).
+        tree: the tree's action at each sample as an index into ``actions``, -1 = none, shape (T,).
+        success: whether the root returned SUCCESS at each sample, shape (T,).
+        agreement: action -> the share of its samples in this demonstration at which the tree runs it.
+        skipped: (action, time its segment starts, s) of every action the tree would skip.
+    """
+
+    demonstration: str
+    actions: list[str]
+    t: np.ndarray
+    person: np.ndarray
+    tree: np.ndarray
+    success: np.ndarray
+    agreement: dict[str, float]
+    skipped: list[tuple[str, float]]
+
+
+def replay_series(replay: DemonstrationReplay, actions: Sequence[str]) -> ReplaySeries:
+    """The data of :func:`plot_replay` for one replayed demonstration."""
+    order = list(actions) + [a for a in dict.fromkeys(replay.person) if a and a not in actions]
+    index = {a: i for i, a in enumerate(order)}
+    counts = replay.agreement_counts()
+    return ReplaySeries(replay.demonstration, order, np.asarray(replay.t, float),
+                        np.array([index.get(a, -1) for a in replay.person], int),
+                        np.array([index.get(a, -1) for a in replay.tree], int),
+                        np.asarray(replay.root == "SUCCESS", bool),
+                        {a: agree / total for a, (agree, total) in counts.items() if total},
+                        replay.skipped())
+
+
+def plot_replay(replay: DemonstrationReplay, actions: Sequence[str], path: Path | str,
+                title: str = "") -> ReplaySeries:
+    """A PNG of one demonstration replayed: the person's action and the tree's choice over time, s.
+
+    The samples where the tree runs another action than the person (or none while the person acts) are
+    shaded red, those where the root returns SUCCESS green; skipped actions are named in the title.
+    Returns the data drawn.
+    """
+    data = replay_series(replay, actions)
+    height = 1.4 + 0.32 * (len(data.actions) + 1)
+    fig, ax = plt.subplots(figsize=(11.0, height))
+    labelled = data.person >= 0
+    wrong = labelled & (data.tree != data.person)
+    step = float(np.median(np.diff(data.t))) if data.t.size > 1 else 1.0
+    for mask, colour, label in ((wrong, "#d7191c", "the tree runs another action"),
+                                (data.success, "#1a9641", "root returns SUCCESS")):
+        first = True
+        for k in np.flatnonzero(mask):
+            ax.axvspan(data.t[k] - step / 2, data.t[k] + step / 2, color=colour, alpha=0.18, lw=0,
+                       label=label if first else None)
+            first = False
+    ax.step(data.t, np.where(labelled, data.person, np.nan), where="mid", color="#404040", lw=5.0, alpha=0.45,
+            label="the person's action (label)")
+    ax.step(data.t, data.tree, where="mid", color="#2c7bb6", lw=1.6, label="the tree's choice")
+    ax.set_yticks(range(-1, len(data.actions)))
+    ax.set_yticklabels(["none", *data.actions], fontsize=8)
+    ax.set_ylim(-1.6, len(data.actions) - 0.4)
+    ax.set_xlabel("time in the demonstration (s)", fontsize=9)
+    ax.tick_params(axis="x", labelsize=8)
+    ax.grid(axis="x", alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    worst = min(data.agreement.values()) if data.agreement else float("nan")
+    skipped = ", ".join(dict.fromkeys(a for a, _ in data.skipped)) or "none"
+    ax.set_title(title or f"{data.demonstration}: the tree replayed on the demonstration; lowest agreement "
+                 f"{worst:.2f}, skipped: {skipped}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=72)
+    plt.close(fig)
+    return data
+
+
+# ---------------------------------------------------------------------------------------------
 # A learned folder.
 # ---------------------------------------------------------------------------------------------
 
@@ -277,15 +367,7 @@ class WrittenPlots:
     conditions: dict[str, list[ConditionSeries]] = field(default_factory=dict)
     criteria: dict[str, tuple[CriterionValues, CriterionValues]] = field(default_factory=dict)
     tree: list[DrawnNode] = field(default_factory=list)
-
-
-def _aligned(demos: Sequence[Demonstration],
-             config: LearnConfig) -> tuple[AlignedDemonstrations, AlignedDemonstrations]:
-    """The demonstrations as shown (without augmentation) and as the selector saw them (with it)."""
-    shown = align_actions(list(demos))
-    if not config.jitter_copies:
-        return shown, shown
-    return shown, align_actions(jitter(list(demos), config.jitter_copies, config.jitter_sigma, config.seed))
+    replay: dict[str, ReplaySeries] = field(default_factory=dict)
 
 
 def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target: Path | str | None = None,
@@ -294,7 +376,8 @@ def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target
     """All pictures of a learned folder (``conditions.json``, ``report.json``, ``tree.xml``).
 
     Writes ``conditions_<action>.png`` and (for VAD, SSD, VCA) ``criteria_<action>.png`` for every
-    action, and ``tree.png`` when there is a tree, into ``target`` (default ``out_dir``).
+    action, and ``tree.png`` and ``replay_<participant>_<demo>.png`` (:func:`plot_replay`, one per
+    demonstration) when there is a tree, into ``target`` (default ``out_dir``).
 
     Args:
         out_dir: the folder.
@@ -321,12 +404,12 @@ def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target
     config = config_from_report(report, str(report_path))
     demos = list(demonstrations) if demonstrations is not None else report_demonstrations(
         report, out, Path(demos_dir) if demos_dir else None, str(report_path))
-    shown, seen = _aligned(demos, config)
+    # the selector fitted as learning fitted it: the criteria drawn are its scores, by construction
+    selection = select_conditions(demos, config) if config.selector in DEFAULT_THRESHOLDS else None
+    shown = selection.recorded if selection is not None else align_actions(demos)
     conditions = parse_conditions(data, str(out / CONDITIONS_FILE), shown.actions, shown.feature_names)
     written = WrittenPlots()
-    candidates = [f for f in report.get("features_preselected") or shown.feature_names if f in shown.feature_names]
-    used = report.get("threshold")  # the threshold the selector used (chosen from the data by default)
-    used = float(used) if isinstance(used, (int, float)) else config.threshold
+    used = selection.selector.threshold_ if selection is not None else None  # type: ignore[union-attr]
     method = f"{config.selector.upper()}" + (f", M = {used:g} m²" if config.selector != "baseline" and used is not None
                                              else "")
     unknown = [a for a in actions or [] if a not in shown.actions]
@@ -341,11 +424,10 @@ def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target
             shown, c, config.n_p, path, title=f"{action}: {len(c.pre)} pre- and {len(c.post)} post-conditions "
             f"over {len(shown.aligned[action].instances)} demonstrations ({method})")
         written.files.append(path)
-        if config.selector in DEFAULT_THRESHOLDS:
+        if selection is not None:
             pair = []
             for phase in ("pre", "post"):
-                values = criterion_values(seen, action, phase, candidates, config.selector, used,
-                                          config.n_p, config.window)
+                values = criterion_values(selection, action, phase)
                 chosen = getattr(c, phase)
                 values.conditions = np.array([f in chosen for f in values.features], bool)
                 pair.append(values)
@@ -357,10 +439,14 @@ def write_plots(out_dir: Path | str, demos_dir: Path | str | None = None, target
         tree = from_xml((out / "tree.xml").read_text())
         written.tree = plot_tree(tree, path, title=f"Behavior Tree of {out.name} ({method})")
         written.files.append(path)
+        for replayed in replay_recorded(tree, demos, shown.actions).demonstrations:
+            path = target / f"replay_{_safe(replayed.demonstration)}.png"
+            written.replay[replayed.demonstration] = plot_replay(replayed, shown.actions, path)
+            written.files.append(path)
     return written
 
 
 __all__ = [
-    "ConditionSeries", "CriterionValues", "WrittenPlots", "condition_series", "criterion_values", "plot_conditions",
-    "plot_criteria", "write_plots",
+    "ConditionSeries", "CriterionValues", "ReplaySeries", "WrittenPlots", "condition_series", "criterion_values",
+    "plot_conditions", "plot_criteria", "plot_replay", "replay_series", "write_plots",
 ]

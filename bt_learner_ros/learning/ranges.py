@@ -11,10 +11,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bt_learner_ros.data.features import parse_feature
 from bt_learner_ros.errors import LearningError
-from bt_learner_ros.learning.config import DEFAULT_MARGIN, DEFAULT_N_P
+from bt_learner_ros.learning.config import (
+    DEFAULT_MARGIN,
+    DEFAULT_N_P,
+    DEFAULT_RELATIVE_MARGIN,
+    DEFAULT_TOLERANCE_INTERVAL,
+)
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, precondition_phase
-from bt_learner_ros.learning.relevance import feature_objects
 
 
 @dataclass
@@ -47,8 +52,13 @@ def tolerance_factor(n: int, coverage: float = TOLERANCE_COVERAGE, confidence: f
 
 def condition_ranges(aligned: AlignedDemonstrations, pre: dict[str, list[str]], post: dict[str, list[str]],
                      n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN,
-                     relative_margin: float = 0.0, tolerance_interval: bool = False) -> dict[str, ActionConditions]:
+                     relative_margin: float = DEFAULT_RELATIVE_MARGIN,
+                     tolerance_interval: bool = DEFAULT_TOLERANCE_INTERVAL) -> dict[str, ActionConditions]:
     """The ranges of eq. (1): ``[min - m, max + m]`` of each selected feature over its phase.
+
+    The defaults are :class:`~bt_learner_ros.learning.config.LearnConfig`'s (as :func:`~.pipeline.learn`
+    calls it); the paper's ranges are ``relative_margin=0, tolerance_interval=False``
+    (:data:`~bt_learner_ros.learning.config.PAPER_STEPS`).
 
     ``m = max(margin, relative_margin * s)``: with ``relative_margin = 0`` (the paper's ranges) a fixed
     margin for sensor noise; above, a tolerance that grows with the scale ``s`` of the relation -- the
@@ -91,8 +101,8 @@ def condition_ranges(aligned: AlignedDemonstrations, pre: dict[str, list[str]], 
             if relative_margin > 0:
                 scale = np.abs(window).mean(axis=(0, 1))
                 for k, name in enumerate(names):
-                    objects = feature_objects(name)
-                    distance = f"d_{objects[0]}_{objects[1]}" if objects else ""
+                    parsed = parse_feature(name)
+                    distance = parsed.distance if parsed is not None else ""
                     if distance in index:
                         scale[k] = float(block.values[:, phase, index[distance]].mean())
                 tolerance = np.maximum(tolerance, relative_margin * scale)

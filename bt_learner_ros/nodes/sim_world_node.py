@@ -36,7 +36,7 @@ from bt_learner_ros.nodes.services import call_service
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
 from bt_learner_ros.perception.config import load_camera, load_markers
 from bt_learner_ros.perception.webcam import ImageQuality, SimulatedCamera
-from bt_learner_ros.simulation.camera import MARKER_MOUNTS, replayed_scenes
+from bt_learner_ros.simulation.camera import replayed_scenes
 from bt_learner_ros.simulation.demonstrations import demonstrated_scene, simulate_demonstration
 from bt_learner_ros.simulation.scenes import new_scene
 from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task
@@ -194,8 +194,7 @@ class SimWorldNode(Node):
 
     def _make_camera(self) -> SimulatedCamera:
         return SimulatedCamera(load_camera(self.camera_file), load_markers(self.markers_file), self.task.object_names,
-                               quality=self.image_quality, seed=self.seed,
-                               mounts=MARKER_MOUNTS.get(self.task_name, {}))
+                               quality=self.image_quality, seed=self.seed)
 
     def _publish_image(self, positions: np.ndarray, stamp_seconds: float | None = None) -> None:
         """Render ``positions`` (n_objects, 3) and publish the image and camera_info, stamped ``stamp_seconds``
@@ -217,17 +216,6 @@ class SimWorldNode(Node):
                 return
             positions = self.world.positions.copy()
         self._publish_image(positions)
-
-    def _wait_for_next_frame(self, timeout: float = 0.2) -> None:
-        """With the camera: return once an image of the current state is out (at most ``timeout`` s), so that
-        a skill's result (success, or failure: e.g. the object knocked out of the hand) does not overtake the
-        image that shows its effect (perception takes a frame's time)."""
-        if self.camera is None or not self.camera_connected:
-            return
-        published = self.frames_published
-        deadline = time.monotonic() + timeout
-        while self.frames_published == published and time.monotonic() < deadline:
-            time.sleep(0.002)
 
     def _on_camera_connected(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         self.camera_connected = bool(request.data)
@@ -296,12 +284,10 @@ class SimWorldNode(Node):
                 goal_handle.abort()
                 return ExecuteSkill.Result(success=False, message="preempted by a newer goal")
             if state is SkillState.SUCCEEDED:
-                self._wait_for_next_frame()
                 goal_handle.succeed()
                 self.get_logger().info(f"skill {action} succeeded")
                 return ExecuteSkill.Result(success=True, message="")
             if state is SkillState.FAILED:
-                self._wait_for_next_frame()
                 goal_handle.abort()
                 self.get_logger().warning(f"skill {action} failed")
                 return ExecuteSkill.Result(success=False, message=f"{action} failed in the world")
@@ -365,7 +351,9 @@ class SimWorldNode(Node):
         """Publish the demonstration's samples at ``speed`` times its pace: its features, or (with the
         camera) each sample's scene rendered as an image -- at most ``camera_rate_hz`` images per second
         of wall time, as a real camera would see a person moving ``speed`` times faster (samples in
-        between are not seen)."""
+        between are not seen), and always an action's last sample: a fast replay would otherwise skip
+        the few samples that show an action's end (the trash landing in the can), which a camera at
+        the person's own pace sees."""
         base = stamp_to_seconds(self.get_clock().now().to_msg())
         wall_start = time.monotonic()
         label = None
@@ -382,7 +370,8 @@ class SimWorldNode(Node):
             stamp = base + t - demo.t[0]  # the demonstration's own time, whatever the playback speed
             if scenes is None:
                 self.features_pub.publish(feature_frame(demo.feature_names, values, seconds_to_stamp(stamp)))
-            elif time.monotonic() - last_frame >= frame_period or index == len(demo.t) - 1:
+            elif time.monotonic() - last_frame >= frame_period or index == len(demo.t) - 1 \
+                    or demo.actions[index + 1] != action:  # an action's last sample: its end state is seen
                 last_frame = time.monotonic()
                 self._publish_image(scenes.positions[index], stamp)
         time.sleep(0.2 if scenes is None else 0.5)  # let the last frames arrive before the recorder is told to stop
