@@ -23,7 +23,7 @@ from bt_learner_ros.perception.calibration import (
 from bt_learner_ros.perception.config import load_camera
 from bt_learner_ros.perception.errors import CalibrationError, ImageError
 
-PHOTOS = Path(__file__).resolve().parents[2].parent / "shared" / "realdata" / "charuco_photos"
+PHOTOS = Path(__file__).resolve().parents[1] / "data" / "charuco_photos"
 
 
 def test_known_intrinsics_are_recovered_and_written_as_camera_info(tmp_path: Path) -> None:
@@ -69,8 +69,6 @@ def test_board_parameters_are_checked() -> None:
         CharucoSpec((5, 7), 0.04, 0.04, "DICT_6X6_250")
 
 
-@pytest.mark.skipif(not (PHOTOS / "board.json").is_file(),
-                    reason=f"real board photos absent: {PHOTOS} (shared/realdata beside the repository)")
 def test_real_photos_reproduce_the_published_calibration() -> None:
     photos = load_board_photos(PHOTOS)
     spec = CharucoSpec(photos.squares, photos.square_length, photos.marker_length, photos.dictionary)
@@ -80,7 +78,9 @@ def test_real_photos_reproduce_the_published_calibration() -> None:
     assert [v.n_corners for v in views] == [24, 24, 24, 24]
     np.testing.assert_allclose(np.diag(ours.matrix)[:2], np.diag(published.matrix)[:2], rtol=0.02)
     np.testing.assert_allclose(ours.matrix[:2, 2], published.matrix[:2, 2], atol=5.0)
-    assert calibration.rms == pytest.approx(0.182, abs=0.1)
+    # the published figures of docs/perception.md (deterministic: asserted to the digits they are given with)
+    assert round(calibration.rms, 3) == 0.188, calibration.rms
+    assert [round(v, 1) for v in (*np.diag(ours.matrix)[:2], *ours.matrix[:2, 2])] == [457.3, 461.3, 317.2, 275.6]
     # distances measured through our calibration are as accurate as through the published one
     with_ours = measure_distances(photos, photos.markers(), ours).errors * 1000.0
     with_published = measure_distances(photos, photos.markers(), published).errors * 1000.0
