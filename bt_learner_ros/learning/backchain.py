@@ -70,6 +70,7 @@ from typing import Collection, Mapping, Sequence
 from bt_learner_ros.bt.tree import Condition, Node
 from bt_learner_ros.errors import TreeBuildError
 from bt_learner_ros.learning.achievers import achievers, find_achievers, implicit_achievers
+from bt_learner_ros.learning.config import DEFAULT_RECOVERY_BUDGET
 from bt_learner_ros.learning.conflicts import undoing_sibling
 from bt_learner_ros.learning.plan_tree import ModelRun, Slot, checked, make_ppa, ppa_size, tick_slots
 from bt_learner_ros.learning.recovery import expand_for_recovery
@@ -82,7 +83,6 @@ __all__ = ["DEFAULT_MAX_EXPANSIONS", "DEFAULT_MAX_NODES", "DEFAULT_RECOVERY_BUDG
 
 DEFAULT_MAX_EXPANSIONS = 2000
 DEFAULT_MAX_NODES = 200_000
-DEFAULT_RECOVERY_BUDGET = 1.0
 
 
 @dataclass
@@ -156,7 +156,8 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
         check_scene_conditions: also put scene conditions (see the module doc) in the tree; default
             ``False``: they are left out and reported.
         recovery_budget: after the plan is found, also expand the conditions it left bare, adding at
-            most this many times the plan's nodes (see the module doc); 0 = none.
+            most this many times the plan's nodes (see the module doc); 0 = none; default
+            :data:`~bt_learner_ros.learning.config.DEFAULT_RECOVERY_BUDGET` (the paper's columns: 1).
         split_transient: lay out transient pre-conditions in a memory Sequence (the default); ``False``
             re-checks every pre-condition every tick (the naive layout, which oscillates when an action
             invalidates its own pre-condition).

@@ -14,8 +14,15 @@ from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.data.task import NecessaryCondition, TaskSpec
 from bt_learner_ros.errors import DatasetError, LearningError
 from bt_learner_ros.evaluation.metrics import missing_conditions, necessary_condition_score
-from bt_learner_ros.learning.config import LearnConfig
-from bt_learner_ros.learning.pipeline import LearnResult, learn, write_outputs
+from bt_learner_ros.bt.tree import to_xml
+from bt_learner_ros.learning.action_models import action_models, goal_conditions
+from bt_learner_ros.learning.backchain import backchain
+from bt_learner_ros.learning.config import MIN_DEMONSTRATIONS, LearnConfig
+from bt_learner_ros.learning.pipeline import LearnResult, learn, scope_to_task, write_outputs
+from bt_learner_ros.learning.preprocessing import align_actions
+from bt_learner_ros.learning.ranges import condition_ranges
+from bt_learner_ros.learning.relevance import TaskRelevancePreselector
+from bt_learner_ros.learning.selection import VADSelector
 
 TASK_FEATURES = ["d_hand_cube", "dz_table_cube", "dx_cube_target"]
 
@@ -53,6 +60,42 @@ def test_selectors_find_the_task_features_and_the_tree_reaches_the_goal(demos, s
     world.cube_x, world.cube_z, world.holding = 0.05, 0.0, False
     assert tick_until(root, world) < 2000
     assert world.starts == {a: 2 for a in result.actions}
+
+
+def test_the_steps_called_with_their_defaults_give_what_learn_gives(demos):
+    """One set of defaults: every step of figure 1 called directly, with no option given, learns the
+    conditions and the tree that learn() learns with LearnConfig()."""
+    result = learn(demos)
+    recorded = align_actions(demos, min_instances=MIN_DEMONSTRATIONS)
+    relevance = TaskRelevancePreselector().fit([(d.values, d.actions) for d in demos], recorded.feature_names)
+    selector = VADSelector().fit(recorded, relevance.selected_)
+    pre, post = scope_to_task(selector.pre_, selector.post_, recorded, relevance)
+    conditions = condition_ranges(recorded, pre, post)
+    models = action_models(recorded, conditions)
+    goal = goal_conditions(recorded, conditions)
+    initial = dict(zip(recorded.feature_names, recorded.initial_values().tolist()))
+    chained = backchain(goal, models, initial, preceding=recorded.preceding())
+    assert result.built and chained.built
+    assert result.features_preselected == relevance.selected_
+    assert result.conditions == conditions
+    assert result.goal == [g.condition for g in goal]
+    assert to_xml(chained.tree) == to_xml(result.tree)
+    assert result.threshold == selector.threshold_ and result.scores == selector.scores_
+    # and the comparison can fail: the paper's steps (another set of values) learn other ranges and tree
+    paper = learn(demos, LearnConfig().as_in_paper())
+    assert paper.conditions != result.conditions and to_xml(paper.tree) != to_xml(result.tree)
+
+
+def test_scoping_leaves_the_fitted_selector_as_it_was(demos):
+    """scope_to_task is a pure function: the selector's own pre_ / post_ stay as fitted."""
+    recorded = align_actions(demos)
+    relevance = TaskRelevancePreselector().fit([(d.values, d.actions) for d in demos], recorded.feature_names)
+    selector = VADSelector(threshold=10.0).fit(recorded)  # every feature selected: something to scope
+    fitted = ({a: list(f) for a, f in selector.pre_.items()}, {a: list(f) for a, f in selector.post_.items()})
+    pre, post = scope_to_task(selector.pre_, selector.post_, recorded, relevance)
+    assert (selector.pre_, selector.post_) == fitted
+    assert (pre, post) != fitted  # the lamp the hand never touches is scoped out
+    assert all(set(pre[a]) <= set(fitted[0][a]) and set(post[a]) <= set(fitted[1][a]) for a in pre)
 
 
 def test_reactivity_recovers_from_a_dropped_cube(demos):
@@ -93,7 +136,13 @@ def test_preselection_narrows_the_candidates(demos):
     # lamp's two features are another cluster
     corr = learn(demos, LearnConfig(selector="vad", preselect="corr"))
     assert corr.features_preselected == ["dz_table_cube", "d_hand_lamp"]
-    assert corr.features_selected == ["dz_table_cube"] and corr.report()["preselect"] == "corr"
+    assert corr.report()["preselect"] == "corr"
+    # selection keeps dz_table_cube only, which neither the reach, the carry nor the release changes: each gets
+    # the feature it changes most consistently (from outside F-hat, which has none) as its effect
+    assert corr.effects_added == {"Reach": ["d_hand_cube"], "Carry": ["dx_cube_target"], "Release": ["d_hand_cube"]}
+    assert corr.features_selected == TASK_FEATURES and corr.built
+    paper_steps = learn(demos, LearnConfig(selector="vad", preselect="corr").as_in_paper())
+    assert paper_steps.features_selected == ["dz_table_cube"] and paper_steps.effects_added == {}
 
 
 def test_baseline_uses_the_given_features_and_one_demonstration_suffices(demos):
@@ -105,9 +154,15 @@ def test_baseline_uses_the_given_features_and_one_demonstration_suffices(demos):
 
 
 def test_restrictive_threshold_leaves_no_goal(demos):
-    result = learn(demos, LearnConfig(selector="vad", threshold=1e-12))
+    # with the paper's steps, nothing selected is nothing
+    result = learn(demos, LearnConfig(selector="vad", threshold=1e-12).as_in_paper())
     assert not result.built and result.tree is None and result.n_nodes == 0
     assert result.reason == "empty goal: no post-condition was selected for the last action"
+    # by default every action gets the feature it changes most consistently as its post-condition
+    ours = learn(demos, LearnConfig(selector="vad", threshold=1e-12))
+    assert ours.effects_added == {"Reach": ["d_hand_cube"], "Lift": ["dz_table_cube"], "Carry": ["dx_cube_target"],
+                                  "Place": ["dz_table_cube"], "Release": ["d_hand_cube"]}
+    assert ours.built
 
 
 def test_bad_input_is_a_one_line_error(demos):
@@ -160,7 +215,7 @@ def test_write_outputs_follow_the_contract(demos, tmp_path):
     assert report["task_objects"] == ["hand", "cube"]  # the lamp is scenery; table/target are not tracked pairs
     assert {"action": "Place", "kind": "pre", "feature": "dz_table_cube"} in report["conditions_in_tree"]
     # a later failed build removes the stale tree
-    write_outputs(learn(demos, LearnConfig(threshold=1e-12)), tmp_path)
+    write_outputs(learn(demos, LearnConfig(threshold=1e-12).as_in_paper()), tmp_path)
     assert not (tmp_path / "tree.xml").exists()
     assert json.loads((tmp_path / "report.json").read_text())["built"] is False
 
