@@ -157,7 +157,7 @@ numbers come from `bt-learn evaluate --grid` (`bt_learner_ros/evaluation/`).
 ## Headline: the default learner in new scenes
 
 What `bt-learn learn DEMOS --out DIR` does with no options (VAD on the `task` pre-selection with the
-automatic threshold, tolerant ranges, the goal without the hand's retreat, invariant re-checks; see the
+automatic threshold, tolerant ranges, the goal without the hand's retreat, invariant re-checks; see
 docs/method.md), learned from each participant's demonstrations and run in
 {N_SCENES} new scenes per participant, each once undisturbed and once perturbed (the paper's columns
 below: {GRID_PAPER_SCENES} new scenes per participant, for time) -- every task in both skill styles
