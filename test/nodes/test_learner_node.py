@@ -4,7 +4,6 @@ build keeps the previous tree."""
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +15,7 @@ from bt_learner_ros.bt.tree import count_nodes, from_xml
 from bt_learner_ros.data.dataset import write_demonstration
 from bt_learner_ros.simulation.demonstrations import simulate_demonstration
 from bt_learner_ros.simulation.tasks import get_task
-from ros_helpers import RosPeer, executable, spawn, wait_until
+from ros_helpers import RosPeer, executable, spawn, wait_until, warm_up
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -35,8 +34,8 @@ def test_learn_service_errors_latched_tree_and_kept_tree(tmp_path: Path) -> None
     with learner, RosPeer("learner_test") as peer:
         client = peer.node.create_client(Learn, "/lt/learner/learn")
 
-        # 1. nothing recorded yet
-        response = call(peer, client, Learn.Request(), learner.output())
+        # 1. nothing recorded yet (a harmless first call, resent until answered: see call_until_answered)
+        response = warm_up(client, Learn.Request(), learner.output)
         assert not response.success and response.message.startswith("no demonstrations")
 
         # 2. three demonstrations of one participant: a tree, latched for late subscribers, on disk
@@ -107,8 +106,10 @@ def test_learns_again_when_the_recorder_reports_a_new_demonstration(tmp_path: Pa
         peer.node.create_subscription(LearnedTree, "/lt2/learner/result", trees.append, LATCHED)
         assert wait_until(lambda: status_pub.get_subscription_count() == 1, 20), learner.output()
         status_pub.publish(RecorderStatus(demonstrations=["p01/demo1"]))  # what the recorder holds at start
-        time.sleep(1.0)
-        assert trees == []  # nothing new yet
+        # the learner took it as what was there before, decided not to learn, and said so
+        assert wait_until(lambda: "recorder holds 1 finished demonstration(s): learning when a new one is "
+                          "reported" in learner.output(), 30), learner.output()
+        assert trees == [] and "learning again" not in learner.output()  # nothing new yet
         for demo, path in written[1:]:
             write_demonstration(demo, path)
         status_pub.publish(RecorderStatus(demonstrations=["p01/demo1", "p01/demo2", "p01/demo3"]))
