@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import lift_trash_tree, stacking_tree, trash_tree
+from hand_trees import lift_trash_tree, stacking_tree, trash_tree
 
 from bt_learner_ros.bt.executor import TreeExecutor
 from bt_learner_ros.bt.tree import Action, Condition, Control, Node

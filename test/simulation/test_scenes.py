@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import lift_trash_tree, trash_tree
+from hand_trees import lift_trash_tree, trash_tree
 
 from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.bt.tree import Condition
