@@ -17,12 +17,12 @@ folder or ``report.json``, a file that does not parse), one line naming the file
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 from bt_learner_ros.bt.tree import count_nodes, from_xml
 from bt_learner_ros.learning.corrections import REPORT_FILE, CorrectionError, config_from_report, report_demonstrations
+from bt_learner_ros.learning.learned_files import read_json
 from bt_learner_ros.learning.replay import AGREEMENT_BOUND, Replay, leave_one_out, replay_recorded
 
 HELP = "replay the learned tree on its demonstrations (and leaving each out): agreement and skipped actions"
@@ -43,14 +43,9 @@ def _read_report(out: Path) -> dict:
     if not out.is_dir():
         raise CorrectionError(f"{out}: no such folder (check a folder written by bt-learn learn)")
     path = out / REPORT_FILE
-    try:
-        report = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise CorrectionError(f"{path}: no such file (check a folder written by bt-learn learn)") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise CorrectionError(f"{path}: cannot be read: {err}") from None
-    except json.JSONDecodeError as err:
-        raise CorrectionError(f"{path}: not valid JSON: {err}") from None
+    if not path.exists():
+        raise CorrectionError(f"{path}: no such file (check a folder written by bt-learn learn)")
+    report = read_json(path)
     if not isinstance(report, dict):
         raise CorrectionError(f"{path}: expected an object, got {type(report).__name__}")
     return report

@@ -199,6 +199,18 @@ class AlignedAction:
         return int(self.values.shape[1])
 
 
+def orders_differ(sequences: Sequence[Sequence[str]]) -> bool:
+    """Whether two action sequences show their common actions in different orders (an action counts at
+    its first instance; each distinct pair of sequences is compared once)."""
+    firsts = list(dict.fromkeys(tuple(dict.fromkeys(s)) for s in sequences))
+    for i, one in enumerate(firsts):
+        for other in firsts[i + 1:]:
+            common = set(one) & set(other)
+            if [a for a in one if a in common] != [a for a in other if a in common]:
+                return True
+    return False
+
+
 @dataclass
 class AlignedDemonstrations:
     """The demonstrations prepared for condition selection.
@@ -232,13 +244,7 @@ class AlignedDemonstrations:
     def orders_differ(self) -> bool:
         """Whether two demonstrations show their common actions in different orders (computed once per
         distinct pair of sequences: 60 demonstrations of one order cost one comparison)."""
-        sequences = list(dict.fromkeys(tuple(dict.fromkeys(d.sequence)) for d in self.demos))
-        for i, one in enumerate(sequences):
-            for other in sequences[i + 1:]:
-                common = set(one) & set(other)
-                if [a for a in one if a in common] != [a for a in other if a in common]:
-                    return True
-        return False
+        return orders_differ([d.sequence for d in self.demos])
 
     def preceding(self) -> dict[str, set[str]]:
         """Action -> the actions that come before it in at least one demonstration."""

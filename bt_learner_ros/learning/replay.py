@@ -68,7 +68,7 @@ from bt_learner_ros.bt.tree import Condition, Control, Node, iter_nodes
 from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.errors import BtLearnerError
 from bt_learner_ros.learning.config import LearnConfig
-from bt_learner_ros.learning.preprocessing import PreparedDemonstration, Segment, prepare
+from bt_learner_ros.learning.preprocessing import PreparedDemonstration, Segment, orders_differ, prepare
 
 AGREEMENT_BOUND = 0.90
 """The least agreement per action that ``bt-learn check`` accepts.
@@ -292,18 +292,6 @@ class Replay:
 
 def _tree_features(tree: Node) -> list[str]:
     return sorted({n.feature for n in iter_nodes(tree) if isinstance(n, Condition)})
-
-
-def orders_differ(sequences: Sequence[Sequence[str]]) -> bool:
-    """Whether two action sequences show their common actions in different orders (an action counts at
-    its first instance)."""
-    firsts = list(dict.fromkeys(tuple(dict.fromkeys(s)) for s in sequences))
-    for i, one in enumerate(firsts):
-        for other in firsts[i + 1:]:
-            common = set(one) & set(other)
-            if [a for a in one if a in common] != [a for a in other if a in common]:
-                return True
-    return False
 
 
 def _goal_head(node: Node) -> list[Condition]:
