@@ -32,6 +32,7 @@ from typing import Sequence
 import numpy as np
 
 from bt_learner_ros.bt.tree import Condition
+from bt_learner_ros.data.features import feature_objects
 from bt_learner_ros.errors import LearningError
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, where
 from bt_learner_ros.learning.ranges import ActionConditions, action_starts, condition_ranges
@@ -175,3 +176,64 @@ def check_goal(aligned: AlignedDemonstrations, goal: Sequence[Condition]) -> Non
                 f"{where(prepared.demo)}: the goal already holds at the start of {prepared.demo.label} "
                 f"({described}): its last action {prepared.sequence[-1]} changes nothing the goal checks "
                 f"-- is the label right?")
+
+
+def demonstration_starts(aligned: AlignedDemonstrations, columns: list[int]) -> np.ndarray:
+    """Each demonstration's state at its first labelled sample (what :func:`check_goal` tests), (n, m)."""
+    return np.array([d.values[d.segments[0].start, columns] for d in aligned.demos if d.segments],
+                    dtype=float).reshape(-1, len(columns))
+
+
+def ensure_goal_effect(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
+                       candidates: Sequence[str], n_p: int, margin: float, relative_margin: float,
+                       tolerance_interval: bool, discriminate: bool = True, actor: str = "") -> dict[str, list[str]]:
+    """Make the goal's part of each last action's post-conditions fail at every demonstration's start.
+
+    The goal is the last action's post-conditions without the ``actor``'s relations
+    (:func:`~bt_learner_ros.learning.action_models.goal_conditions`). :func:`ensure_effects` makes the
+    whole set fail at the last action's start, but there it is the hand that separates them; without
+    the hand the rest may also hold where the task began (two demonstrations kept only the trash's
+    height and sideways offset to the trashcan, and both already held with the trash on the table
+    beside it): :func:`check_goal` would reject the demonstrations. So, where the rest holds at some
+    demonstration's start, the feature between objects that the last action changes most consistently
+    (:func:`effect_scores`) and that separates more starts is added, as in :func:`ensure_effects` (at
+    most :data:`MAX_ADDED_EFFECTS`; ``conditions`` is changed in place). Where none does, nothing is
+    added and :func:`check_goal` names the demonstration.
+
+    Returns:
+        Action -> the features added to its post-conditions (only actions that got one).
+    """
+    index = {n: i for i, n in enumerate(aligned.feature_names)}
+
+    def world(name: str) -> bool:
+        objects = feature_objects(name)
+        return not actor or objects is None or actor not in objects
+
+    def held(post: dict[str, tuple[float, float]]) -> np.ndarray:
+        names = [f for f in post if world(f)]
+        start = demonstration_starts(aligned, [index[f] for f in names])
+        low = np.array([post[f][0] for f in names])
+        high = np.array([post[f][1] for f in names])
+        return np.all((start >= low) & (start <= high), axis=1)
+
+    added: dict[str, list[str]] = {}
+    for action in dict.fromkeys(d.sequence[-1] for d in aligned.demos if d.segments):
+        learned = conditions[action]
+        if not any(world(f) for f in learned.post):
+            continue  # the goal is "the hand is away" (goal_conditions): nothing to separate here
+        accepted = held(learned.post)
+        if not accepted.any():
+            continue
+        pool = [f for f in dict.fromkeys([*candidates, *aligned.feature_names]) if world(f) and f not in learned.post]
+        for feature in effect_scores(aligned, action, pool, n_p, margin):
+            if len(added.get(action, [])) >= MAX_ADDED_EFFECTS or not accepted.any():
+                break
+            ranges = condition_ranges(aligned, {}, {action: [feature]}, n_p, margin, relative_margin,
+                                      tolerance_interval, discriminate)
+            trial = {**learned.post, feature: ranges[action].post[feature]}
+            now = held(trial)
+            if now.sum() < accepted.sum():
+                learned.post[feature] = trial[feature]
+                added.setdefault(action, []).append(feature)
+                accepted = now
+    return added

@@ -43,7 +43,7 @@ from bt_learner_ros.errors import LearningError
 from bt_learner_ros.learning.action_models import action_models, goal_conditions
 from bt_learner_ros.learning.backchain import BackchainResult, backchain
 from bt_learner_ros.learning.config import MIN_DEMONSTRATIONS, LearnConfig
-from bt_learner_ros.learning.effects import check_goal, ensure_effects
+from bt_learner_ros.learning.effects import check_goal, ensure_effects, ensure_goal_effect
 from bt_learner_ros.learning.preprocessing import (
     AlignedDemonstrations,
     align_actions,
@@ -459,6 +459,11 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None, *,
                                            config.margin, config.relative_margin, config.tolerance_interval,
                                            config.discriminate)
                             if config.check_effects and config.selector != "baseline" else ({}, {}))
+    if config.check_effects and config.selector != "baseline":  # the goal must fail where each demonstration starts
+        for action, features in ensure_goal_effect(selection.recorded, conditions, selection.candidates, config.n_p,
+                                                   config.margin, config.relative_margin, config.tolerance_interval,
+                                                   config.discriminate, config.actor).items():
+            effects.setdefault(action, []).extend(f for f in features if f not in effects.get(action, []))
     selector = selection.selector
     task_objects = list(selection.relevance.task_objects_) if selection.relevance is not None else []
     result = build_from_conditions(selection.recorded, conditions, config, candidates=selection.candidates,

@@ -8,7 +8,13 @@ import pytest
 from bt_learner_ros.bt.tree import Condition
 from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.errors import LearningError
-from bt_learner_ros.learning.effects import check_goal, effect_scores, ensure_effects, starts_accepted
+from bt_learner_ros.learning.effects import (
+    check_goal,
+    effect_scores,
+    ensure_effects,
+    ensure_goal_effect,
+    starts_accepted,
+)
 from bt_learner_ros.learning.preprocessing import align_actions
 from bt_learner_ros.learning.ranges import condition_ranges
 
@@ -87,3 +93,24 @@ def test_a_goal_that_holds_at_the_start_is_a_one_line_error_naming_the_demonstra
     assert "\n" not in message
     assert message.startswith("p/d0: the goal already holds at the start of p/d0 (d_hand_lamp in [0.45, 0.55])")
     assert "its last action Grasp" in message
+
+
+def test_the_goal_without_the_hand_gets_the_effect_that_fails_it_where_each_demonstration_starts():
+    # the grasp's post-conditions: the hand at the cup (the actor's: left out of the goal) and the cup's
+    # sideways offset to the table, 0.10 m before and after -- so the goal (that offset) held at every start
+    demos = [Demonstration(d.participant, d.name, d.t, d.actions, [*NAMES, "dx_table_cup"],
+                           np.column_stack([d.values, np.full(d.n_samples, 0.10)])) for d in _lift_demos()]
+    aligned = align_actions(demos)
+    conditions = condition_ranges(aligned, {}, {"Reach": ["d_hand_cup"], "Grasp": ["d_hand_cup", "dx_table_cup"]},
+                                  n_p=5, margin=0.005, relative_margin=0.25, tolerance_interval=True)
+    world_goal = [Condition("dx_table_cup", *conditions["Grasp"].post["dx_table_cup"])]
+    with pytest.raises(LearningError):
+        check_goal(aligned, world_goal)
+    added = ensure_goal_effect(aligned, conditions, NAMES, n_p=5, margin=0.005, relative_margin=0.25,
+                               tolerance_interval=True, actor="hand")
+    assert added == {"Grasp": ["dz_table_cup"]}  # the lift: the one world feature the grasp changes the same way
+    low, high = conditions["Grasp"].post["dz_table_cup"]
+    check_goal(aligned, [*world_goal, Condition("dz_table_cup", low, high)])  # fails at every start now
+    assert low > 0.03 + 0.005  # above the cup lying on the table, where every demonstration starts
+    # the hand's relations are never what is added (they are not part of the goal)
+    assert "d_hand_lamp" not in conditions["Grasp"].post
