@@ -27,8 +27,13 @@ boundaries by a sample.
   tree starts during the person's segment of that action thus succeeds when the person's segment
   ends; one started before the person begins the action succeeds when the person's next segment of it
   ends;
-- an action the tree starts that the person does not do afterwards stays RUNNING until the tree halts
-  it (its conditions change as the recording goes on) or the recording ends;
+- an action the tree starts that the person does not do afterwards (a re-run of one the person has
+  finished: the reach again, after the hand left the object) runs as long as the person's own
+  segments of it last (their median length in the demonstration), then SUCCEEDED -- unless the tree
+  halts it first. The samples it runs count against the agreement; what the tree does afterwards is
+  judged on its own (a skill that never ended would make every later action look skipped, which
+  the tree does not do: a robot's skill ends). An action the demonstration never shows stays RUNNING
+  until the tree halts it or the recording ends;
 - nothing ever FAILS: a failing skill is not what a replay can show.
 
 **What is reported**, per demonstration and pooled over demonstrations:
@@ -100,18 +105,34 @@ class _RecordedSkills:
     def __init__(self, segments: Sequence[Segment]) -> None:
         self.sample = 0
         self._ends: dict[str, list[int]] = {}
+        lengths: dict[str, list[int]] = {}
         for segment in segments:
             self._ends.setdefault(segment.action, []).append(segment.stop)
+            lengths.setdefault(segment.action, []).append(segment.length)
+        self._duration = {a: int(np.median(n)) for a, n in lengths.items()}
         self._started: dict[str, int] = {}
 
     def start(self, action: str) -> None:
         self._started[action] = self.sample
 
+    def _done(self, action: str, started: int) -> float:
+        """The sample at which the skill of ``action`` started at ``started`` succeeds (inf: never)."""
+        ends = [stop for stop in self._ends.get(action, ()) if stop > started]
+        if ends:
+            return ends[0]  # the person finishes the action there
+        if action in self._duration:
+            return started + self._duration[action]  # a re-run the person never does: as long as theirs
+        return math.inf
+
+    def due(self) -> bool:
+        """Whether a running skill succeeds at the current sample or before (a tick must not be left out)."""
+        return any(self._done(a, s) <= self.sample for a, s in self._started.items())
+
     def poll(self, action: str) -> SkillState:
         started = self._started.get(action)
         if started is None:
             return SkillState.FAILED
-        if any(started < stop <= self.sample for stop in self._ends.get(action, ())):
+        if self.sample >= self._done(action, started):
             del self._started[action]
             return SkillState.SUCCEEDED
         return SkillState.RUNNING
@@ -415,7 +436,8 @@ def replay_demonstration(tree: Node | None, demo: PreparedDemonstration, feature
     fixed = False
     watched = np.zeros(0, int)  # the columns of the conditions on the features the last tick read
     for i in range(n):
-        if fixed and not boundary[i] and not flips[i, watched].any():
+        skills.sample = i
+        if fixed and not boundary[i] and not flips[i, watched].any() and not skills.due():
             ran[i], status[i] = ran[i - 1], status[i - 1]
             continue
         skills.sample = i

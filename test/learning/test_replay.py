@@ -198,3 +198,19 @@ def test_leaving_out_the_ticks_whose_outcome_is_known_changes_nothing(task: str)
         fast = replay_demonstration(tree, demo, aligned.feature_names)
         every = replay_demonstration(tree, demo, aligned.feature_names, every_sample=True)
         assert list(fast.tree) == list(every.tree) and list(fast.root) == list(every.root)
+
+
+def test_a_rerun_of_an_action_the_person_finished_lasts_as_long_as_the_persons_then_the_tree_goes_on() -> None:
+    # the reach's condition never holds, so the tree runs the reach again after the person's reach ended
+    # (sample 10); the person never reaches again: the re-run lasts the reach's 10 samples, then the carry
+    # starts, and the reactive root re-runs the reach at the next tick
+    tree = Control("ReactiveSequence", [Control("Fallback", [Condition("dz_table_cube", 0.1, 0.2), Action("Reach")]),
+                                        Action("Carry")])
+    demo = prepare([DEMOS[0]])[0]  # reach 0-9, grasp 10-19, carry 20-29, 3 unlabelled samples
+    expected = ["Reach"] * 10 + ["Carry"] + ["Reach"] * 10 + ["Carry"] + ["Reach"] * 10 + ["Carry"]
+    for every_sample in (False, True):
+        replayed = replay_demonstration(tree, demo, FEATURES, every_sample=every_sample)
+        assert list(replayed.tree) == expected
+    counts = replayed.agreement_counts()
+    assert counts["Reach"] == (10, 10) and counts["Carry"] == (1, 10) and counts["Grasp"] == (0, 10)
+    assert [action for action, _ in replayed.skipped()] == ["Grasp"]  # the carry ran; the grasp never did
