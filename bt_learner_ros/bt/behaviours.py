@@ -103,10 +103,7 @@ class RunAction(py_trees.behaviour.Behaviour):
         self._owners = owners if owners is not None else {}
 
     def initialise(self) -> None:
-        running = self._owners.get(self.action.action)
-        if running is None or running is self or running.status != py_trees.common.Status.RUNNING:
-            self.skills.start(self.action.action)
-        # else another leaf of the action runs its skill, and is halted in this tick: the skill goes on
+        self.skills.start(self.action.action)
         self._owners[self.action.action] = self
         self._started = True
 
@@ -138,13 +135,10 @@ def build(node: Node, features: FeatureSource, skills: SkillRunner,
           owners: dict[str, RunAction] | None = None) -> py_trees.behaviour.Behaviour:
     """The py_trees behaviour tree for ``node``; each behaviour keeps its model node as ``.model``.
 
-    ``owners`` (one per tree; made here for the root): action -> the ``RunAction`` leaf that runs its
-    skill. A tree may hold several leaves of one action (a grasp under two of the carry's
-    pre-conditions). When a tick reaches one while another still runs the skill (it is halted later in
-    the same tick: a reactive parent moved on to an earlier branch), the new leaf takes the running skill
-    over instead of starting it again, and the halted leaf does not cancel it (the skills are one per
-    action): cancelled, the grasp failed and the reach re-ran; restarted, a noisy condition at its
-    boundary restarted the skill at every flip.
+    ``owners`` (one per tree; made here for the root): action -> the ``RunAction`` leaf that started its
+    skill last. A tree may hold several leaves of one action (a grasp under two of the carry's
+    pre-conditions); when a tick starts the skill from one and then halts the other, the halted leaf
+    does not cancel the skill its sibling has just taken over (the skills are one per action).
     """
     behaviour: py_trees.behaviour.Behaviour
     owners = {} if owners is None else owners

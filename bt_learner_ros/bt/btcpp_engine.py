@@ -41,8 +41,8 @@ class BtcppTicker:
 
     ``RunAction``: ``onStart`` starts the skill and polls it at once (a skill that fails at start fails
     in that tick, as the py_trees ``RunAction`` does), ``onRunning`` polls it, ``onHalted`` cancels it
-    -- unless another leaf of the same action has taken the running skill over (as the py_trees
-    ``RunAction``, :func:`~bt_learner_ros.bt.behaviours.build`: the skills are one per action).
+    -- unless another leaf of the same action started the skill since (as the py_trees ``RunAction``,
+    :func:`~bt_learner_ros.bt.behaviours.build`: the skills are one per action).
 
     Args:
         tree: BT.CPP v4 XML, or a tree model (exported with :func:`~bt_learner_ros.bt.tree.to_xml`).
@@ -68,8 +68,7 @@ class BtcppTicker:
         self._status = {bt.NodeStatus.SUCCESS: "SUCCESS", bt.NodeStatus.FAILURE: "FAILURE",
                         bt.NodeStatus.RUNNING: "RUNNING"}
         self.conditions: list[Condition] = []
-        self._owners: dict[str, int] = {}  # action -> the uid of the leaf that runs its skill
-        self._running: dict[str, int] = {}  # action -> the uid of the leaf whose skill is running
+        self._owners: dict[str, int] = {}  # action -> the uid of the leaf that started its skill last
         root = ET.fromstring(xml_text)
         model = root.find("TreeNodesModel")
         if model is not None:
@@ -108,22 +107,18 @@ class BtcppTicker:
         registered.add(element.tag)
 
         def on_start(node: object, label: str = label) -> object:
-            if label not in self._running:
-                skills.start(label)
-            # else another leaf of the action runs its skill, and is halted in this tick: the skill goes on
-            self._owners[label] = self._running[label] = node.uid()  # type: ignore[attr-defined]
+            skills.start(label)
+            self._owners[label] = node.uid()  # type: ignore[attr-defined]
             return on_running(node, label)
 
         def on_running(node: object, label: str = label) -> object:
             state = skills.poll(label)
             if state is SkillState.RUNNING:
                 return bt.NodeStatus.RUNNING
-            self._running.pop(label, None)
             return bt.NodeStatus.SUCCESS if state is SkillState.SUCCEEDED else bt.NodeStatus.FAILURE
 
         def on_halted(node: object, label: str = label) -> None:
             if self._owners.get(label) == node.uid():  # type: ignore[attr-defined]
-                self._running.pop(label, None)
                 skills.cancel(label)  # else another leaf of the action has taken its skill over
 
         factory.register_simple_stateful_action(element.tag, on_start, on_running, on_halted)  # type: ignore[attr-defined]
