@@ -95,16 +95,14 @@ class FeatureInRange(py_trees.behaviour.Behaviour):
 class RunAction(py_trees.behaviour.Behaviour):
     """``RunAction``: starts the skill on first tick, polls it after, cancels it when halted."""
 
-    def __init__(self, action: Action, skills: SkillRunner, owners: dict[str, "RunAction"] | None = None) -> None:
+    def __init__(self, action: Action, skills: SkillRunner) -> None:
         super().__init__(name=action.name or action.action)
         self.action = action
         self.skills = skills
         self._started = False
-        self._owners = owners if owners is not None else {}
 
     def initialise(self) -> None:
         self.skills.start(self.action.action)
-        self._owners[self.action.action] = self
         self._started = True
 
     def update(self) -> py_trees.common.Status:
@@ -117,8 +115,7 @@ class RunAction(py_trees.behaviour.Behaviour):
 
     def terminate(self, new_status: py_trees.common.Status) -> None:
         if new_status == py_trees.common.Status.INVALID and self._started:
-            if self._owners.get(self.action.action) is self:  # else another leaf of it runs the skill now
-                self.skills.cancel(self.action.action)
+            self.skills.cancel(self.action.action)
             self.feedback_message = f"{self.action.action}: cancelled"
         self._started = False
 
@@ -131,24 +128,16 @@ _COMPOSITES: dict[str, tuple[type, bool]] = {
 }
 
 
-def build(node: Node, features: FeatureSource, skills: SkillRunner,
-          owners: dict[str, RunAction] | None = None) -> py_trees.behaviour.Behaviour:
-    """The py_trees behaviour tree for ``node``; each behaviour keeps its model node as ``.model``.
-
-    ``owners`` (one per tree; made here for the root): action -> the ``RunAction`` leaf that started its
-    skill last. A tree may hold several leaves of one action (a grasp under two of the carry's
-    pre-conditions); when a tick starts the skill from one and then halts the other, the halted leaf
-    does not cancel the skill its sibling has just taken over (the skills are one per action).
-    """
+def build(node: Node, features: FeatureSource, skills: SkillRunner) -> py_trees.behaviour.Behaviour:
+    """The py_trees behaviour tree for ``node``; each behaviour keeps its model node as ``.model``."""
     behaviour: py_trees.behaviour.Behaviour
-    owners = {} if owners is None else owners
     if isinstance(node, Condition):
         behaviour = FeatureInRange(node, features)
     elif isinstance(node, Action):
-        behaviour = RunAction(node, skills, owners)
+        behaviour = RunAction(node, skills)
     elif isinstance(node, Control):
         composite, memory = _COMPOSITES[node.kind]
-        children = [build(child, features, skills, owners) for child in node.children]
+        children = [build(child, features, skills) for child in node.children]
         behaviour = composite(name=node.name or node.kind, memory=memory, children=children)
     else:
         raise InvalidTreeError(f"not a tree node: {node!r}")

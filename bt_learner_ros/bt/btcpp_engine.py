@@ -40,9 +40,7 @@ class BtcppTicker:
     """``tree`` loaded in BehaviorTree.CPP, its conditions reading ``features``, its actions driving ``skills``.
 
     ``RunAction``: ``onStart`` starts the skill and polls it at once (a skill that fails at start fails
-    in that tick, as the py_trees ``RunAction`` does), ``onRunning`` polls it, ``onHalted`` cancels it
-    -- unless another leaf of the same action started the skill since (as the py_trees ``RunAction``,
-    :func:`~bt_learner_ros.bt.behaviours.build`: the skills are one per action).
+    in that tick, as the py_trees ``RunAction`` does), ``onRunning`` polls it, ``onHalted`` cancels it.
 
     Args:
         tree: BT.CPP v4 XML, or a tree model (exported with :func:`~bt_learner_ros.bt.tree.to_xml`).
@@ -68,7 +66,6 @@ class BtcppTicker:
         self._status = {bt.NodeStatus.SUCCESS: "SUCCESS", bt.NodeStatus.FAILURE: "FAILURE",
                         bt.NodeStatus.RUNNING: "RUNNING"}
         self.conditions: list[Condition] = []
-        self._owners: dict[str, int] = {}  # action -> the uid of the leaf that started its skill last
         root = ET.fromstring(xml_text)
         model = root.find("TreeNodesModel")
         if model is not None:
@@ -108,7 +105,6 @@ class BtcppTicker:
 
         def on_start(node: object, label: str = label) -> object:
             skills.start(label)
-            self._owners[label] = node.uid()  # type: ignore[attr-defined]
             return on_running(node, label)
 
         def on_running(node: object, label: str = label) -> object:
@@ -118,8 +114,7 @@ class BtcppTicker:
             return bt.NodeStatus.SUCCESS if state is SkillState.SUCCEEDED else bt.NodeStatus.FAILURE
 
         def on_halted(node: object, label: str = label) -> None:
-            if self._owners.get(label) == node.uid():  # type: ignore[attr-defined]
-                skills.cancel(label)  # else another leaf of the action has taken its skill over
+            skills.cancel(label)
 
         factory.register_simple_stateful_action(element.tag, on_start, on_running, on_halted)  # type: ignore[attr-defined]
 

@@ -108,25 +108,3 @@ def test_an_unknown_engine_is_named() -> None:
         require_engine("gazebo")
     for engine in ENGINES:
         require_engine(engine)  # both installed here
-
-
-@pytest.mark.parametrize("engine", ENGINES)
-def test_a_halted_leaf_leaves_the_skill_a_sibling_leaf_of_the_action_just_started(engine: str) -> None:
-    # Grasp under two conditions: the second's leaf starts it; when the first condition fails, the first's
-    # leaf starts it again and the second's is halted in the same tick -- the skill must go on, not be cancelled
-    from recording_skills import RecordingSkills
-
-    values = {"a": 1.0, "b": 0.0}
-    skills = RecordingSkills()
-    tree = rs(Control("Fallback", [Condition("a", 0.5, 1.5), Action("Grasp")]),
-              Control("Fallback", [Condition("b", 0.5, 1.5), Action("Grasp")]))
-    ticker = make_ticker(engine, tree, lambda f: values[f], skills)
-    assert ticker.tick() == RUNNING and skills.calls == [("start", "Grasp")]
-    values["a"] = 0.0
-    assert ticker.tick() == RUNNING
-    assert skills.calls == [("start", "Grasp"), ("start", "Grasp")]  # no cancel of the skill just started
-    assert ticker.tick() == RUNNING
-    skills.finish("Grasp")
-    assert ticker.tick() == RUNNING and skills.calls[-1] == ("start", "Grasp")  # the second Fallback's turn
-    ticker.halt()
-    assert skills.calls[-1] == ("cancel", "Grasp")  # the leaf that owns the skill still cancels it
