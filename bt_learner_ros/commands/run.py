@@ -1,9 +1,12 @@
 """``bt-learn run``: execute a learned tree in the simulated world and say where it gets stuck.
 
-``bt-learn run OUT_DIR --task {trash,stacking} [--seed S] [--time-limit T] [--stuck-timeout T]``
-ticks ``OUT_DIR/tree.xml`` at 10 Hz with the executor's core (:class:`~bt_learner_ros.bt.executor.TreeExecutor`,
-the same stuck detection as the executor node) against the simulated task world: the robot's skills end
-where the demonstrations ``report.json`` lists ended each action, the scene is drawn from ``--seed``.
+``bt-learn run OUT_DIR --task {trash,stacking,tidy} [--style {descend,lift}] [--seed S] [--time-limit T]
+[--stuck-timeout T]`` ticks ``OUT_DIR/tree.xml`` at 10 Hz with the executor's core
+(:class:`~bt_learner_ros.bt.executor.TreeExecutor`, the same stuck detection as the executor node) against
+the simulated task world: the robot's skills end where the demonstrations ``report.json`` lists ended each
+action, the scene is drawn from ``--seed``. ``--style`` is the robot's skill style
+(:data:`~bt_learner_ros.simulation.tasks.SKILL_STYLES`, default ``descend``): give the style the
+demonstrations were made in (``bt-learn simulate --style``, ``skill_style`` in the dataset's ``task.yaml``).
 Prints the actions started and ``goal reached``, or where it got stuck with the condition that blocks
 (``blocked: ...``) -- what ``bt-learn edit`` corrects. Exit 0 when the goal was reached, 1 when not, 2 on
 bad input.
@@ -26,6 +29,7 @@ from typing import TYPE_CHECKING
 
 from bt_learner_ros.bt.engines import ENGINES
 from bt_learner_ros.errors import BtLearnerError
+from bt_learner_ros.simulation.tasks import DEFAULT_SKILL_STYLE, SKILL_STYLES, TASK_NAMES
 
 if TYPE_CHECKING:
     from bt_learner_ros.bt.tree import Node
@@ -37,7 +41,10 @@ EXIT_NOT_REACHED = 1
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("out_dir", type=Path, metavar="OUT_DIR", help="a folder with tree.xml and report.json")
-    parser.add_argument("--task", choices=("trash", "stacking"), required=True, help="the simulated task")
+    parser.add_argument("--task", choices=TASK_NAMES, required=True, help="the simulated task")
+    parser.add_argument("--style", choices=SKILL_STYLES, default=DEFAULT_SKILL_STYLE,
+                        help="the robot's skill style, as the demonstrations' (bt-learn simulate --style; "
+                             f"default {DEFAULT_SKILL_STYLE})")
     parser.add_argument("--seed", type=int, default=0, help="the start scene")
     parser.add_argument("--demos", type=Path, default=None, metavar="DEMOS_DIR",
                         help="the demonstrations (default: the files report.json lists)")
@@ -66,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     except (OSError, json.JSONDecodeError) as err:
         raise BtLearnerError(f"{report_path}: cannot be read: {err}") from None
     tree = from_xml(tree_path.read_text())
-    task = get_task(args.task)
+    task = get_task(args.task, args.style)
     demos = report_demonstrations(report, args.out_dir, args.demos, str(report_path))
     world = World(task, seed=args.seed, geometry=skill_geometry(task, demos))
     if args.engine != "py_trees":

@@ -39,7 +39,7 @@ from bt_learner_ros.perception.webcam import ImageQuality, SimulatedCamera
 from bt_learner_ros.simulation.camera import replayed_scenes
 from bt_learner_ros.simulation.demonstrations import demonstrated_scene, simulate_demonstration
 from bt_learner_ros.simulation.scenes import new_scene
-from bt_learner_ros.simulation.tasks import TASK_NAMES, get_task
+from bt_learner_ros.simulation.tasks import DEFAULT_SKILL_STYLE, SKILL_STYLES, TASK_NAMES, get_task
 from bt_learner_ros.simulation.world import World, skill_geometry
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -63,6 +63,8 @@ class SimWorldConfig:
 
     task: str = parameter("trash", f"simulated task: {', '.join(TASK_NAMES)}")
     seed: int = parameter(0, "world and demonstration seed")
+    skill_style: str = parameter(DEFAULT_SKILL_STYLE, f"how the hand picks objects up, in the replayed demonstrations "
+                                 f"and in the robot's skills: {', '.join(SKILL_STYLES)}", read_only=True)
     rate_hz: float = parameter(30.0, "simulation step and feature publishing rate, Hz", low=0.1, high=10000.0)
     replay_speed: float = parameter(1.0, "default playback speed factor of ~/replay", low=0.01, high=1000.0)
     recorder: str = parameter("/recorder", "namespace of the recorder's services")
@@ -88,10 +90,15 @@ class SimWorldConfig:
 
 
 class SimWorldNode(Node):
-    """The simulated world of a task (``trash`` or ``stacking``).
+    """The simulated world of a task (``trash``, ``stacking`` or ``tidy``), in a skill style.
 
     Parameters:
-        task (string): ``trash`` or ``stacking``. seed (int): world and demonstration seed.
+        task (string): ``trash``, ``stacking`` or ``tidy``. seed (int): world and demonstration seed.
+        skill_style (string, ``descend``): how the hand picks objects up
+            (:data:`~bt_learner_ros.simulation.tasks.SKILL_STYLES`; ``bt-learn simulate --style``): ``descend``
+            -- the reach stops above the object, the grasp descends and closes; ``lift`` -- the reach ends at
+            the grasp pose, the grasp closes and lifts. The replayed demonstrations and the robot's skills
+            alike.
         participant (int): the simulated participant whose demonstrations ``~/replay`` plays.
         scene (string): where the robot works. ``new`` (default): a table arranged anew -- start poses
             drawn from the task's distribution and every distractor moved 3-8 cm from where it stood in
@@ -141,7 +148,10 @@ class SimWorldNode(Node):
         self.task_name, self.seed, self.participant = self.config.task, self.config.seed, self.config.participant
         self.rate_hz, self.replay_speed = self.config.rate_hz, self.config.replay_speed
         recorder = self.config.recorder
-        self.task = get_task(self.task_name)
+        if self.config.skill_style not in SKILL_STYLES:
+            raise ConfigError(f"parameter skill_style: expected one of {', '.join(SKILL_STYLES)}, "
+                              f"got {self.config.skill_style!r}")
+        self.task = get_task(self.task_name, self.config.skill_style)
         if self.config.scene not in ("new", "demonstrated"):
             raise ConfigError(f"parameter scene: expected 'new' or 'demonstrated', got {self.config.scene!r}")
         self._lock = threading.RLock()
@@ -175,7 +185,8 @@ class SimWorldNode(Node):
         self.stop_client = self.create_client(StopDemonstration, f"{recorder}/stop", callback_group=reentrant)
         seen = (f"; seen through a {self.camera.camera.width}x{self.camera.camera.height} webcam at "
                 f"{self.camera_rate_hz:g} frames/s ({self.markers_file})" if self.camera else "")
-        self.get_logger().info(f"simulated {self.task_name} world with {len(self.world.feature_names)} features{seen}")
+        self.get_logger().info(f"simulated {self.task_name} world ({self.task.skill_style} style) with "
+                               f"{len(self.world.feature_names)} features{seen}")
 
     # --- the webcam ----------------------------------------------------------------------------------
 

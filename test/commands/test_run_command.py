@@ -78,3 +78,24 @@ def test_run_in_behaviortree_cpp_without_behaviortreepy_is_one_line_exit_2(tmp_p
                               "pip install behaviortreepy==0.1.4\n")
     default = subprocess.run(argv, capture_output=True, text=True, timeout=300)  # py_trees does not need it
     assert default.returncode == 0 and default.stdout.startswith("goal reached after "), default.stderr
+
+
+def test_run_takes_the_skill_style_of_the_demonstrations(tmp_path: Path, capsys) -> None:
+    """``--style``: the robot's skills of that style. A tree learned from descend-style demonstrations reaches
+    the goal with descend skills (the default); with lift skills its reach stops above the trash, where a lift
+    grasp cannot close, and the run is stuck. From lift-style demonstrations, the lift skills reach the goal."""
+    out = _learned(tmp_path)  # descend style, participant p07
+    capsys.readouterr()
+    assert cli.main(["run", str(out), "--task", "trash"]) == 0
+    assert capsys.readouterr().out.startswith("goal reached after ")
+    assert cli.main(["run", str(out), "--task", "trash", "--style", "lift"]) == 1
+    stuck = capsys.readouterr().out.splitlines()
+    assert stuck[0].startswith("stuck after ") and stuck[1].startswith("blocked: Move-to-Trashcan pre d_hand_trash")
+    lift = get_task("trash", "lift")
+    for d in range(3):
+        demo = simulate_demonstration(lift, 6, d)
+        write_demonstration(demo, tmp_path / "lift" / demo.participant / f"{demo.name}.csv")
+    assert cli.main(["learn", str(tmp_path / "lift" / "p07"), "--out", str(tmp_path / "lift-learned")]) == 0
+    capsys.readouterr()
+    assert cli.main(["run", str(tmp_path / "lift-learned"), "--task", "trash", "--style", "lift"]) == 0
+    assert capsys.readouterr().out.rstrip().endswith("Move-to-Trash > Grasp-Trash > Move-to-Trashcan > Drop-Trash")
