@@ -105,21 +105,39 @@ class MarkerRenderer:
         self.supersample = int(supersample)
         self.black, self.white, self.background = black, white, background
         self._matrix = supersampled_matrix(camera.matrix, self.supersample)
-        self._cache: dict[int, np.ndarray] = {}
+        self._cache: dict[tuple[int, int], np.ndarray] = {}  # (marker id, pixels per bit) -> image
         self._bits = int(self.dictionary.markerSize) + 2  # with the one-bit black border
         self._pixels_per_bit = 24
         self._maps = distortion_maps(camera) if np.any(camera.distortion != 0) else None
 
-    def marker_image(self, marker_id: int) -> np.ndarray:
-        """The marker with its quiet zone as a float32 grey image (levels ``black``/``white``), square."""
-        if marker_id not in self._cache:
-            side = self._bits * self._pixels_per_bit
+    def marker_image(self, marker_id: int, pixels_per_bit: int | None = None) -> np.ndarray:
+        """The marker with its quiet zone as a float32 grey image (levels ``black``/``white``), square, with
+        ``pixels_per_bit`` pixels per bit (default 24; see :meth:`_texture`)."""
+        ppb = int(pixels_per_bit or self._pixels_per_bit)
+        key = (marker_id, ppb)
+        if key not in self._cache:
+            side = self._bits * ppb
             image = cv2.aruco.generateImageMarker(self.dictionary, marker_id, side, borderBits=1)
-            pad = int(round(self.quiet_zone_bits * self._pixels_per_bit))
+            pad = int(round(self.quiet_zone_bits * ppb))
             image = cv2.copyMakeBorder(image, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=255)
             levels = self.black + (image.astype(np.float32) / 255.0) * (self.white - self.black)
-            self._cache[marker_id] = levels
-        return self._cache[marker_id]
+            self._cache[key] = levels
+        return self._cache[key]
+
+    def _texture(self, marker_id: int, dst: np.ndarray) -> np.ndarray:
+        """The marker image to warp onto the quadrilateral ``dst`` (its outer corners in canvas pixels, shape
+        (4, 2)): the one whose bits are as many pixels wide as the canvas's, rounded up (at most 24).
+
+        A print seen by a camera is integrated over each pixel's area. A warp samples its source at one
+        point per canvas pixel, so a source much finer than the canvas puts every edge on the canvas's
+        pixel grid -- after averaging the supersampled canvas down, edges along the pixel rows sit on
+        multiples of 1/supersample pixels, up to a quarter of a pixel off at supersample 2: a 4.5 cm marker
+        18 pixels wide 1.1 m away then looks up to 3 % too large or too small, its position centimetres
+        off along the viewing ray. A source about as fine as the canvas turns each edge into a ramp one
+        canvas pixel wide whose samples keep its position (``benchmarks/bench_occlusion.py``)."""
+        side = float(np.mean(np.linalg.norm(dst - np.roll(dst, -1, axis=0), axis=1)))
+        per_bit = side / (self._bits + 2 * self.quiet_zone_bits)
+        return self.marker_image(marker_id, int(np.clip(math.ceil(per_bit), 1, self._pixels_per_bit)))
 
     def _outer_side(self, pose: MarkerPose) -> float:
         """Side of the marker plus its quiet zone, metres."""
@@ -137,7 +155,7 @@ class MarkerRenderer:
         x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, width), min(y1, height)
         if x1 <= x0 or y1 <= y0:
             return
-        image = self.marker_image(pose.marker_id)
+        image = self._texture(pose.marker_id, dst)
         n = image.shape[0]
         src = np.array([[-0.5, -0.5], [n - 0.5, -0.5], [n - 0.5, n - 0.5], [-0.5, n - 0.5]], dtype=np.float32)
         homography = cv2.getPerspectiveTransform(src, (dst - [x0, y0]).astype(np.float32))
@@ -225,7 +243,7 @@ class RegionRenderer(MarkerRenderer):
         x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, width), min(y1, height)
         if x1 <= x0 or y1 <= y0:
             return
-        image = self.marker_image(pose.marker_id)
+        image = self._texture(pose.marker_id, dst)
         n = image.shape[0]
         src = np.array([[-0.5, -0.5], [n - 0.5, -0.5], [n - 0.5, n - 0.5], [-0.5, n - 0.5]], dtype=np.float32)
         homography = cv2.getPerspectiveTransform(src, (dst - [x0 * s, y0 * s]).astype(np.float32))
