@@ -7,6 +7,7 @@ import sys
 import threading
 from pathlib import Path
 
+from builtin_interfaces.msg import Time
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
@@ -48,9 +49,9 @@ class ExecutorRig:
     """Executor + skill server processes, and the test's publishers/subscribers in a RosPeer."""
 
     def __init__(self, tmp_path: Path, ns: str, feature_timeout_s: float = ROBUST_TIMEOUT_S,
-                 extra: tuple[str, ...] = ()) -> None:
-        self.skills = spawn([sys.executable, SKILL_PEER, f"{ns}/execute_skill", f"{ns}/skill_events"], tmp_path,
-                            "skill_server")
+                 extra: tuple[str, ...] = (), skill_args: tuple[str, ...] = ()) -> None:
+        self.skills = spawn([sys.executable, SKILL_PEER, f"{ns}/execute_skill", f"{ns}/skill_events", *skill_args],
+                            tmp_path, "skill_server")
         self.executor = spawn([executable("executor_node"), "--ros-args", "-r", f"__ns:={ns}",
                                "-p", "tick_rate_hz:=50.0", "-p", f"feature_timeout_s:={feature_timeout_s}",
                                "-p", "snapshot_period_s:=0.2", *extra], tmp_path, "executor")
@@ -62,6 +63,8 @@ class ExecutorRig:
         self.events: list[str] = []
         self.status: ExecutorStatus | None = None
         self.snapshot: ExecutorStatus | None = None
+        self.states: list[int] = []
+        self.stamp: Time | None = None  # the stamp of every published frame (None: the time it is published)
         node.create_subscription(String, f"{ns}/skill_events", lambda m: self.events.append(m.data), EVENTS_QOS)
         node.create_subscription(ExecutorStatus, f"{ns}/executor/status", self._on_status, 10)
         self.values = {"d_hand_trash": 0.3, "d_trash_bin": 1.0}
@@ -70,14 +73,15 @@ class ExecutorRig:
 
     def _on_status(self, msg: ExecutorStatus) -> None:
         self.status = msg
+        self.states.append(msg.state)
         if msg.has_snapshot:
             self.snapshot = msg
 
     def _publish_features(self) -> None:
         if self.publishing.is_set():
             names = list(self.values)
-            self.features_pub.publish(feature_frame(names, [self.values[n] for n in names],
-                                                    self.peer.node.get_clock().now().to_msg()))
+            stamp = self.stamp if self.stamp is not None else self.peer.node.get_clock().now().to_msg()
+            self.features_pub.publish(feature_frame(names, [self.values[n] for n in names], stamp))
 
     def logs(self) -> str:
         return f"events={self.events}\nstatus={self.status}\n" + self.executor.output() + self.skills.output()
@@ -194,3 +198,37 @@ def test_invalid_tree_is_rejected_and_a_valid_one_swapped_in(tmp_path: Path) -> 
         # Ctrl-C: a clean exit (the bound only catches a hang: a loaded machine took over 10 s to shut down)
         assert rig.executor.stop(timeout=60.0) == 0
         rig.wait_event("cancel Push-Trash")  # stopping the executor (Ctrl-C) cancels the running skill
+
+
+# The stamp rule's test: the executor lets a result count without a frame stamped after it only this long
+# after it (its feature_timeout_s, for frames on another clock) -- far beyond the second the test keeps the
+# result waiting, so that what holds the result back there is the stamps and nothing else.
+SETTLE_TIMEOUT_S = 60.0
+
+
+def test_a_result_counts_on_a_frame_stamped_after_it_not_on_an_older_frame_that_arrives_after_it(
+        tmp_path: Path) -> None:
+    with ExecutorRig(tmp_path, "/ex5", feature_timeout_s=SETTLE_TIMEOUT_S, skill_args=("--duration", "1.0")) as rig:
+        rig.ready()
+        rig.publish_tree(grasp_xml())  # the goal d_hand_trash <= 0.05, else Grasp-Trash; the trash 0.3 m away
+        rig.publishing.set()
+        rig.wait_event("goal Grasp-Trash")
+        # from now on every frame is stamped at this instant, as the features of an image taken before the
+        # skill ended that arrive after its result (a slow perception)
+        rig.stamp = rig.peer.node.get_clock().now().to_msg()
+        rig.wait_event("done Grasp-Trash")  # the skill server has finished: its result is on its way
+        ticks = rig.status.tick_count
+        rig.wait(lambda: rig.status.tick_count >= ticks + 50)  # a second of ticks on these frames (50 Hz)
+        status = rig.status
+        # the result has come, but no frame stamped after it: the skill still counts as running, the tree did
+        # not judge the grasp on the old frame (which shows the trash 0.3 m away: a second Grasp-Trash)
+        assert (status.state, status.current_action, status.features_stale) == (
+            ExecutorStatus.STATE_RUNNING, "Grasp-Trash", False), rig.logs()
+        assert rig.events == ["goal Grasp-Trash", "done Grasp-Trash"], rig.logs()
+        assert ExecutorStatus.STATE_SUCCESS not in rig.states, rig.logs()
+        # frames stamped now, after the result: the grasp counts as done, the tree succeeds -- and, as the
+        # frame shows the trash still 0.3 m from the hand, it grasps again
+        rig.stamp = None
+        rig.wait(lambda: ExecutorStatus.STATE_SUCCESS in rig.states)
+        rig.wait(lambda: rig.events.count("goal Grasp-Trash") == 2)
+        assert rig.events[:3] == ["goal Grasp-Trash", "done Grasp-Trash", "goal Grasp-Trash"], rig.logs()
