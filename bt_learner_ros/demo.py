@@ -44,7 +44,7 @@ from bt_learner_ros.learning.config import PRESELECTORS, SELECTORS, LearnConfig
 from bt_learner_ros.data.features import feature_objects
 from bt_learner_ros.nodes.conversions import stamp_to_seconds
 from bt_learner_ros.nodes.services import call_service
-from bt_learner_ros.simulation.tasks import TASK_NAMES, TaskDefinition, get_task
+from bt_learner_ros.simulation.tasks import DEFAULT_SKILL_STYLE, SKILL_STYLES, TASK_NAMES, TaskDefinition, get_task
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -183,7 +183,7 @@ def run(args: argparse.Namespace) -> int:
     if out.exists():
         shutil.rmtree(out)
     demos_dir, learned_dir = out / "demonstrations", out / "learned"
-    task = get_task(args.task)
+    task = get_task(args.task, args.style)
     config = LearnConfig.from_options(selector=args.selector, preselect=args.preselect)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     processes = Processes(out / "logs")
@@ -227,7 +227,8 @@ def run(args: argparse.Namespace) -> int:
 def _start_nodes(processes: Processes, args: argparse.Namespace, task: TaskDefinition, config: LearnConfig,
                  demos_dir: Path, learned_dir: Path, camera: bool) -> None:
     """Step 1: the five nodes as separate processes (perception only with the camera)."""
-    world_args = ["-p", f"task:={args.task}", "-p", f"seed:={args.seed}", "-p", f"participant:={args.participant}",
+    world_args = ["-p", f"task:={args.task}", "-p", f"skill_style:={args.style}", "-p", f"seed:={args.seed}",
+                  "-p", f"participant:={args.participant}",
                   "-p", f"scene:={args.scene}", "-p", f"replay_speed:={args.replay_speed}"]
     if camera:
         markers_file = str(Path(args.markers_file or _share_config(f"sim_markers_{args.task}.yaml")).resolve())
@@ -256,7 +257,8 @@ def _demonstrate(operator: Operator, args: argparse.Namespace, task: TaskDefinit
     """Step 2: the world replays the participant's demonstrations; the recorder records them."""
     replay_speed = args.replay_speed
     seen = "in front of the camera, " if camera else ""
-    print(f"== 2. a person demonstrates the {args.task} task {args.demos or task.demos} times ({seen}replayed at "
+    print(f"== 2. a person demonstrates the {args.task} task ({task.skill_style} style) {args.demos or task.demos} "
+          f"times ({seen}replayed at "
           f"{replay_speed}x; recorded by recorder_node)")
     replay = call_service(operator.replay, Replay.Request(participant=args.participant,
                                                            demonstrations=args.demos, speed=replay_speed),
@@ -286,6 +288,28 @@ def _report_learned(learned: LearnedTree, learned_dir: Path, task: TaskDefinitio
     on_distractors = [c for c in iter_nodes(tree) if isinstance(c, Condition)
                       and set(feature_objects(c.feature) or ()) & set(task.distractors)]
     print(f"   conditions on distractors ({', '.join(task.distractors)}) in the tree: {len(on_distractors)}")
+    print(f"   {replay_summary(report)}")
+
+
+def replay_summary(report: dict) -> str:
+    """One line: the learned tree replayed on its demonstrations (``report.json``'s ``replay``,
+    :mod:`bt_learner_ros.learning.replay`): each action's agreement (the share of the samples the person
+    labelled with it at which the tree runs it), the actions skipped, and the lowest agreement leaving
+    each demonstration out when the learner computed it."""
+    replay = report.get("replay")
+    if not replay:
+        return "replay on the demonstrations: not computed"
+    agreement = {a: v for a, v in (replay.get("agreement") or {}).items() if v is not None}
+    shown = ", ".join(f"{a} {v:.2f}" for a, v in agreement.items()) or "no action demonstrated"
+    skipped = replay.get("skipped") or []
+    text = (f"replay on its {len(replay.get('demonstrations') or [])} demonstrations: agreement {shown}; "
+            + (f"{len(skipped)} actions skipped" if skipped else "no action skipped"))
+    held_out = replay.get("leave_one_out")
+    if held_out:
+        values = [v for v in (held_out.get("agreement") or {}).values() if v is not None]
+        if values:
+            text += f"; leaving each out: agreement >= {min(values):.2f}, {len(held_out.get('skipped') or [])} skipped"
+    return text
 
 
 def _run_robot(operator: Operator, processes: Processes, args: argparse.Namespace, task: TaskDefinition,
@@ -352,6 +376,10 @@ def _share_config(name: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="trash", choices=TASK_NAMES)
+    parser.add_argument("--style", default=DEFAULT_SKILL_STYLE, choices=SKILL_STYLES,
+                        help="the skill style of the demonstrations and of the robot's skills: descend (the reach "
+                             "stops above the object, the grasp descends; default) or lift (the reach ends at "
+                             "the grasp pose, the grasp lifts)")
     parser.add_argument("--out", default="out/demo", help="folder for demonstrations, tree and logs")
     parser.add_argument("--participant", type=int, default=3, help="simulated participant (0-based) who demonstrates")
     parser.add_argument("--demos", type=int, default=0, help="demonstrations to record (0 = the task's usual)")

@@ -4,6 +4,7 @@ simulated robot, the trash slips out of the hand while it is carried, and the tr
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -12,6 +13,7 @@ from demo_run import PROCESS_TIMEOUT_S, actions_run, check_recovered_run, demons
 
 from bt_learner_ros.bt.tree import count_nodes, from_xml
 from bt_learner_ros.data.dataset import read_dataset
+from bt_learner_ros.demo import replay_summary
 
 TRASH = ["Move-to-Trash", "Grasp-Trash", "Move-to-Trashcan", "Drop-Trash"]
 
@@ -36,6 +38,10 @@ def test_demonstrate_learn_execute_perturb_recover(tmp_path: Path) -> None:
     dataset = read_dataset(out / "demonstrations")
     assert [d.label for d in dataset.demonstrations] == ["p04/demo1", "p04/demo2", "p04/demo3"]
     assert all((out / "demonstrations" / "p04" / f"demo{i}.mcap" / "metadata.yaml").is_file() for i in (1, 2, 3))
+    # the summary gives the replay agreement of the learned tree, as report.json has it
+    report = json.loads((out / "learned" / "report.json").read_text())
+    assert f"   {replay_summary(report)}" in lines and report["replay"]["agreement"]["Drop-Trash"] is not None
+    assert "trash task (descend style)" in result.stdout
     tree = from_xml((out / "learned" / "tree.xml").read_text())
     n_nodes = next(line for line in lines if "N_nbt = " in line).split("N_nbt = ")[1].split()[0]
     assert count_nodes(tree) == int(n_nodes)
@@ -66,3 +72,34 @@ def test_a_recovered_run_is_accepted(actions: list[str]) -> None:
 def test_a_run_that_skips_or_does_not_recover_is_refused(actions: list[str], expected: str) -> None:
     with pytest.raises(AssertionError, match=re.escape(expected)):
         check_recovered_run(actions, TRASH)
+
+
+def test_the_demo_summary_gives_the_replay_agreement_of_report_json() -> None:
+    replay = {"agreement": {"Move-to-Trash": 0.9731, "Grasp-Trash": 0.875, "Unseen": None},
+              "skipped": [{"demonstration": "p04/demo2", "action": "Grasp-Trash", "t": 3.1}],
+              "demonstrations": ["p04/demo1", "p04/demo2", "p04/demo3"],
+              "leave_one_out": {"agreement": {"Move-to-Trash": 0.91, "Grasp-Trash": 0.804}, "skipped": []}}
+    assert replay_summary({"replay": replay}) == (
+        "replay on its 3 demonstrations: agreement Move-to-Trash 0.97, Grasp-Trash 0.88; 1 actions skipped; "
+        "leaving each out: agreement >= 0.80, 0 skipped")
+    assert replay_summary({"replay": {**replay, "skipped": [], "leave_one_out": None}}).endswith(
+        "Grasp-Trash 0.88; no action skipped")
+    assert replay_summary({"replay": None}) == "replay on the demonstrations: not computed"
+
+
+@pytest.mark.timeout(PROCESS_TIMEOUT_S + 60)
+def test_the_demo_in_the_lift_style_demonstrates_and_runs_lift_skills(tmp_path: Path) -> None:
+    out = tmp_path / "demo"
+    result, logs = run_demo(out, "--features-only", "--style", "lift")
+    assert result.returncode == 0, result.stdout[-4000:] + result.stderr[-2000:] + logs
+    lines = result.stdout.splitlines()
+    assert lines[-1] == "goal reached" and "trash task (lift style)" in result.stdout
+    assert "simulated trash world (lift style)" in (out / "logs" / "sim_world_node.log").read_text()
+    # lift-style demonstrations: the grasp lifts the trash off the table while the hand closes on it
+    demos = read_dataset(out / "demonstrations").demonstrations
+    dz = demos[0].values[:, demos[0].feature_names.index("dz_table_trash")]
+    grasp = demos[0].actions == "Grasp-Trash"
+    assert dz[grasp].max() - dz[grasp].min() > 0.035  # (descend: 0.015, marker noise; lift: 0.053, p04 demo1)
+    check_recovered_run(actions_run(lines), demonstrated_actions(out / "learned"))
+    report = json.loads((out / "learned" / "report.json").read_text())
+    assert f"   {replay_summary(report)}" in lines
