@@ -23,9 +23,15 @@ point within 5 px, reprojection error within 0.1 px of 0.18 px) for three distor
 distance errors through each calibration. A folder without ``board.json`` fails, with a message.
 
     scripts/with_env.sh python benchmarks/bench_perception.py [--frames 150] [--seed 0] [--photos DIR]
-        [--skip-rendered] [--skip-photos]
+        [--skip-rendered] [--skip-photos] [--dictionary D] [--marker-length M] [--focal F] [--gamma G]
+        [--sizes 640x480,1280x720]
 
-Targets: rendered (issue #5) median distance error <= 2 mm at 640x480, >= 60 frames/s on one core;
+``--dictionary``, ``--marker-length``, ``--focal`` and ``--gamma`` render other scenes than the defaults
+(another ArUco dictionary, marker size, camera, a non-linear response): the default refinement is
+compared with OpenCV's own on the same frames, and with the edge-bias correction off.
+
+Targets: rendered (issue #5) median distance error <= 2 mm at 640x480, >= 60 frames/s on one core, and
+(issue #17) better than OpenCV's best refinement on the same frames at every size;
 real photos (issue #11) median <= 1.5 mm, p95 <= 5 mm, every marker found, >= 60 frames/s on one core.
 """
 
@@ -78,15 +84,33 @@ class Result:
     p90_mm: float
     detected: float
     fps: float
+    errors_mm: np.ndarray | None = None  # per scene and distance feature, NaN where not measured
 
 
-def make_scenes(n: int, seed: int, camera: CameraModel) -> list[list[MarkerPose]]:
+@dataclass(frozen=True)
+class RenderedSetup:
+    """What the rendered scenes look like: the markers' dictionary and size, the 640x480 camera's focal
+    length (the 1280x720 camera has the same field of view) and the camera's response (gamma 1 = linear)."""
+
+    dictionary: str = "DICT_4X4_50"
+    marker_length: float = MARKER_LENGTH
+    focal: float = FOCAL_640
+    gamma: float = 1.0
+
+    def describe(self) -> str:
+        response = "linear response" if self.gamma == 1.0 else f"gamma {self.gamma:g} response"
+        return (f"{self.dictionary} markers of {self.marker_length * 100:g} cm, f = {self.focal:g} px at 640x480, "
+                f"{response}")
+
+
+def make_scenes(n: int, seed: int, camera: CameraModel, marker_length: float = MARKER_LENGTH
+                ) -> list[list[MarkerPose]]:
     """``n`` scenes of markers 0, 1, 2 in view of ``camera`` (the 1280x720 one, whose view the 640x480
     camera contains), their image centres at least 180 px (90 px at 640x480) apart."""
     rng = np.random.default_rng(seed)
     scenes = []
     while len(scenes) < n:
-        poses = [random_pose(rng, camera, i, MARKER_LENGTH, depth=(0.7, 1.1), max_tilt_deg=30.0, margin_px=80.0)
+        poses = [random_pose(rng, camera, i, marker_length, depth=(0.7, 1.1), max_tilt_deg=30.0, margin_px=80.0)
                  for i in range(3)]
         centres = np.array([(camera.matrix @ p.translation)[:2] / p.translation[2] for p in poses])
         if min(np.linalg.norm(centres[i] - centres[j]) for i in range(3) for j in range(i)) > 180.0:
@@ -94,18 +118,23 @@ def make_scenes(n: int, seed: int, camera: CameraModel) -> list[list[MarkerPose]
     return scenes
 
 
-def render_all(scenes: list[list[MarkerPose]], camera: CameraModel, seed: int) -> list[np.ndarray]:
-    renderer = MarkerRenderer(camera, "DICT_4X4_50")
+def render_all(scenes: list[list[MarkerPose]], camera: CameraModel, seed: int,
+               setup: RenderedSetup = RenderedSetup()) -> list[np.ndarray]:
+    """The scenes' images: anti-aliased, blurred, noisy, then through the camera's response curve
+    (``grey = 255 (linear / 255) ^ (1 / gamma)``, what a webcam's encoding does)."""
+    renderer = MarkerRenderer(camera, setup.dictionary)
     rng = np.random.default_rng(seed + 1)
-    return [renderer.render(poses, blur_sigma=0.7 * camera.width / 640.0, noise_sigma=3.0, rng=rng)
+    lut = np.round(255.0 * (np.arange(256) / 255.0) ** (1.0 / setup.gamma)).astype(np.uint8)
+    return [lut[renderer.render(poses, blur_sigma=0.7 * camera.width / 640.0, noise_sigma=3.0, rng=rng)]
             for poses in scenes]
 
 
 def measure(method: str, size: str, camera: CameraModel, scenes: list[list[MarkerPose]],
-            images: list[np.ndarray], extra: dict | None = None) -> Result:
-    markers = markers_from_dict({"dictionary": "DICT_4X4_50", "marker_length": MARKER_LENGTH,
+            images: list[np.ndarray], extra: dict | None = None, setup: RenderedSetup = RenderedSetup(),
+            options: dict | None = None) -> Result:
+    markers = markers_from_dict({"dictionary": setup.dictionary, "marker_length": setup.marker_length,
                                  "markers": {0: "a", 1: "b", 2: "c"}, "hold_time": 0.0,
-                                 "corner_refinement": method, "detector_parameters": extra or {}})
+                                 "corner_refinement": method, "detector_parameters": extra or {}, **(options or {})})
     pipeline = PerceptionPipeline(markers, camera)
     distance = np.array([n.startswith("d_") for n in pipeline.names])
     pipeline.process(images[0], "bgr8", 0.0)  # warm-up
@@ -115,51 +144,90 @@ def measure(method: str, size: str, camera: CameraModel, scenes: list[list[Marke
         result = pipeline.process(image, "bgr8", float(k + 1))
         elapsed += time.perf_counter() - start
         truth = pipeline.layout.compute(np.array([p.translation for p in poses]))
-        error = np.abs(result.values - truth)[distance]
-        errors.extend(error[~np.isnan(error)])
+        errors.append(np.abs(result.values - truth)[distance])
         seen += int(result.seen.sum())
-    errors_mm = np.asarray(errors) * 1000.0
-    median = float(np.median(errors_mm)) if errors_mm.size else float("nan")
-    p90 = float(np.percentile(errors_mm, 90)) if errors_mm.size else float("nan")
-    return Result(method, size, median, p90, seen / (3 * len(scenes)), len(scenes) / elapsed)
+    table = np.asarray(errors) * 1000.0
+    measured = table[~np.isnan(table)]
+    median = float(np.median(measured)) if measured.size else float("nan")
+    p90 = float(np.percentile(measured, 90)) if measured.size else float("nan")
+    return Result(method, size, median, p90, seen / (3 * len(scenes)), len(scenes) / elapsed, table)
 
 
-def bench_rendered(frames: int, seed: int) -> bool:
-    """The rendered scenes: every method at 640x480 and 1280x720; True when the targets are met."""
-    small = CameraModel.pinhole(640, 480, FOCAL_640)
-    large = CameraModel.pinhole(1280, 720, FOCAL_640 * 2.0)
-    scenes = make_scenes(frames, seed, large)
-    images = {"640x480": render_all(scenes, small, seed), "1280x720": render_all(scenes, large, seed)}
+def compare_on_common_pairs(ours: Result, others: list[Result]) -> tuple[Result, float, float, int]:
+    """OpenCV's best refinement against ours on the distances both measured (a method that finds fewer
+    markers is not judged on easier ones): (the best other, its median, ours on the same, pairs), mm."""
+    best = None
+    for other in others:
+        common = ~np.isnan(ours.errors_mm) & ~np.isnan(other.errors_mm)
+        if not common.any():
+            continue
+        entry = (other, float(np.median(other.errors_mm[common])), float(np.median(ours.errors_mm[common])),
+                 int(common.sum()))
+        if best is None or entry[1] < best[1]:
+            best = entry
+    assert best is not None, "no method measured a distance that the default measured"
+    return best
+
+
+#: The rendered variants: (label, corner refinement, detector parameters, markers-file options).
+RENDERED_VARIANTS: list[tuple[str, str, dict, dict]] = [
+    ("none", "none", {}, {}),
+    ("subpix", "subpix", {}, {}),
+    ("subpix (win 4, tuned)", "subpix", {"cornerRefinementWinSize": 4, "relativeCornerRefinmentWinSize": 1.0,
+                                         "cornerRefinementMinAccuracy": 0.01, "cornerRefinementMaxIterations": 50},
+     {}),
+    ("contour", "contour", {}, {}),
+    ("apriltag", "apriltag", {}, {}),
+    ("lines (no edge-bias corr.)", "lines", {}, {"edge_bias_correction": False}),
+    ("lines [default]", "lines", {}, {}),
+]
+
+
+def bench_rendered(frames: int, seed: int, setup: RenderedSetup = RenderedSetup(),
+                   sizes: tuple[str, ...] = ("640x480", "1280x720")) -> bool:
+    """The rendered scenes: every method at each of ``sizes``; True when the targets are met."""
+    small = CameraModel.pinhole(640, 480, setup.focal)
+    large = CameraModel.pinhole(1280, 720, setup.focal * 2.0)
+    scenes = make_scenes(frames, seed, large, setup.marker_length)
     cameras = {"640x480": small, "1280x720": large}
-    variants: list[tuple[str, dict]] = [(m, {}) for m in CORNER_REFINEMENTS]
-    variants.insert(2, ("subpix", {"cornerRefinementWinSize": 4, "relativeCornerRefinmentWinSize": 1.0,
-                                   "cornerRefinementMinAccuracy": 0.01, "cornerRefinementMaxIterations": 50}))
+    images = {size: render_all(scenes, cameras[size], seed, setup) for size in sizes}
+    assert DEFAULT_CORNER_REFINEMENT == "lines" and set(CORNER_REFINEMENTS) == {v[1] for v in RENDERED_VARIANTS}
 
-    print(f"Rendered: {frames} scenes x 3 markers of {MARKER_LENGTH * 100:.0f} cm at 0.7-1.1 m, "
-          f"tilt <= 30 deg, blur 0.7 px, noise 3 grey levels")
+    print(f"Rendered: {frames} scenes x 3 {setup.describe()}, at 0.7-1.1 m, tilt <= 30 deg, blur 0.7 px, "
+          "noise 3 grey levels")
     header = f"{'refinement':<28}{'image':>10}{'median mm':>11}{'p90 mm':>9}{'detected':>10}{'frames/s':>10}"
     print(header)
     print("-" * len(header))
     results: list[Result] = []
-    for size in ("640x480", "1280x720"):
-        for method, extra in variants:
-            label = method + (" (win 4, tuned)" if extra else "") + (" [default]" if method ==
-                                                                     DEFAULT_CORNER_REFINEMENT else "")
-            result = measure(method, size, cameras[size], scenes, images[size], extra)
+    for size in sizes:
+        for label, method, extra, options in RENDERED_VARIANTS:
+            result = measure(method, size, cameras[size], scenes, images[size], extra, setup, options)
             result.method = label
             results.append(result)
             print(f"{label:<28}{size:>10}{result.median_mm:>11.2f}{result.p90_mm:>9.2f}"
                   f"{result.detected:>10.1%}{result.fps:>10.0f}", flush=True)
-    default = next(r for r in results if r.size == "640x480" and r.method.endswith("[default]"))
-    default_720 = next(r for r in results if r.size == "1280x720" and r.method.endswith("[default]"))
-    accuracy_ok = default.median_mm <= TARGET_MEDIAN_MM
-    speed_ok = default.fps >= TARGET_FPS
     print()
-    print(f"target median distance error <= {TARGET_MEDIAN_MM} mm at 640x480: {default.median_mm:.2f} mm "
-          f"({DEFAULT_CORNER_REFINEMENT}) -> {'PASS' if accuracy_ok else 'FAIL'}")
-    print(f"target >= {TARGET_FPS:.0f} frames/s on one core at 640x480: {default.fps:.0f} -> "
-          f"{'PASS' if speed_ok else 'FAIL'}; at 1280x720: {default_720.fps:.0f} frames/s")
-    return accuracy_ok and speed_ok
+    ok = True
+    for size in sizes:
+        ours = next(r for r in results if r.size == size and r.method.endswith("[default]"))
+        uncorrected = next(r for r in results if r.size == size and r.method.startswith("lines (no"))
+        opencv, theirs, same, pairs = compare_on_common_pairs(
+            ours, [r for r in results if r.size == size and not r.method.startswith("lines")])
+        ahead = same < theirs
+        print(f"{size}: on the {pairs} distances both measured, the default {same:.2f} mm, OpenCV's best "
+              f"refinement ({opencv.method}) {theirs:.2f} mm -> {'better' if ahead else 'NOT better'}; the "
+              f"edge-bias correction: {ours.median_mm:.2f} mm with, {uncorrected.median_mm:.2f} mm without")
+        ok = ok and ahead
+    if "640x480" in sizes:
+        default = next(r for r in results if r.size == "640x480" and r.method.endswith("[default]"))
+        accuracy_ok = default.median_mm <= TARGET_MEDIAN_MM
+        speed_ok = default.fps >= TARGET_FPS
+        print(f"target median distance error <= {TARGET_MEDIAN_MM} mm at 640x480: {default.median_mm:.2f} mm "
+              f"({DEFAULT_CORNER_REFINEMENT}) -> {'PASS' if accuracy_ok else 'FAIL'}")
+        print(f"target >= {TARGET_FPS:.0f} frames/s on one core at 640x480: {default.fps:.0f} -> "
+              f"{'PASS' if speed_ok else 'FAIL'}")
+        ok = ok and accuracy_ok and speed_ok
+    return ok
 
 
 def bench_photos(directory: Path) -> bool:
@@ -248,14 +316,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--photos", type=Path, default=PHOTOS_DIR, help="folder of board photos (board.json)")
     parser.add_argument("--skip-rendered", action="store_true", help="only the real photos")
     parser.add_argument("--skip-photos", action="store_true", help="only the rendered scenes")
+    parser.add_argument("--dictionary", default="DICT_4X4_50", help="rendered markers' ArUco dictionary")
+    parser.add_argument("--marker-length", type=float, default=MARKER_LENGTH, help="rendered markers' side, metres")
+    parser.add_argument("--focal", type=float, default=FOCAL_640,
+                        help="the rendered 640x480 camera's focal length, pixels (1280x720: twice, the same view)")
+    parser.add_argument("--gamma", type=float, default=1.0,
+                        help="the rendered camera's response: grey = 255 (linear / 255) ^ (1 / gamma); 1 = linear")
+    parser.add_argument("--sizes", default="640x480,1280x720", help="rendered image sizes (640x480, 1280x720)")
     args = parser.parse_args(argv)
+    sizes = tuple(s.strip() for s in args.sizes.split(","))
+    if not set(sizes) <= {"640x480", "1280x720"} or not hasattr(cv2.aruco, args.dictionary) \
+            or not args.marker_length > 0 or not args.focal > 0 or not args.gamma > 0:
+        parser.error("--sizes takes 640x480 and/or 1280x720; --dictionary an OpenCV dictionary (DICT_6X6_250); "
+                     "--marker-length, --focal and --gamma positive numbers")
+    setup = RenderedSetup(args.dictionary, args.marker_length, args.focal, args.gamma)
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     cv2.setNumThreads(1)
     print(f"OpenCV {cv2.__version__}; one core, cv2.setNumThreads(1)")
     ok = True
     if not args.skip_rendered:
-        ok = bench_rendered(args.frames, args.seed) and ok
+        ok = bench_rendered(args.frames, args.seed, setup, sizes) and ok
         print()
     if not args.skip_photos:
         ok = bench_photos(args.photos) and ok
