@@ -40,7 +40,7 @@ REPO = Path(__file__).resolve().parents[1]
 OUTLIER = 0.010  # metres
 #: the first word of a rejection's reason -> the check
 KINDS = {"edges": "edges not straight", "reprojection": "reprojection error", "ambiguous": "ambiguous",
-         "jumped": "jump"}
+         "jumped": "jump", "margin": "margin overlap"}
 
 
 def measure(task_name: str, participants: list[int]) -> None:

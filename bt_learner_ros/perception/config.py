@@ -277,21 +277,32 @@ class PoseChecks:
             (plus ``trust.JUMP_TOLERANCE``). 3 m/s: an object dropped from 45 cm (a hand's height above
             the table) lands at 3 m/s; a reaching hand peaks at 1-1.5 m/s (the simulated tasks' hand: 0.5
             m/s, the trash dropped into the can: 2.1 m/s).
+        margin_overlap: reject a marker whose outline comes closer to a nearer marker's outline than this
+            many of the nearer marker's bits (:func:`bt_learner_ros.perception.trust.margin_overlaps`): the
+            nearer marker's white margin (one bit) then lies over its quiet zone or its black square, and
+            may cut a side straight and uniformly, which no other check sees. 1.5: the rendered sequences'
+            markers cut by the hand's margin lay 3.6-5.2 px from the hand's or a cube's outline (1.1-1.3
+            of their bits); markers printed apart (the real photos' ChArUco board: about 13 bits) are not
+            touched. Off (None) by default: at 1.5 it also rejects a carried cube's marker next to the hand's
+            for up to 1.3 s (longer than ``hold_time``) in the stacking sequences, an effect on learning
+            through the camera not measured yet (``benchmarks/bench_occlusion.py`` figures in
+            docs/perception.md).
     """
 
     edge_straightness: float | None = 2.0
     max_reprojection_error: float | None = 1.0
     ambiguity: float | None = 0.6
     max_speed: float | None = 3.0
+    margin_overlap: float | None = None
 
     @classmethod
     def off(cls) -> "PoseChecks":
         """Every check off: every detected pose is a measurement."""
-        return cls(None, None, None, None)
+        return cls(None, None, None, None, None)
 
 
 #: Keys of ``pose_checks``.
-POSE_CHECK_KEYS = ("edge_straightness", "max_reprojection_error", "ambiguity", "max_speed")
+POSE_CHECK_KEYS = ("edge_straightness", "max_reprojection_error", "ambiguity", "max_speed", "margin_overlap")
 
 
 #: The frame of a marker that gives no ``object_frames`` entry: the object's point is the marker's centre.

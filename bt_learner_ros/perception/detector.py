@@ -390,6 +390,11 @@ class MarkerDetector:
         """Forget the edge bias measured so far."""
         self.edge_bias.reset()
 
+    @property
+    def bits(self) -> int:
+        """A marker's side in bits, its black border included (the dictionary's ``markerSize + 2``)."""
+        return self._bits
+
     def detect_corners(self, gray: np.ndarray) -> tuple[list[np.ndarray], list[int]]:
         """Corners (each shape (4, 2), pixels) and ids of the configured markers found in ``gray`` (uint8, HxW)."""
         corners, ids, _ = self.detect_corners_straightness(gray)

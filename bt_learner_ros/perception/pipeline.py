@@ -96,7 +96,7 @@ class PerceptionPipeline:
         self.detector = MarkerDetector(markers)
         self._hold = OcclusionHold(len(markers.objects), markers.hold_time)
         self._reference_hold = OcclusionHold(2, markers.reference_hold_time)  # rows: rvec, tvec
-        self.screen = PoseScreen(markers.pose_checks)
+        self.screen = PoseScreen(markers.pose_checks, bits=self.detector.bits)
 
     @property
     def frame_id(self) -> str:

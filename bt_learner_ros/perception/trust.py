@@ -2,7 +2,7 @@
 
 A marker partly hidden (the hand's marker, with its white margin, passing over it), seen at a grazing
 angle, or too small to tell its two possible tilts apart gives a pose that is wrong by centimetres while
-the detector still reports it. :class:`PoseScreen` tells such poses apart by four signals
+the detector still reports it. :class:`PoseScreen` tells such poses apart by five signals
 (:class:`~bt_learner_ros.perception.config.PoseChecks` holds their limits, the ``pose_checks`` key of
 the markers file):
 
@@ -17,7 +17,10 @@ the markers file):
   ``ambiguity``) *and* they put the object's point (the marker's pose composed with its object frame)
   more than :data:`AMBIGUITY_TOLERANCE` apart -- only then does the ambiguity matter for the features;
 - **jump**: the object's point moved farther since its last accepted measurement than anything on a
-  table can move in that time (``max_speed``, plus :data:`JUMP_TOLERANCE` for the measurement's noise).
+  table can move in that time (``max_speed``, plus :data:`JUMP_TOLERANCE` for the measurement's noise);
+- **margin overlap**: the marker's outline comes within ``margin_overlap`` bits of a nearer marker's
+  outline (:func:`margin_overlaps`): the nearer marker's white margin lies over its quiet zone or cuts
+  its black square along a side -- an edge moved straight and uniformly, which the other signals miss.
 
 A rejected marker is not a measurement: the pipeline treats its object as unseen this image, so the
 occlusion hold (``hold_time``) keeps its last good value. Metres, seconds, pixels.
@@ -27,6 +30,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 
 from bt_learner_ros.perception.config import PoseChecks
@@ -50,16 +54,63 @@ JUMP_TOLERANCE = 0.02
 STRAIGHTNESS_FLOOR = 0.1
 
 
+def _quad_gap(a: np.ndarray, b: np.ndarray) -> float:
+    """The smallest distance between two quadrilaterals' outlines (shape (4, 2) each, pixels); 0 when a
+    corner of one lies inside the other."""
+    for inner, outer in ((a, b), (b, a)):
+        contour = outer.reshape(-1, 1, 2).astype(np.float32)
+        if any(cv2.pointPolygonTest(contour, (float(x), float(y)), False) >= 0 for x, y in inner):
+            return 0.0
+    best = math.inf
+    for points, quad in ((a, b), (b, a)):
+        start, end = quad, np.roll(quad, -1, axis=0)
+        d = end - start  # (4, 2)
+        u = np.clip(np.einsum("pki,ki->pk", points[:, None, :] - start[None], d) / np.sum(d * d, axis=1), 0.0, 1.0)
+        nearest = start[None] + u[..., None] * d[None]
+        best = min(best, float(np.min(np.linalg.norm(points[:, None, :] - nearest, axis=2))))
+    return best
+
+
+def margin_overlaps(observations: dict[int, MarkerObservation], bits: int, limit: float) -> dict[int, str]:
+    """The markers whose outline comes within ``limit`` bits (of the other marker) of a nearer marker's
+    outline, with the reason, by id.
+
+    A marker's white margin (its quiet zone) is one bit wide. When a nearer marker (the hand's, passing
+    over an object) lies so close in the image that its margin reaches this marker's black square, the
+    margin may cut a side straight along its whole length: the side is found straight, the corners fit a
+    square, but the square is smaller and the pose centimetres farther along the viewing ray. Only the
+    farther marker of a close pair is rejected (the nearer is painted over it, as a camera sees it).
+
+    Args:
+        observations: one image's markers, by id.
+        bits: a marker's side in bits including its black border (dictionary ``markerSize + 2``).
+        limit: the closest gap allowed, in bits of the nearer marker.
+    """
+    rejected: dict[int, str] = {}
+    items = list(observations.items())
+    for k, (id_a, a) in enumerate(items):
+        for id_b, b in items[k + 1:]:
+            far_id, far, near_id, near = (id_a, a, id_b, b) if a.translation[2] > b.translation[2] \
+                else (id_b, b, id_a, a)
+            bit = float(np.mean(np.linalg.norm(near.corners - np.roll(near.corners, -1, axis=0), axis=1))) / bits
+            gap = _quad_gap(far.corners, near.corners)
+            if gap < limit * bit and far_id not in rejected:
+                rejected[far_id] = f"margin of marker {near_id} over it ({gap:.1f} px < {limit:g} x {bit:.1f} px bits)"
+    return rejected
+
+
 class PoseScreen:
     """Screens each image's marker observations against the limits of ``checks`` (see the module doc).
 
+    ``bits``: a marker's side in bits with its border (the dictionary's ``markerSize + 2``), for the margin overlap.
     Stateful: the typical edge straightness is pooled over recent images (weights decaying by ``decay``
     per image, as :class:`~bt_learner_ros.perception.detector.EdgeBiasEstimate`); :meth:`reset` forgets it.
     """
 
-    def __init__(self, checks: PoseChecks, decay: float = 0.97) -> None:
+    def __init__(self, checks: PoseChecks, decay: float = 0.97, bits: int = 6) -> None:
         self.checks = checks
         self.decay = float(decay)
+        self.bits = int(bits)
         self._sum = 0.0
         self._weight = 0.0
 
@@ -92,6 +143,9 @@ class PoseScreen:
             for marker_id, value in straight.items():
                 if value > limit:
                     rejected[marker_id] = f"edges not straight ({value:.2f} px > {limit:.2f} px)"
+        if checks.margin_overlap is not None:
+            for marker_id, reason in margin_overlaps(observations, self.bits, checks.margin_overlap).items():
+                rejected.setdefault(marker_id, reason)
         for marker_id, observation in observations.items():
             if marker_id in rejected:
                 continue

@@ -165,7 +165,8 @@ def test_object_frames_are_read_with_quaternions_and_rpy(tmp_path: Path) -> None
 def test_pose_checks_default_on_and_can_be_switched_off_one_by_one(tmp_path: Path) -> None:
     default = load_markers(write(tmp_path / "a.yaml", GOOD)).pose_checks
     assert default == PoseChecks() and default.max_speed == 3.0 and default.edge_straightness == 2.0
+    assert default.margin_overlap is None  # off unless asked for
     assert load_markers(write(tmp_path / "b.yaml", GOOD + "pose_checks: false\n")).pose_checks == PoseChecks.off()
     some = load_markers(write(tmp_path / "c.yaml", GOOD + "pose_checks: {max_speed: null, ambiguity: 0.8}\n"))
     assert some.pose_checks == PoseChecks(edge_straightness=2.0, max_reprojection_error=1.0, ambiguity=0.8,
-                                          max_speed=None)
+                                          max_speed=None, margin_overlap=None)

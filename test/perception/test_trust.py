@@ -10,7 +10,7 @@ import numpy as np
 from bt_learner_ros.perception.config import PoseChecks, load_camera, load_markers
 from bt_learner_ros.perception.detector import MarkerObservation
 from bt_learner_ros.perception.pipeline import PerceptionPipeline
-from bt_learner_ros.perception.trust import JUMP_TOLERANCE, PoseScreen, jumps
+from bt_learner_ros.perception.trust import JUMP_TOLERANCE, PoseScreen, jumps, margin_overlaps
 from bt_learner_ros.perception.webcam import SimulatedCamera
 from bt_learner_ros.simulation.camera import replayed_scenes
 from bt_learner_ros.simulation.tasks import get_task
@@ -22,6 +22,30 @@ def observation(marker_id: int, reprojection: float = 0.03, straightness: float 
                 ambiguity: float = float("nan")) -> MarkerObservation:
     return MarkerObservation(marker_id, np.zeros((4, 2)), np.zeros(3), np.eye(3), np.array([0.0, 0.0, 1.0]),
                              reprojection, straightness, ambiguity, np.eye(3), np.array([0.0, 0.0, 1.0]))
+
+
+def square(marker_id: int, x: float, y: float, side: float, depth: float) -> MarkerObservation:
+    """A marker seen as an axis-aligned square of ``side`` pixels from (x, y), at ``depth`` metres."""
+    corners = np.array([[x, y], [x + side, y], [x + side, y + side], [x, y + side]], dtype=float)
+    return dataclasses.replace(observation(marker_id), corners=corners, translation=np.array([0.0, 0.0, depth]))
+
+
+def test_a_marker_next_to_a_nearer_ones_margin_is_rejected_the_nearer_one_kept() -> None:
+    # the hand's marker, 30 px (6 bits: 5 px a bit), 1.0 m away; a cube's 20 px square 4 px from it, 1.2 m away:
+    # the hand's white margin (5 px) reaches over the cube's black square
+    hand, cube = square(0, 124.0, 100.0, 30.0, 1.0), square(8, 100.0, 100.0, 20.0, 1.2)
+    apart = square(9, 164.0, 100.0, 20.0, 1.2)  # 10 px from the hand: 2 of its bits, clear of its margin
+    rejected = margin_overlaps({0: hand, 8: cube, 9: apart}, 6, 1.5)
+    assert rejected == {8: "margin of marker 0 over it (4.0 px < 1.5 x 5.0 px bits)"}
+    # the same pair with the cube nearer: the hand's marker is the one cut
+    nearer_cube = dataclasses.replace(cube, translation=np.array([0.0, 0.0, 0.8]))
+    assert list(margin_overlaps({0: hand, 8: nearer_cube}, 6, 1.5)) == [0]
+    # overlapping outlines (a corner inside the other): gap 0
+    inside = square(10, 130.0, 110.0, 10.0, 1.3)
+    assert margin_overlaps({0: hand, 10: inside}, 6, 1.5)[10].startswith("margin of marker 0 over it (0.0 px")
+    # in the screen, with its limit (off by default)
+    assert PoseScreen(PoseChecks(margin_overlap=1.5), bits=6).screen({0: hand, 8: cube}, {}) == {8: rejected[8]}
+    assert PoseScreen(PoseChecks(), bits=6).screen({0: hand, 8: cube}, {}) == {}
 
 
 def test_a_jump_is_farther_than_max_speed_allows_in_the_time_since() -> None:
