@@ -1,5 +1,5 @@
-"""The measurement behind :data:`bt_learner_ros.simulation.harness.LIVELOCK_STARTS`: how many times one action is
-started in runs that succeed.
+"""The measurement behind :data:`bt_learner_ros.bt.restarts.MAX_STARTS` (the executor's and the evaluation's
+bound): how many times one action is started in runs that succeed.
 
 Run: ``scripts/with_env.sh python benchmarks/bench_livelock_bound.py [--tasks trash stacking tidy]
 [--style descend] [--seed 21] [--participants N]``

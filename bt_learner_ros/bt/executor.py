@@ -26,8 +26,10 @@ are testable without ROS:
   ``feature_timeout_s`` of the result (frames stamped with another clock, a replayed bag), the result
   counts anyway -- by then the features are stale and the skills gated off if no frame came at all.
 - **Stuck.** When no action has run and the root has not succeeded for ``stuck_timeout_s``, or one
-  action was started ``stuck_restarts`` times without the root succeeding in between, the tick
-  report names the condition that blocks (:func:`blocking_condition`), with its range and live value:
+  action was started ``stuck_restarts`` times without the root succeeding in between (the rule of
+  :mod:`bt_learner_ros.bt.restarts`, which the evaluation's runs use too; every start counts, also one
+  whose skill fails at once), the tick report names the condition that blocks (:func:`blocking_condition`;
+  for a restarted action, from a tick after it ended), with its range and live value:
   ``blocked: Drop-Trash pre dz_trash_trashcan in [-0.37, -0.33], is -0.29``. That is what a person
   corrects (:mod:`bt_learner_ros.learning.corrections`).
 """
@@ -45,6 +47,7 @@ from typing import Callable, Mapping, Protocol, Sequence, runtime_checkable
 import py_trees
 
 from bt_learner_ros.bt.behaviours import SkillRunner, SkillState, build, halt
+from bt_learner_ros.bt.restarts import MAX_STARTS, RestartCounter
 from bt_learner_ros.bt.tree import ACTION_TAG, CONDITION_TAG, Action, Condition, Control, Node, from_xml, render_ascii
 from bt_learner_ros.errors import ConfigError, InvalidTreeError
 
@@ -83,7 +86,7 @@ class TickReport:
         blocked: ``blocked: <action> pre <feature> in [min, max], is <value>`` while the tree is stuck
             (see the module doc), ``""`` otherwise.
         stuck_reason: why the tree counts as stuck (``no action running for 5.0 s``, ``Grasp-Trash
-            started 5 times without SUCCESS``), ``""`` when it is not.
+            started 20 times without SUCCESS (Move-to-Trash -> Grasp-Trash -> ...)``), ``""`` when it is not.
     """
 
     state: int
@@ -290,6 +293,7 @@ class GatedSkills:
         self._clock = clock
         self.settle_timeout_s = settle_timeout_s
         self._finished_at: dict[str, float] = {}  # action -> monotonic time its result was first polled
+        self._started: list[str] = []  # actions started while on, since :meth:`take_started`
 
     def _seen(self, action: str) -> bool:
         """Whether a feature frame stamped after ``action``'s result is in (or there is nothing to wait for)."""
@@ -308,6 +312,12 @@ class GatedSkills:
             self.inner.start(action)
             self._active.add(action)
             self._finished_at.pop(action, None)
+            self._started.append(action)
+
+    def take_started(self) -> list[str]:
+        """The actions started (while on) since the last call, in order; a skill that failed at once included."""
+        started, self._started = self._started, []
+        return started
 
     def poll(self, action: str) -> SkillState:
         if not self.enabled or action not in self._active:
@@ -371,12 +381,12 @@ class TreeExecutor:
             tree is stuck (see the module doc); ``inf`` = never.
         stuck_restarts: starts of one action without root SUCCESS in between after which the tree is
             stuck (an action the world keeps undoing, or two actions that keep halting each other); 0 =
-            never.
+            never; default :data:`~bt_learner_ros.bt.restarts.MAX_STARTS`, the evaluation's livelock bound.
     """
 
     def __init__(self, skills: SkillRunner, feature_timeout_s: float = 0.5, stop_on_success: bool = False,
                  clock: Callable[[], float] = time.monotonic, stuck_timeout_s: float = 5.0,
-                 stuck_restarts: int = 5) -> None:
+                 stuck_restarts: int = MAX_STARTS) -> None:
         if not stuck_timeout_s > 0:
             raise ConfigError(f"stuck timeout must be > 0 seconds, got {stuck_timeout_s}")
         if stuck_restarts < 0:
@@ -384,7 +394,8 @@ class TreeExecutor:
         self.stuck_timeout_s = stuck_timeout_s
         self.stuck_restarts = stuck_restarts
         self._idle_since: float | None = None
-        self._starts: dict[str, int] = {}  # action -> starts since the last root SUCCESS
+        self._restarts = RestartCounter(stuck_restarts)  # starts of each action since the last root SUCCESS
+        self._between: tuple[list[int], Mapping[str, float]] | None = None  # last tick the most-started did not run
         self._blocking: BlockingCondition | None = None
         self._flat: tuple[list[Node], list[int]] | None = None
         self.features = FeatureCache(feature_timeout_s)
@@ -424,7 +435,9 @@ class TreeExecutor:
         self._action_indices = [i for i, info in enumerate(infos) if info.type == ACTION_TAG]
         self._last_statuses = [STATUS_INVALID] * len(infos)
         self.tick_count, self._done = 0, False
-        self._idle_since, self._starts, self._blocking = None, {}, None
+        self._idle_since, self._blocking, self._between = None, None, None
+        self._restarts.clear()
+        self.skills.take_started()
 
     def halt(self) -> None:
         """Stop every running node of the current tree; running skills are cancelled."""
@@ -460,29 +473,28 @@ class TreeExecutor:
         current = ""
         for index in self._action_indices:
             if statuses[index] == STATUS_RUNNING:
-                action = self._behaviours[index].model.action  # type: ignore[attr-defined]
-                current = current or action
-                if previous[index] != STATUS_RUNNING:  # started at this tick
-                    self._starts[action] = self._starts.get(action, 0) + 1
+                current = self._behaviours[index].model.action  # type: ignore[attr-defined]
+                break
         state = {STATUS_RUNNING: STATE_RUNNING, STATUS_SUCCESS: STATE_SUCCESS}.get(statuses[0], STATE_FAILURE)
         blocked, reason = self._stuck(now, state, current, stale, statuses)
         return TickReport(state, current, self.tick_count, stale, changed, blocked, reason)
 
     def _stuck(self, now: float, state: int, current: str, stale: bool, statuses: list[int]) -> tuple[str, str]:
         """(``blocked: ...``, why stuck) when the tree is stuck (see the module doc), else ("", "")."""
+        cycling = self._restarts.observe(self.skills.take_started(), state == STATE_SUCCESS)
+        most = max(self._restarts.starts.items(), key=lambda item: item[1], default=("", 0))[0]
+        if most and current != most:
+            self._between = (statuses, self._values)
         if state == STATE_SUCCESS:
-            self._idle_since, self._starts, self._blocking = None, {}, None
+            self._idle_since, self._blocking, self._between = None, None, None
             return "", ""
         if current:
             self._idle_since = None
         elif self._idle_since is None:
             self._idle_since = now
-        restarted = ""
-        if self.stuck_restarts and self._starts:
-            action, count = max(self._starts.items(), key=lambda item: item[1])
-            restarted = action if count >= self.stuck_restarts else ""
-        if restarted:
-            reason = f"{restarted} started {self._starts[restarted]} times without SUCCESS"
+        restarted = self._restarts.cycling
+        if cycling:
+            reason = cycling
         elif self._idle_since is not None and now - self._idle_since >= self.stuck_timeout_s:
             reason = f"no action running for {now - self._idle_since:.1f} s"
         else:
@@ -490,7 +502,13 @@ class TreeExecutor:
             return "", ""
         if stale or self.tree is None:
             return "", reason
-        found = blocking_condition(self.tree, statuses, self._values, restarted, self._flat)
+        # while the restarted action runs, what it is meant to achieve fails only because it is not done yet:
+        # the condition that blocks is named from the last tick at which it did not run, when one failed then
+        found = None
+        if restarted and current == restarted and self._between is not None:
+            found = blocking_condition(self.tree, *self._between, restarted, self._flat)
+        if found is None:
+            found = blocking_condition(self.tree, statuses, self._values, restarted, self._flat)
         if found is None and self._blocking is not None:
             # a tick that did not reach the condition (a memory node resumed a running child while
             # stuck): it still blocks; its live value

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from bt_learner_ros.bt.engines import ENGINES
+from bt_learner_ros.bt.restarts import MAX_STARTS
 from bt_learner_ros.errors import BtLearnerError
 
 if TYPE_CHECKING:
@@ -44,8 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--time-limit", type=float, default=60.0, help="simulated seconds (60)")
     parser.add_argument("--stuck-timeout", type=float, default=2.0,
                         help="no action running and no success for this long = stuck, simulated seconds (2)")
-    parser.add_argument("--stuck-restarts", type=int, default=5,
-                        help="one action started this many times without success = stuck (5)")
+    parser.add_argument("--stuck-restarts", type=int, default=MAX_STARTS,
+                        help=f"one action started this many times without success = stuck ({MAX_STARTS})")
     parser.add_argument("--engine", choices=ENGINES, default="py_trees",
                         help="py_trees: the executor's core (default); btcpp: the XML in BehaviorTree.CPP")
 

@@ -20,6 +20,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.bt.executor import TreeExecutor, parse_tree
+from bt_learner_ros.bt.restarts import MAX_STARTS
 from bt_learner_ros.errors import InvalidTreeError, MessageError
 from bt_learner_ros.nodes.conversions import (
     frame_values,
@@ -46,7 +47,7 @@ class ExecutorConfig:
                                          high=3600.0)
     stuck_timeout_s: float = parameter(5.0, "No action running and no SUCCESS for this long = stuck: the status "
                                        "names the blocking condition, s", low=0.01, high=86400.0)
-    stuck_restarts: int = parameter(5, "One action started this many times without SUCCESS = stuck; 0 = off",
+    stuck_restarts: int = parameter(MAX_STARTS, "One action started this many times without SUCCESS = stuck; 0 = off",
                                     low=0, high=1_000_000)
 
 
@@ -171,8 +172,8 @@ class ExecutorNode(Node):
             this often (0 = on every tick).
         stuck_timeout_s (double, 5.0): no action running and the root not succeeding for this long means
             stuck: ``blocked`` in the status names the condition that blocks (logged once).
-        stuck_restarts (int, 5): one action started this many times without root SUCCESS also means
-            stuck (0 = off).
+        stuck_restarts (int, 20): one action started this many times without root SUCCESS also means
+            stuck (0 = off); the evaluation's livelock bound (:data:`~bt_learner_ros.bt.restarts.MAX_STARTS`).
 
     Subscriptions:
         tree (bt_learner_msgs/LearnedTree, transient-local): remap to /learner/tree.

@@ -34,13 +34,13 @@ Simulated time only advances in :meth:`~.world.World.step`; nothing here sleeps.
 from __future__ import annotations
 
 import math
-from collections import Counter
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
 from bt_learner_ros.bt.engines import RUNNING, SUCCESS, make_ticker
+from bt_learner_ros.bt.restarts import MAX_STARTS, RestartCounter
 from bt_learner_ros.bt.tree import Node
 from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.simulation.world import PERTURBATIONS, World
@@ -54,21 +54,10 @@ more than :data:`~.world.LIFTED` above where it would rest; ``placed`` -- the fi
 SUCCESS_RULES: tuple[str, ...] = ("tree", "goal")
 """``tree``: a run succeeds when the root first returns SUCCESS and the goal holds then (DESIGN.md's
 contract); ``goal``: when the goal holds at any tick, whatever the tree returns (the earlier, laxer rule)."""
-LIVELOCK_STARTS = 20
-"""Starts of one action without root SUCCESS after which a run is a livelock (:class:`LivelockDetector`).
-
-Measured across tasks: a reactive tree under marker noise restarts an action whose conditions flicker at
-a range boundary (and tries a reach that fails at once while the hand is full), so a run that recovers
-from one disturbance and succeeds may start one action many times. With the default learner on the
-three tasks (``bt-learn simulate --seed 21``, descend style, every participant, 10 new scenes each run
-undisturbed and disturbed at random; ``benchmarks/bench_livelock_bound.py``), the most starts of one
-action in a successful run were 11 (trash, 398 successful runs), 14 (stacking, 153) and 10 (tidy, 163).
-20 keeps 6 starts (more than 40 %) above the largest, so no measured recovery is cut short. A cycling
-tree then ends after 2 s when a carry fails at once on every tick (0.1 s per start), 3-4 s in the
-livelocks measured (a reach restarted while a carry fails), and at most about 14 s when every reach of
-the cycle runs its minimum duration (ROBOT_MIN_DURATION plus two ticks per start). The executor node's
-``stuck_restarts`` (5) only reports a tree as blocked (the node goes on ticking); here the run ends, so
-the bound must not cut the slow recoveries short."""
+LIVELOCK_STARTS = MAX_STARTS
+"""Starts of one action without root SUCCESS after which a run is a livelock: the executor's bound,
+:data:`~bt_learner_ros.bt.restarts.MAX_STARTS` (see there for its measurement). Here the run ends; the
+executor node reports the tree as blocked and goes on ticking."""
 SETTLE_SECONDS = 0.5  # s the world may take, without ticks, for falling objects to land before a SUCCESS is judged
 STUCK_SECONDS = 1.0  # s of idle ticks (no skill, no motion, the tree not RUNNING) after which a run is stuck
 
@@ -96,13 +85,9 @@ class ExecutionResult:
     livelock: bool = False
 
 
-class LivelockDetector:
-    """Tells a tree that cycles (reach -> carry -> reach -> carry ...) from one that recovers.
-
-    The rule is the executor's (:class:`~bt_learner_ros.bt.executor.TreeExecutor`, ``stuck_restarts``):
-    one action started ``max_starts`` times without the root returning SUCCESS in between. Unlike the
-    executor, every start counts, also one whose skill fails at once (a carry with nothing in hand is
-    half of the cycle). :meth:`cycle` names the repeating sequence of starts.
+class LivelockDetector(RestartCounter):
+    """Tells a tree that cycles (reach -> carry -> reach -> carry ...) from one that recovers: the
+    executor's rule (:class:`~bt_learner_ros.bt.restarts.RestartCounter`), its reason prefixed ``livelock:``.
 
     Args:
         max_starts: the bound, :data:`LIVELOCK_STARTS` (see there for its derivation).
@@ -111,31 +96,13 @@ class LivelockDetector:
     def __init__(self, max_starts: int) -> None:
         if max_starts < 1:
             raise ConfigError(f"the livelock bound must be >= 1 start, got {max_starts}")
-        self.max_starts = max_starts
-        self.starts: Counter[str] = Counter()
-        self.recent: list[str] = []
+        super().__init__(max_starts)
 
-    def observe(self, started: Sequence[str], root: str) -> str:
+    def observe(self, started: Sequence[str], root: str) -> str:  # type: ignore[override]
         """Count the actions ``started`` since the last call, then the root's status of this tick;
         returns ``"livelock: ..."`` once one action reached the bound, else ``""``."""
-        self.starts.update(started)
-        self.recent = (self.recent + list(started))[-4 * self.max_starts:]
-        if root == SUCCESS:
-            self.starts.clear()
-            self.recent = []
-            return ""
-        action, count = max(self.starts.items(), key=lambda item: item[1], default=("", 0))
-        if count < self.max_starts:
-            return ""
-        return f"livelock: {action} started {count} times without SUCCESS ({self.cycle()})"
-
-    def cycle(self) -> str:
-        """The shortest sequence of starts that the last ones repeat, ``A -> B -> A -> ...``."""
-        recent = self.recent
-        for period in range(1, len(recent) // 2 + 1):
-            if recent[-period:] == recent[-2 * period:-period]:
-                return " -> ".join(recent[-period:] + recent[-period:][:1]) + " -> ..."
-        return " -> ".join(recent[-6:])
+        reason = super().observe(started, root == SUCCESS)
+        return f"livelock: {reason}" if reason else ""
 
 
 def run_simulated(tree: Node, world: World, time_limit: float | None = None, tick_hz: float = 10.0,

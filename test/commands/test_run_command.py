@@ -30,8 +30,8 @@ def test_run_names_the_blocking_scene_condition_and_the_corrected_tree_reaches_t
     lines = capsys.readouterr().out.splitlines()
     assert code == 1
     assert lines[0].startswith("stuck after ")
-    assert lines[1].startswith("blocked: Move-to-Trashcan pre d_hand_table in [")
-    assert cli.main(["edit", str(out), "--drop", "Move-to-Trashcan:pre:d_hand_table"]) == 0
+    assert lines[1].startswith("blocked: Grasp-Trash pre d_hand_table in [")
+    assert cli.main(["edit", str(out), "--drop", "Grasp-Trash:pre:d_hand_table"]) == 0
     capsys.readouterr()
     code = cli.main(["run", str(out), "--task", "trash"])
     stdout = capsys.readouterr().out
