@@ -96,30 +96,42 @@ def really_achieves(model: ActionModel, condition: Condition) -> bool:
 
 def find_achievers(condition: Condition, actions: Sequence[ActionModel], needed_by: str | None,
                    excluded: Sequence[str]) -> tuple[list[ActionModel], list[ActionModel]]:
-    """The achievers a failing condition is expanded with (module doc).
+    """The achievers a failing condition is expanded with (module doc): the first of
+    :func:`achiever_options`, and every candidate looked at."""
+    options, seen = achiever_options(condition, actions, needed_by, excluded)
+    return (options[0] if options else []), seen
+
+
+def achiever_options(condition: Condition, actions: Sequence[ActionModel], needed_by: str | None,
+                     excluded: Sequence[str]) -> tuple[list[list[ActionModel]], list[ActionModel]]:
+    """The ways to expand a failing condition, best first (module doc).
 
     The first of :data:`ACHIEVER_KINDS` with a candidate not in ``excluded`` (the actions already being
-    expanded on the condition's branch, and the action that needs it) gives them; the later kinds are
-    only looked for when needed. Unless none of those candidates really achieves the condition
-    (:func:`really_achieves`: a conflict, the robot would repeat the action that leaves the feature
-    just outside the range) while a later kind has some that do: then those are taken -- the grasp that
-    closes the hand to the object after the reach ended just outside the range the carry needs.
+    expanded on the condition's branch, and the action that needs it) gives the best -- unless none of
+    those candidates really achieves the condition (:func:`really_achieves`: a conflict, the robot would
+    repeat the action that leaves the feature just outside the range) while a later kind has some that
+    do: then those come first -- the grasp that closes the hand to the object after the reach ended just
+    outside the range the carry needs. The other kinds' candidates follow, in the order of the kinds: the
+    planner turns to them when the best leads into a cycle (:mod:`.backchain`).
 
     Returns:
-        ``(usable, seen)``: the candidates to expand with, best first (empty when there is none), and
-        every candidate looked at, usable or not (for the reason of a failed build).
+        ``(options, seen)``: the candidate lists to expand with, best first (empty when there is none),
+        and every candidate looked at, usable or not (for the reason of a failed build).
     """
     seen: dict[str, ActionModel] = {}
-    chosen: list[ActionModel] = []
+    kinds: list[tuple[list[ActionModel], list[ActionModel]]] = []
     for find, options in ACHIEVER_KINDS:
         found = find(condition, actions, needed_by, **options)
         seen.update((m.action, m) for m in found)
         usable = [m for m in found if m.action not in excluded]
-        real = [m for m in usable if really_achieves(m, condition)]
-        if real and not chosen:
-            return usable, list(seen.values())
-        if real:
-            return real, list(seen.values())
-        if usable and not chosen:
-            chosen = usable
-    return chosen, list(seen.values())
+        if usable:
+            kinds.append((usable, [m for m in usable if really_achieves(m, condition)]))
+    best: list[ActionModel] = []
+    if kinds:
+        best = kinds[0][0] if kinds[0][1] else next((real for _, real in kinds[1:] if real), kinds[0][0])
+    ordered = [best] + [usable for usable, _ in kinds if usable != best] if best else []
+    unique: list[list[ActionModel]] = []
+    for option in ordered:
+        if [m.action for m in option] not in [[m.action for m in u] for u in unique]:
+            unique.append(option)
+    return unique, list(seen.values())

@@ -48,12 +48,18 @@ grasp that closes the hand to the cup after the reach ended just outside the ran
 which without this led the plan into re-reaching, then into a cycle; tidy-up shown in one order).
 And a condition that fails with no achiever off its branch, after an action of an earlier sibling
 subtree undid it, is PA-BT's conflict: the subtree that needs it is moved before the one that undid it
-(:mod:`.conflicts`), and the plan goes on.
+(:mod:`.conflicts`), and the plan goes on. Where no move helps, the planner backtracks: the innermost
+expanded condition above the cycle that has achievers of another kind left
+(:func:`.achievers.achiever_options`: the regular achievers when the preferred ones were a later kind's
+that really achieve the condition, the plain ILBERT rule's, the implicit ones) is expanded with them
+instead (stacking, seed 0, p04 at the paper's VAD 3e-3 without pre-selection: the achiever that really
+achieves "cube2 on cube1" led into a cycle through the placing of cube3; backtracking builds 1564 nodes).
 
 Failure, never a hang: a failing condition without any achiever ends the build with a reason naming
 the action, the feature, its range and its value in the model (an initial-state requirement that does
 not hold); a condition whose achievers are all already being expanded on the same branch, where no
-move resolves it, ends it with a cycle reason; expansions (moves included) and tree size are bounded.
+move and no other achiever above resolves it, ends it with a cycle reason (kept in the reason when the
+backtracking then ends at a bound); expansions (moves included) and tree size are bounded.
 Conflicts that no achiever resolves are reported with the tree (``BackchainResult.conflicts``).
 
 The layout (:mod:`.tree_layout`): stable pre-conditions are re-checked every tick (ReactiveSequence),
@@ -69,7 +75,7 @@ from typing import Collection, Mapping, Sequence
 
 from bt_learner_ros.bt.tree import Condition, Node
 from bt_learner_ros.errors import TreeBuildError
-from bt_learner_ros.learning.achievers import achievers, find_achievers, implicit_achievers
+from bt_learner_ros.learning.achievers import achiever_options, achievers, implicit_achievers
 from bt_learner_ros.learning.config import DEFAULT_RECOVERY_BUDGET
 from bt_learner_ros.learning.conflicts import undoing_sibling
 from bt_learner_ros.learning.plan_tree import ModelRun, Slot, checked, make_ppa, ppa_size, tick_slots
@@ -182,6 +188,7 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
     n_nodes = len(goal_slots) + (1 if len(goal_slots) > 1 else 0)
     expansions = 0
     moved: set[tuple[int, int, int]] = set()
+    first_cycle = ""  # the first cycle backtracked out of, for the reason of a build that then hits a bound
     while True:
         run = ModelRun(dict(initial))
         if tick_slots(goal_slots, run):
@@ -195,22 +202,41 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
             return BackchainResult(None, "the goal does not hold and no condition can be expanded", expansions)
         if expansions >= max_expansions:
             return BackchainResult(None, f"gave up after {max_expansions} expansions without reaching the goal "
-                                         f"(last: {describe(slot.condition)})", expansions)
-        usable, candidates = find_achievers(slot.condition, actions, slot.owner, slot.excluded)
-        if not usable:
+                                         f"(last: {describe(slot.condition)}){first_cycle}", expansions)
+        options, candidates = achiever_options(slot.condition, actions, slot.owner, slot.excluded)
+        if not options:
             move = undoing_sibling(run)  # PA-BT's conflict handling (module doc)
-            if move is None or move.key in moved:
-                return BackchainResult(None, _no_achiever_reason(slot, candidates, run), expansions)
-            moved.add(move.key)
-            move.apply()
+            if move is not None and move.key not in moved:
+                moved.add(move.key)
+                move.apply()
+            else:
+                usable = _another_achiever(run, in_tree)  # backtrack (module doc)
+                if usable is None:
+                    return BackchainResult(None, _no_achiever_reason(slot, candidates, run), expansions)
+                first_cycle = first_cycle or f"; before backtracking, {_no_achiever_reason(slot, candidates, run)}"
+                n_nodes += sum(ppa_size(model, split_transient) for model in usable) + 1
             expansions += 1
             continue
+        usable = options[0]
         slot.expansion = [make_ppa(model, slot.path, in_tree) for model in usable]
+        slot.alternatives = options[1:]
         n_nodes += sum(ppa_size(model, split_transient) for model in usable) + 1  # + the Fallback
         expansions += 1
         if n_nodes > max_nodes:
-            return BackchainResult(None, f"tree would exceed {max_nodes} nodes (after {expansions} expansions)",
-                                   expansions)
+            return BackchainResult(None, f"tree would exceed {max_nodes} nodes (after {expansions} expansions)"
+                                         f"{first_cycle}", expansions)
+
+
+def _another_achiever(run: ModelRun, in_tree: _SceneConditions) -> list[ActionModel] | None:
+    """Backtracking out of a cycle: the innermost expanded condition above ``run.failed`` that has
+    achievers of another kind left (:func:`~.achievers.achiever_options`) is expanded with the next of
+    them instead; returns them, or None when no condition above has any left."""
+    for _siblings, slot in reversed(run.failed_trail[:-1]):
+        if slot.alternatives:
+            usable = slot.alternatives.pop(0)
+            slot.expansion = [make_ppa(model, slot.path, in_tree) for model in usable]
+            return usable
+    return None
 
 
 def _no_achiever_reason(slot: Slot, candidates: Sequence[ActionModel], run: ModelRun) -> str:

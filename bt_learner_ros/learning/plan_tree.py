@@ -28,6 +28,7 @@ class Slot:
     path: tuple[str, ...]  # the actions whose PPA encloses this slot, outermost first
     expansion: list["PPA"] | None = None
     also: list[Condition] = field(default_factory=list)  # more conditions the same expansion achieves
+    alternatives: list[list[ActionModel]] = field(default_factory=list)  # other achievers, when these cycle
 
     @property
     def excluded(self) -> tuple[str, ...]:

@@ -415,3 +415,35 @@ def test_tidy_up_shown_in_one_order_builds_for_the_participant_whose_plan_ran_in
     assert result.plan == ["Move-to-Paper", "Grasp-Paper", "Move-Paper-to-Trashcan", "Drop-Paper",
                            "Move-to-Cup", "Grasp-Cup", "Move-Cup-to-Bin", "Drop-Cup"]
     assert result.conflicts == []
+
+
+def _cycling_best_achiever() -> tuple[list[ActionModel], Condition, dict[str, float]]:
+    """The goal's best achiever (its effect lies in the goal: it really achieves it) needs a condition that
+    only it brings about -- a cycle; an achiever of the goal's later kind (its post-condition already held
+    when it started in the demonstrations, the plain ILBERT rule) needs nothing."""
+    placed, ready = Condition("d_cube_target", 0.0, 0.01), Condition("ready", 1.0, 1.0)
+    place = ActionModel("Place", pre=[PreCondition(ready)], post={"d_cube_target": (0.0, 0.01), "ready": (1.0, 1.0)},
+                        effects={"d_cube_target": 0.005, "ready": 1.0}, start={"d_cube_target": 0.3, "ready": 0.0})
+    settle = ActionModel("Settle", post={"d_cube_target": (0.0, 0.01)}, effects={"d_cube_target": 0.004},
+                         start={"d_cube_target": 0.008})
+    return [place, settle], placed, {"d_cube_target": 0.3, "ready": 0.0}
+
+
+def test_a_cycle_is_left_for_an_achiever_of_another_kind_when_one_exists() -> None:
+    actions, placed, initial = _cycling_best_achiever()
+    # Place achieves the goal but needs "ready", which only Place itself brings about: before backtracking the
+    # build ended with "cycle: achieving pre-condition of Place ready in [1, 1] needs Place, already being
+    # expanded on this branch (Place)"
+    result = backchain([placed], actions, initial)
+    assert result.built, result.reason
+    # the later kind's achievers (the plain ILBERT rule counts Place too), Settle first: it comes last
+    assert result.tree == Control("Fallback", [placed, Action("Settle"), Control("ReactiveSequence", [
+        Condition("ready", 1.0, 1.0), Action("Place")])])
+    assert result.plan == ["Settle"] and result.conflicts == []
+    world = StripsWorld(actions, initial)
+    assert reaches(result.tree, world, [placed]) and world.started == ["Settle"]
+    # without the other achiever the cycle still ends the build, with its reason
+    alone = backchain([placed], actions[:1], initial)
+    assert not alone.built
+    assert alone.reason == ("cycle: achieving pre-condition of Place ready in [1, 1] needs Place, already being "
+                            "expanded on this branch (Place)")
