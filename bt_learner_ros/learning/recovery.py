@@ -48,8 +48,10 @@ def expand_for_recovery(slots: list[Slot], actions: Sequence[ActionModel], in_tr
             continue
         model = usable[0]
         if (model.action, slot.stable) in by_action:
-            by_action[(model.action, slot.stable)].also.append(slot.condition)
-            budget[0] -= 1
+            shared = by_action[(model.action, slot.stable)]
+            if slot.condition != shared.condition and slot.condition not in shared.also:  # one check per range
+                shared.also.append(slot.condition)
+                budget[0] -= 1
             merged.append(slot)
             continue
         cost = 1 + ppa_size(model, split_transient)
