@@ -177,6 +177,8 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
         The tree, or ``tree=None`` with the reason.
     """
     goals = [g if isinstance(g, GoalCondition) else GoalCondition(g) for g in goal]
+    # the same range twice (two last actions' post-conditions narrowed alike at rest): checked once
+    goals = [g for i, g in enumerate(goals) if all(h.condition != g.condition for h in goals[:i])]
     if not goals:
         return BackchainResult(None, "empty goal: no post-condition was selected for the last action")
     in_tree = _SceneConditions(actions, initial, check_scene_conditions, preceding)
@@ -217,7 +219,7 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
                 n_nodes += sum(ppa_size(model, split_transient) for model in usable) + 1
             expansions += 1
             continue
-        usable = options[0]
+        usable = _not_needing_ancestors(options[0], run.failed_trail)
         slot.expansion = [make_ppa(model, slot.path, in_tree) for model in usable]
         slot.alternatives = options[1:]
         n_nodes += sum(ppa_size(model, split_transient) for model in usable) + 1  # + the Fallback
@@ -225,6 +227,24 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
         if n_nodes > max_nodes:
             return BackchainResult(None, f"tree would exceed {max_nodes} nodes (after {expansions} expansions)"
                                          f"{first_cycle}", expansions)
+
+
+def _not_needing_ancestors(usable: list[ActionModel], trail: Sequence[tuple[list[Slot], Slot]]) -> list[ActionModel]:
+    """``usable`` without the achievers that need what the branch is achieving: an achiever with a
+    pre-condition on the feature of a condition above it on the branch, in about that condition's range
+    (the middle of its range lies in it). A Fallback ticks its achievers only while its condition fails,
+    so such a pre-condition fails whenever the tree gets to the achiever's subtree, but where the two
+    ranges differ: it runs its action there only by a margin's chance -- carrying cube3 onto cube2
+    "achieves" the hand near cube2, but needs cube2 on cube1, which the branch is on its way to (stacking,
+    seed 21: 299 -> 213 nodes for p01; N_nbt 309.7 -> 251.4, execution unchanged). The first achiever is
+    always kept (whether a tree is built, and what a recovery tries, do not change)."""
+    above = [s.condition for _, s in trail[:-1]]
+
+    def needs_above(model: ActionModel) -> bool:
+        return any(p.condition.feature == c.feature and c.holds(0.5 * (p.condition.min + p.condition.max))
+                   for p in model.pre for c in above)
+
+    return usable[:1] + [m for m in usable[1:] if not needs_above(m)]
 
 
 def _another_achiever(run: ModelRun, in_tree: _SceneConditions) -> list[ActionModel] | None:

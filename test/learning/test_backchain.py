@@ -447,3 +447,31 @@ def test_a_cycle_is_left_for_an_achiever_of_another_kind_when_one_exists() -> No
     assert not alone.built
     assert alone.reason == ("cycle: achieving pre-condition of Place ready in [1, 1] needs Place, already being "
                             "expanded on this branch (Place)")
+
+
+def test_an_achiever_that_needs_what_the_branch_is_achieving_is_left_out() -> None:
+    # stacking's duplicated subtrees: carrying cube3 onto cube2 also brings the hand near cube2, but it needs
+    # cube2 on cube1 -- the goal the branch is on its way to; under that goal's Fallback (ticked only while
+    # cube2 is not on cube1) its subtree can never run its action
+    on1 = Condition("d_cube1_cube2", 0.0, 0.01)
+    near2 = Condition("d_hand_cube2", 0.0, 0.02)
+    reach = ActionModel("Move-to-Cube2", post={"d_hand_cube2": (0.0, 0.02)}, effects={"d_hand_cube2": 0.01},
+                        start={"d_hand_cube2": 0.3})
+    carry = ActionModel("Move-Cube2-to-Cube1", pre=[PreCondition(near2)], post={"d_cube1_cube2": (0.0, 0.01)},
+                        effects={"d_cube1_cube2": 0.005}, start={"d_cube1_cube2": 0.3})
+    needs_on1 = Condition("d_cube1_cube2", 0.0, 0.012)
+    carry3 = ActionModel("Move-Cube3-to-Cube2", pre=[PreCondition(needs_on1)], post={"d_hand_cube2": (0.0, 0.02)},
+                         effects={"d_hand_cube2": 0.015}, start={"d_hand_cube2": 0.2})
+    actions = [reach, carry, carry3]
+    assert [m.action for m in achievers(near2, actions, "Move-Cube2-to-Cube1")] == ["Move-to-Cube2",
+                                                                                   "Move-Cube3-to-Cube2"]
+    initial = {"d_hand_cube2": 0.3, "d_cube1_cube2": 0.3}
+    result = backchain([on1], actions, initial, recovery_budget=0.0)
+    assert result.built and result.plan == ["Move-to-Cube2", "Move-Cube2-to-Cube1"]
+    assert result.tree == Control("Fallback", [on1, Control("ReactiveSequence", [
+        Control("Fallback", [near2, Action("Move-to-Cube2")]), Action("Move-Cube2-to-Cube1")])])
+    world = StripsWorld(actions, initial)
+    assert reaches(result.tree, world, [on1]) and world.started == ["Move-to-Cube2", "Move-Cube2-to-Cube1"]
+    # the first achiever is kept even when it needs it: whether a tree is built does not change
+    alone = backchain([on1], [carry, carry3], {"d_hand_cube2": 0.3, "d_cube1_cube2": 0.3}, recovery_budget=0.0)
+    assert not alone.built and alone.reason.startswith("cycle: achieving pre-condition of Move-Cube3-to-Cube2")
