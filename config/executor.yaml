@@ -10,4 +10,4 @@ executor:
     tick_on_events: true        # also tick right after a feature frame, tree or skill result (low latency)
     snapshot_period_s: 1.0      # per-node snapshot on every status change and at least this often
     stuck_timeout_s: 5.0        # no action and no SUCCESS for this long: status names the blocking condition
-    stuck_restarts: 20          # one action started this many times without SUCCESS: also stuck (0 = off; the evaluation's livelock bound)
+    stuck_restarts: 32          # one action started this many times without SUCCESS: also stuck (0 = off; the evaluation's livelock bound)

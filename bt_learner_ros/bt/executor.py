@@ -86,7 +86,7 @@ class TickReport:
         blocked: ``blocked: <action> pre <feature> in [min, max], is <value>`` while the tree is stuck
             (see the module doc), ``""`` otherwise.
         stuck_reason: why the tree counts as stuck (``no action running for 5.0 s``, ``Grasp-Trash
-            started 20 times without SUCCESS (Move-to-Trash -> Grasp-Trash -> ...)``), ``""`` when it is not.
+            started 32 times without SUCCESS (Move-to-Trash -> Grasp-Trash -> ...)``), ``""`` when it is not.
     """
 
     state: int

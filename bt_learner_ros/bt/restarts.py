@@ -21,19 +21,20 @@ from typing import Sequence
 
 from bt_learner_ros.errors import ConfigError
 
-MAX_STARTS = 20
+MAX_STARTS = 32
 """Starts of one action without root SUCCESS after which a tree counts as cycling (:class:`RestartCounter`).
 
-Measured across tasks and skill styles (``benchmarks/bench_livelock_bound.py``: the default learner on
-``bt-learn simulate --seed 21``, every participant, 10 new scenes each, run undisturbed and disturbed at
-a random moment of a random action, the bound lifted out of the way): a reactive tree under marker noise
-restarts an action whose conditions flicker at a range boundary, and tries a reach that fails at once
-while the hand is full, so a run that recovers from one disturbance and succeeds may start one action
-many times. The most starts of one action in a successful run were 11 (trash, descend style), 14
-(stacking) and 10 (tidy); 20 keeps 6 starts (more than 40 %) above the largest, so no measured recovery
-is called a cycle. A cycling tree is then named after 2 s when a carry fails at once on every tick
-(0.1 s per start at 10 Hz), after 3-4 s in the cycles measured (a reach restarted while a carry fails),
-and after at most about 14 s when every reach of the cycle runs its minimum duration."""
+Measured across tasks and both skill styles (``benchmarks/bench_livelock_bound.py --style S --seed 21``:
+the default learner on ``bt-learn simulate --seed 21``, every participant, 10 new scenes each, run
+undisturbed and disturbed at a random moment of a random action, the bound lifted out of the way): a
+reactive tree under marker noise restarts an action whose conditions flicker at a range boundary, and
+tries a reach that fails at once while the hand is full, so a run that recovers from one disturbance and
+succeeds may start one action many times. The most starts of one action in a successful run were, in
+the descend style, 11 (trash), 14 (stacking) and 10 (tidy); in the lift style 23 (trash, one run of 358;
+the next 17), 9 (stacking) and 10 (tidy). 32 keeps the margin of 40 % above the largest (23 x 1.4), so
+no measured recovery is called a cycle (the earlier bound, 20, cut that lift-style trash run short). A
+cycling tree is then named after about 3 s when an action fails at once on every tick (0.1 s per start
+at 10 Hz), and after about 20 s when every start of the cycle is a reach of its minimum duration."""
 
 
 class RestartCounter:

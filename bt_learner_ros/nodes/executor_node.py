@@ -172,7 +172,7 @@ class ExecutorNode(Node):
             this often (0 = on every tick).
         stuck_timeout_s (double, 5.0): no action running and the root not succeeding for this long means
             stuck: ``blocked`` in the status names the condition that blocks (logged once).
-        stuck_restarts (int, 20): one action started this many times without root SUCCESS also means
+        stuck_restarts (int, 32): one action started this many times without root SUCCESS also means
             stuck (0 = off); the evaluation's livelock bound (:data:`~bt_learner_ros.bt.restarts.MAX_STARTS`).
 
     Subscriptions:
