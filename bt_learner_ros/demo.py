@@ -147,6 +147,7 @@ class Operator(Node):
         self.goal_reached = False
         self.actions_started: list[str] = []
         self.features: dict[str, float] = {}
+        self.perceived = False
         self.cost = PerceptionCost()
         self.create_subscription(ExecutorStatus, "/executor/status", self._on_status, 10)
         # the perturbation is timed on the world's exact features (with the camera: its ground truth)
@@ -171,7 +172,19 @@ class Operator(Node):
         self.features = dict(zip(msg.names, msg.values))
 
     def _on_perceived(self, msg: FeatureFrame) -> None:
+        self.perceived = True
         self.cost.on_features(msg, time.time())
+
+    def wait_for_perception(self, timeout: float) -> None:
+        """Block until perception has turned one of the world's images into features: then it has the
+        intrinsics and is connected to the world and to the topic the recorder listens on. A person does
+        not start demonstrating before the camera shows them; replayed earlier, a slowly starting
+        perception (a loaded machine) loses the first seconds of the first demonstration."""
+        deadline = time.monotonic() + timeout
+        while not self.perceived:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"no features from perception_node within {timeout:.0f} s of its start")
+            time.sleep(0.05)
 
     def _on_goal(self, msg: Bool) -> None:
         self.goal_reached = bool(msg.data)
@@ -257,6 +270,8 @@ def _demonstrate(operator: Operator, args: argparse.Namespace, task: TaskDefinit
     """Step 2: the world replays the participant's demonstrations; the recorder records them."""
     replay_speed = args.replay_speed
     seen = "in front of the camera, " if camera else ""
+    if camera:
+        operator.wait_for_perception(timeout=60.0)
     print(f"== 2. a person demonstrates the {args.task} task ({task.skill_style} style) {args.demos or task.demos} "
           f"times ({seen}replayed at "
           f"{replay_speed}x; recorded by recorder_node)")

@@ -3,6 +3,7 @@ and after the correction, the goal."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -90,7 +91,8 @@ def test_run_takes_the_skill_style_of_the_demonstrations(tmp_path: Path, capsys)
     assert capsys.readouterr().out.startswith("goal reached after ")
     assert cli.main(["run", str(out), "--task", "trash", "--style", "lift"]) == 1
     stuck = capsys.readouterr().out.splitlines()
-    assert stuck[0].startswith("stuck after ") and stuck[1].startswith("blocked: Move-to-Trashcan pre d_hand_trash")
+    # blocked on the carry's pre-condition on where the hand holds the trash (its distance or its height)
+    assert stuck[0].startswith("stuck after ") and re.match(r"blocked: Move-to-Trashcan pre dz?_hand_trash ", stuck[1])
     lift = get_task("trash", "lift")
     for d in range(3):
         demo = simulate_demonstration(lift, 6, d)
