@@ -8,7 +8,7 @@ The sub-packages, each depending only on those listed before it::
     learning      the paper's method: pre-selection, condition selection, ranges, backchaining
     perception    ArUco markers -> distance features (data)
     simulation    simulated demonstrations and a world that runs trees (data, bt)
-    evaluation    metrics, methods, runs, tables (learning, simulation)
+    evaluation    metrics, methods, runs, tables (learning, simulation; perception: through the camera)
     commands, cli the bt-learn command (everything above)
     nodes, demo   the ROS 2 nodes and the ``make demo`` orchestrator: the only modules that import rclpy
 

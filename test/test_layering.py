@@ -15,7 +15,7 @@ ALLOWED: dict[str, set[str]] = {
     "learning": {"errors", "data", "bt"},
     "perception": {"errors", "data"},
     "simulation": {"errors", "data", "bt"},
-    "evaluation": {"errors", "data", "bt", "learning", "simulation"},
+    "evaluation": {"errors", "data", "bt", "learning", "perception", "simulation"},
     "commands": {"errors", "data", "bt", "learning", "perception", "simulation", "evaluation"},
     "cli": {"errors", "commands"},
     "nodes": {"errors", "data", "bt", "learning", "perception", "simulation", "evaluation"},

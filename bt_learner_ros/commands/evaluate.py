@@ -6,6 +6,9 @@ columns (VAD, SSD, VCA at our restrictive and permissive thresholds, no pre-sele
 with execution in new scenes of the simulated world (10 per participant, undisturbed and perturbed;
 see :mod:`bt_learner_ros.simulation.scenes`; ``--disturbances``) in the skill style the dataset's
 ``task.yaml`` names (``bt-learn simulate --style``) and, secondary, in the participant's demonstrated scene.
+``--camera``: the default learner through the simulated webcam against exact features, on the same
+participants and new scenes (:mod:`bt_learner_ros.evaluation.camera`; a simulated dataset; every frame
+rendered and perceived: about half a minute to a minute and a half per participant and task).
 ``--grid``: the whole grid of Tables 1-4 (3 selectors x 2 thresholds x {none, DT, correlation}) plus
 the baseline and the default. ``--sweep``: every selector over a range of thresholds.
 
@@ -36,6 +39,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     mode.add_argument("--grid", action="store_true",
                       help="the whole grid of Tables 1-4: 3 selectors x 2 thresholds x {none, dt, corr} + baseline")
     mode.add_argument("--sweep", action="store_true", help="sweep every selector's threshold (no execution)")
+    mode.add_argument("--camera", action="store_true",
+                      help="the default learner through the simulated webcam (demonstrations rendered and perceived, "
+                           "trees ticking on perceived features) beside exact features, same participants and "
+                           "scenes (default: the first 4 participants x 4 scenes; a simulated dataset)")
+    parser.add_argument("--camera-file", type=Path, default=None,
+                        help="--camera: the webcam's camera_info YAML (default config/sim_camera.yaml)")
+    parser.add_argument("--markers-file", type=Path, default=None,
+                        help="--camera: the markers YAML (default config/sim_markers_<task>.yaml)")
     parser.add_argument("--selector", choices=("vad", "ssd", "vca", "baseline"), action="append", default=None,
                         help="only these selectors (repeatable)")
     parser.add_argument("--preselect", choices=("none", "dt", "corr"), default="none",
@@ -74,13 +85,16 @@ def run(args: argparse.Namespace) -> int:
         raise OutputError(f"{out}: exists and is not a folder; expected an output folder")
     dataset = read_dataset(args.dataset)
     thresholds = parse_thresholds(args.thresholds)
-    if not (args.sweep or args.no_execute) and args.btcpp_scenes > 0:
+    if not (args.sweep or args.no_execute or args.camera) and args.btcpp_scenes > 0:
         require_btcpp()
     common = dict(participants=args.participants, jitter_copies=args.jitter_copies, jitter_sigma=args.jitter_sigma,
                   n_p=args.n_p, window=args.window, seed=args.seed, workers=args.workers,
                   progress=not args.no_progress)
     selectors = args.selector
-    if args.sweep:
+    if args.camera:
+        evaluation = _through_the_camera(args, dataset, common)
+        text = format_evaluation(evaluation)
+    elif args.sweep:
         chosen = [s for s in (selectors or ["vad", "ssd", "vca"]) if s != "baseline"]
         if not chosen:
             raise ConfigError("--sweep needs at least one of the selectors vad, ssd, vca")
@@ -105,6 +119,22 @@ def run(args: argparse.Namespace) -> int:
     print(text)
     print(f"\nwrote {json_path} and {md_path}", file=sys.stderr)
     return 0
+
+
+def _through_the_camera(args: argparse.Namespace, dataset, common: dict):  # noqa: ANN001, ANN202
+    """``--camera``: :func:`~bt_learner_ros.evaluation.camera.evaluate_through_camera` (the camera files
+    read before any work)."""
+    from bt_learner_ros.evaluation.camera import CAMERA_SCENES, evaluate_through_camera, load_setup
+
+    if args.no_execute or args.selector:
+        raise ConfigError("--camera runs the default learner's trees: no --no-execute, no --selector")
+    if dataset.task is None:
+        raise ConfigError(f"{args.dataset}: no task.yaml; --camera needs a simulated dataset")
+    setup = load_setup(dataset.task.name, args.camera_file, args.markers_file)
+    return evaluate_through_camera(dataset, setup, participants=common["participants"],
+                                   n_scenes=CAMERA_SCENES if args.scenes is None else args.scenes,
+                                   seed=common["seed"], workers=common["workers"], disturbances=args.disturbances,
+                                   progress=common["progress"])
 
 
 def require_btcpp() -> None:

@@ -46,6 +46,9 @@ class Method:
         role: ``restrictive`` or ``permissive`` (or ``""``) -- which of the paper's two columns it plays;
             ``default`` for our default.
         paper: learn with the paper's steps only (:meth:`LearnConfig.as_in_paper`); ``False`` = ours.
+        sensing: what the learner and the tree get: ``exact`` (the dataset's features, the world's noisy
+            ones) or ``camera`` (rendered by the simulated webcam and perceived,
+            :mod:`bt_learner_ros.evaluation.camera`).
     """
 
     selector: str
@@ -53,20 +56,22 @@ class Method:
     preselect: str = "none"
     role: str = ""
     paper: bool = True
+    sensing: str = "exact"
 
     @property
     def label(self) -> str:
-        """The paper's column name: ``VAD``, ``VAD+DT``, ``SSD+C``, ``ILBERT``; ours ``default``."""
+        """The paper's column name: ``VAD``, ``VAD+DT``, ``SSD+C``, ``ILBERT``; ours ``default`` (through the
+        camera ``default (camera)``)."""
         if self.role == "default":
-            return "default"
+            return "default" if self.sensing == "exact" else f"default ({self.sensing})"
         suffix = "" if self.selector == "baseline" else PRESELECT_LABELS[self.preselect]
         return SELECTOR_REGISTRY[self.selector].label + suffix
 
     @property
     def key(self) -> str:
-        """A unique key, e.g. ``vad+dt@2e-05``; ``default`` for ours."""
+        """A unique key, e.g. ``vad+dt@2e-05``; ``default`` for ours (``default@camera`` through the camera)."""
         if self.role == "default":
-            return "default"
+            return "default" if self.sensing == "exact" else f"default@{self.sensing}"
         pre = "" if self.preselect == "none" else f"+{self.preselect}"
         return f"{self.selector}{pre}" + ("" if self.threshold is None else f"@{self.threshold:g}")
 

@@ -30,7 +30,7 @@ import os
 import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
-from typing import TYPE_CHECKING, Iterable, Sequence
+from typing import TYPE_CHECKING, Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -43,6 +43,7 @@ from bt_learner_ros.learning.config import LearnConfig
 if TYPE_CHECKING:  # pragma: no cover
     from bt_learner_ros.bt.tree import Node
     from bt_learner_ros.simulation.tasks import TaskDefinition
+    from bt_learner_ros.simulation.world import World
 
 PERTURB_FRACTION = 0.5  # demonstrated scene: perturb at this fraction of the undisturbed run's duration
 DEFAULT_PERTURB_AT = {"trash": 2.5, "stacking": 5.0}  # s, when the undisturbed run failed
@@ -329,17 +330,26 @@ def _run_one(method: Method, participant: str) -> ParticipantResult:
 def _run_in_new_scenes(out: ParticipantResult, tree: Node, method: Method, definition: TaskDefinition) -> None:
     """The headline protocol: ``tree`` in new scenes, undisturbed and perturbed (``out.success``,
     ``success_perturbed``, ``livelocks``, ``failures``, the engine comparison)."""
+    settings: dict = _WORKER["settings"]
+    n_scenes = settings["paper_scenes"] if method.paper else settings["n_scenes"]
+    run_in_new_scenes(out, tree, definition, settings, n_scenes)
+
+
+def run_in_new_scenes(out: ParticipantResult, tree: Node, definition: TaskDefinition, settings: dict,
+                      n_scenes: int, see: Callable[[World], None] | None = None) -> None:
+    """``tree`` in the ``n_scenes`` new scenes of ``out.participant`` (from ``settings``' seed, tick rate,
+    disturbance protocol and BehaviorTree.CPP scenes), undisturbed and perturbed: fills ``out.success``,
+    ``success_perturbed``, ``livelocks``, ``failures`` and the engine comparison. ``see``: how the tree
+    senses each scene's world (:func:`~bt_learner_ros.simulation.scenes.run_scene`; None = its features)."""
     from bt_learner_ros.simulation.scenes import make_scenes, run_scene
 
-    settings: dict = _WORKER["settings"]
     tick_hz = settings["tick_hz"]
-    n_scenes = settings["paper_scenes"] if method.paper else settings["n_scenes"]
     scenes = make_scenes(definition, _participant_seed(settings["seed"], out.participant), n_scenes,
                          settings["disturbances"])
     outcomes: dict[bool, list[bool]] = {False: [], True: []}
     for scene in scenes:
         for perturbed in (False, True):
-            run = run_scene(tree, definition, scene, perturbed, tick_hz=tick_hz)
+            run = run_scene(tree, definition, scene, perturbed, tick_hz=tick_hz, see=see)
             outcomes[perturbed].append(run.success)
             if perturbed:
                 out.livelocks_perturbed += int(run.livelock)
@@ -348,7 +358,7 @@ def _run_in_new_scenes(out: ParticipantResult, tree: Node, method: Method, defin
             if not run.success and len(out.failures) < 3:
                 out.failures.append(f"{scene.label if perturbed else 'undisturbed'}: {run.reason}")
             if scene.index < settings["btcpp_scenes"]:
-                other = run_scene(tree, definition, scene, perturbed, engine="btcpp", tick_hz=tick_hz)
+                other = run_scene(tree, definition, scene, perturbed, engine="btcpp", tick_hz=tick_hz, see=see)
                 out.engine_runs += 1
                 out.engine_agree += int(other.success == run.success)
     out.success = float(np.mean(outcomes[False]))

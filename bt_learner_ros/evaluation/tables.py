@@ -115,7 +115,11 @@ def paper_tables(evaluation: Evaluation) -> list[tuple[str, list[MethodResult]]]
                       key=lambda m: (("vad", "ssd", "vca").index(m.method.selector), order[m.method.preselect]))
     baseline = [m for m in paper if m.method.selector == "baseline"]
     tables = []
-    if ours:
+    if ours and evaluation.settings.get("camera"):
+        tables.append((f"Through the camera: {task}, the default learner on "
+                       f"{', '.join(evaluation.participants)} x {evaluation.settings.get('n_scenes')} new scenes, "
+                       "exact features beside", ours))
+    elif ours:
         tables.append((f"Default: {task}, `bt-learn learn` with no options (not in the paper)", ours))
     number = {"trash": (1, 3), "stacking": (2, 4)}.get(task)  # the paper's tables (descend style only)
     if plain:

@@ -35,6 +35,8 @@ MARKER_MOUNTS: dict[str, dict[str, dict[str, tuple[float, float, float]]]] = {
     "trash": {"hand": {"translation": (0.02, 0.0, -0.06)}, "trashcan": {"translation": (-0.15, 0.02, 0.0)},
               "table": {"translation": (-0.30, 0.22, 0.0)}},
     "stacking": {"hand": {"translation": (0.02, 0.0, -0.06)}, "table": {"translation": (0.45, 0.28, 0.0)}},
+    "tidy": {"hand": {"translation": (0.02, 0.0, -0.06)}, "trashcan": {"translation": (-0.15, 0.02, 0.0)},
+             "bin": {"translation": (-0.14, 0.0, 0.0)}, "table": {"translation": (0.50, -0.02, 0.0)}},
 }
 
 
@@ -56,10 +58,11 @@ class ReplayedScenes:
     positions: np.ndarray
 
 
-def replayed_scenes(task: TaskDefinition, participant: int, demo: int, seed: int = 0) -> ReplayedScenes:
+def replayed_scenes(task: TaskDefinition, participant: int, demo: int, seed: int = 0,
+                    fixed_order: bool = False) -> ReplayedScenes:
     """The scenes of demonstration ``demo`` of ``participant`` (both from 0), to render frame by frame: the
-    same motion and labels as :func:`~.demonstrations.simulate_demonstration`, before its marker noise and
-    dropouts (the camera and perception make their own)."""
-    true, _, labels = simulate_trajectory(task, participant, demo, seed)
+    same motion and labels as :func:`~.demonstrations.simulate_demonstration` (``seed``, ``fixed_order`` as
+    there), before its marker noise and dropouts (the camera and perception make their own)."""
+    true, _, labels = simulate_trajectory(task, participant, demo, seed, fixed_order)
     t = np.round(np.arange(len(labels)) / task.sample_rate, 6)
     return ReplayedScenes(participant_name(participant), demo_name(demo), t, labels, true)

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import Callable
 
 import numpy as np
 
@@ -191,7 +192,8 @@ def scene_world(task: TaskDefinition, scene: Scene, noise: float = NOISE,
 
 
 def run_scene(tree: Node, task: TaskDefinition, scene: Scene, perturbed: bool = False, engine: str = "py_trees",
-              tick_hz: float = 10.0, noise: float = NOISE, occlusion_rate: float = OCCLUSION_RATE) -> ExecutionResult:
+              tick_hz: float = 10.0, noise: float = NOISE, occlusion_rate: float = OCCLUSION_RATE,
+              see: Callable[[World], None] | None = None) -> ExecutionResult:
     """Run ``tree`` in ``scene`` (see the module doc), undisturbed or with the scene's perturbation.
 
     Args:
@@ -203,10 +205,15 @@ def run_scene(tree: Node, task: TaskDefinition, scene: Scene, perturbed: bool = 
         engine: ``py_trees`` or ``btcpp`` (the tree exported to BT.CPP v4 XML and run by BehaviorTree.CPP).
         tick_hz: tick rate, Hz.
         noise, occlusion_rate: sensing, see :func:`scene_world`.
+        see: called with the scene's world before the run, to change how the tree senses it (e.g. replace
+            ``world.features`` by what a camera and perception make of ``world.positions``); None = the
+            world's own features.
     """
     if engine not in ENGINES:
         raise ConfigError(f"unknown engine {engine!r}; expected one of {', '.join(ENGINES)}")
     world = scene_world(task, scene, noise, occlusion_rate)
+    if see is not None:
+        see(world)
     kwargs = dict(tick_hz=tick_hz, success_rule="tree")
     if perturbed and scene.disturbance is not None:
         kwargs.update(disturbance=scene.disturbance)

@@ -32,7 +32,7 @@ def webcam(task_name: str, config=None, **kwargs) -> SimulatedCamera:  # noqa: A
     return SimulatedCamera(CAMERA, config or markers(task_name), get_task(task_name).object_names, **kwargs)
 
 
-@pytest.mark.parametrize("task_name", ["trash", "stacking"])
+@pytest.mark.parametrize("task_name", ["trash", "stacking", "tidy"])
 def test_the_markers_files_declare_the_simulated_mounts(task_name: str) -> None:
     config, task = markers(task_name), get_task(task_name)
     ids = {name: marker_id for marker_id, name in config.markers.items()}
@@ -46,7 +46,7 @@ def perceive(camera: SimulatedCamera, pipeline: PerceptionPipeline, positions: n
     return pipeline.process(camera.render(positions, t), "bgr8", t)
 
 
-@pytest.mark.parametrize("task_name", ["trash", "stacking"])
+@pytest.mark.parametrize("task_name", ["trash", "stacking", "tidy"])
 def test_perceived_features_are_the_worlds_to_millimetres(task_name: str) -> None:
     task = get_task(task_name)
     config = markers(task_name)
