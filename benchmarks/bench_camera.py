@@ -14,14 +14,15 @@ Three parts, each printing its figures:
    its webcam, perception, recorder, learner, executor); while the robot runs the learned tree, the
    demo counts frames in (camera_info), feature frames out and the latency image -> features.
 
-Part 4 (not run by default; ROS-free, about half a minute per participant): the learned trees through
-the camera against exact features, participant by participant -- each learns from its demonstrations
-as perceived through the webcam (every frame rendered and perceived) and runs the tree in the world
-with perceived features, perturbed while carrying (``run_simulated``, 20 Hz ticks); the same with the
-exact simulated features, for comparison.
+Part 4 (not run by default; ROS-free; half a minute to a minute and a half per participant): the new-scene
+evaluation through the camera (``bt-learn evaluate --camera``, :mod:`bt_learner_ros.evaluation.camera`)
+on a simulated dataset -- the default learner learns from each participant's demonstrations rendered by
+the webcam and perceived, and its tree runs in new scenes, undisturbed and perturbed, on perceived
+features; beside it the same participants and scenes with exact features.
 
     scripts/with_env.sh python benchmarks/bench_camera.py [--parts 1,2,3] [--seconds 8]
-        [--encodings mono8,bgr8] [--chain-encoding mono8] [--participants 0,1,2,3,4,5]
+        [--encodings mono8,bgr8] [--chain-encoding mono8]
+        [--participants 0,1,2,3] [--task trash] [--style descend] [--scenes 4]   (part 4)
 """
 
 from __future__ import annotations
@@ -173,64 +174,27 @@ def chain(encoding: str) -> None:
         print(result.stdout[-2000:], result.stderr[-2000:])
 
 
-def through_the_camera(participants: list[int]) -> None:
-    from bt_learner_ros.data.dataset import Demonstration
-    from bt_learner_ros.learning.config import LearnConfig
-    from bt_learner_ros.learning.pipeline import learn
-    from bt_learner_ros.perception.config import load_camera, load_markers
-    from bt_learner_ros.perception.pipeline import PerceptionPipeline
-    from bt_learner_ros.perception.webcam import SimulatedCamera
-    from bt_learner_ros.simulation.camera import replayed_scenes
-    from bt_learner_ros.simulation.demonstrations import demonstrated_scene, simulate_demonstration
-    from bt_learner_ros.simulation.tasks import get_task
-    from bt_learner_ros.simulation.harness import run_simulated
-    from bt_learner_ros.simulation.world import World, skill_geometry
+def through_the_camera(participants: list[int], task: str, style: str, scenes: int) -> None:
+    """Part 4: ``bt-learn evaluate --camera`` on a simulated dataset (seed 0) of ``task`` in ``style``."""
+    import tempfile
 
-    task = get_task("trash")
-    camera = load_camera(REPO / "config" / "sim_camera.yaml")
-    markers = load_markers(REPO / "config" / "sim_markers_trash.yaml")
-    config = LearnConfig(selector="vad", preselect="dt", jitter_copies=task.jitter_copies)
-    print("4. trash, vad + dt: learned from perceived demonstrations and run on perceived features, "
-          "against exact features")
-    wins = {"camera": 0, "exact": 0}
-    for participant in participants:
-        webcam = SimulatedCamera(camera, markers, task.object_names, seed=participant)
-        perceived = []
-        for demo in range(task.demos):
-            scenes = replayed_scenes(task, participant, demo)
-            pipeline = PerceptionPipeline(markers, camera)
-            values = np.array([pipeline.process(webcam.render(p, float(t)), "bgr8", float(t)).values
-                               for p, t in zip(scenes.positions, scenes.t)])
-            perceived.append(Demonstration(scenes.participant, scenes.name, scenes.t, scenes.labels,
-                                           task.feature_names, values))
-        exact = [simulate_demonstration(task, participant, d) for d in range(task.demos)]
-        outcome = {}
-        for name, demos in (("camera", perceived), ("exact", exact)):
-            result = learn(demos, config)
-            if not result.built:
-                outcome[name] = f"not built ({result.reason[:60]})"
-                continue
-            world = World(task, positions=demonstrated_scene(task, participant, 0),
-                          geometry=skill_geometry(task, exact))
-            if name == "camera":
-                pipeline = PerceptionPipeline(markers, camera)
-                cache: dict[float, np.ndarray] = {}
+    from bt_learner_ros.data.dataset import read_dataset
+    from bt_learner_ros.evaluation.camera import evaluate_through_camera
+    from bt_learner_ros.simulation.demonstrations import participant_name, simulate_dataset
 
-                def features(world: World = world, pipeline: PerceptionPipeline = pipeline,
-                             cache: dict[float, np.ndarray] = cache, webcam: SimulatedCamera = webcam) -> np.ndarray:
-                    if world.time not in cache:
-                        cache.clear()
-                        cache[world.time] = pipeline.process(webcam.render(world.positions, world.time), "bgr8",
-                                                             world.time).values
-                    return cache[world.time]
-
-                world.features = features  # the tree reads the world through the camera
-            run = run_simulated(result.tree, world, tick_hz=20.0, perturb_at=4.0)
-            wins[name] += run.success
-            outcome[name] = f"{'goal reached' if run.success else 'NOT reached'} ({len(run.actions)} actions)"
-        print(f"   p{participant + 1:02d}: camera {outcome['camera']:32s} exact {outcome['exact']}")
-    print(f"   goal reached: camera {wins['camera']} of {len(participants)}, exact {wins['exact']} of "
-          f"{len(participants)}")
+    names = [participant_name(p) for p in participants]
+    with tempfile.TemporaryDirectory() as tmp:
+        simulate_dataset(task, Path(tmp) / task, participants=max(participants) + 1, skill_style=style)
+        evaluation = evaluate_through_camera(read_dataset(Path(tmp) / task), participants=names, n_scenes=scenes,
+                                             progress=False)
+    print(f"4. {task} ({style}), the default learner through the camera against exact features: "
+          f"{', '.join(names)} x {scenes} new scenes, each undisturbed and perturbed")
+    for m in evaluation.methods:
+        print(f"   {m.method.label:18s} exec {m.exec_success:.2f}  exec+p {m.exec_success_perturbed:.2f}  "
+              f"livelocks {m.livelocks:.0f}+{m.livelocks_perturbed:.0f}  N_cs {m.n_cs:.2f}  N_nbt {m.n_nbt:.0f}")
+    seconds = evaluation.settings["seconds_per_participant"]
+    print(f"   seconds per participant: camera {seconds['camera']:.0f} s (rendering and perceiving every frame), "
+          f"exact {seconds['exact']:.0f} s")
 
 
 def main() -> None:
@@ -242,7 +206,10 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=8.0, help="part 2: seconds per encoding")
     parser.add_argument("--encodings", default="mono8,bgr8", help="part 2")
     parser.add_argument("--chain-encoding", default="mono8", choices=["mono8", "bgr8"], help="part 3")
-    parser.add_argument("--participants", default="0,1,2,3,4,5", help="part 4")
+    parser.add_argument("--participants", default="0,1,2,3", help="part 4: participant numbers from 0")
+    parser.add_argument("--task", default="trash", choices=["trash", "stacking", "tidy"], help="part 4")
+    parser.add_argument("--style", default="descend", choices=["descend", "lift"], help="part 4: skill style")
+    parser.add_argument("--scenes", type=int, default=4, help="part 4: new scenes per participant")
     args = parser.parse_args()
     parts = {p.strip() for p in args.parts.split(",")}
     print(f"load average before: {os.getloadavg()[0]:.2f} (2 cores)")
@@ -253,7 +220,7 @@ def main() -> None:
     if "3" in parts:
         chain(args.chain_encoding)
     if "4" in parts:
-        through_the_camera([int(p) for p in args.participants.split(",")])
+        through_the_camera([int(p) for p in args.participants.split(",")], args.task, args.style, args.scenes)
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 

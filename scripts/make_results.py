@@ -1,11 +1,12 @@
 """Regenerate docs/results.md: simulated datasets, threshold sweeps, our Tables 1-4 next to the paper's.
 
     scripts/with_env.sh python scripts/make_results.py [--out docs/results.md] [--seed 0]
+    scripts/with_env.sh python scripts/make_results.py --only camera [--seed 0]   (prints that section only)
 
 Simulates the paper-sized datasets of both tasks, sweeps every selector's threshold, runs the whole
 grid (with execution in new scenes of the simulated world, and in the demonstrated scene), runs the
-default learner on every task in both skill styles (the headline) and writes the page. Takes a few
-minutes on 2 cores.
+default learner on every task in both skill styles (the headline), the same through the camera on a subset
+(:func:`camera_section`) and writes the page. Takes a few minutes on 2 cores.
 """
 
 from __future__ import annotations
@@ -19,9 +20,10 @@ from bt_learner_ros.commands.evaluate import GRID_PAPER_SCENES
 from bt_learner_ros.data.dataset import read_dataset
 from bt_learner_ros.data.files import atomic_write_text
 from bt_learner_ros.evaluation.methods import PAPER_THRESHOLDS, THRESHOLDS, default_method, grid_methods
+from bt_learner_ros.evaluation.camera import evaluate_through_camera
 from bt_learner_ros.evaluation.runner import MethodResult, evaluate, threshold_sweep
 from bt_learner_ros.evaluation.tables import EXEC_NOTE, markdown_table, paper_tables
-from bt_learner_ros.simulation.demonstrations import simulate_dataset
+from bt_learner_ros.simulation.demonstrations import participant_name, simulate_dataset
 from bt_learner_ros.simulation.scenes import N_SCENES
 from bt_learner_ros.simulation.tasks import SKILL_STYLES, TASK_NAMES, get_task
 
@@ -78,12 +80,71 @@ def _default_in(task: str, style: str, folder: Path, seed: int) -> MethodResult:
     return evaluate(read_dataset(folder), [default_method()], seed=seed, progress=False).methods[0]
 
 
+CAMERA_PARTICIPANTS = 2
+"""Participants per task and style of the "Through the camera" section (the first ones), for time: every frame
+of their demonstrations is rendered and perceived (about 20 ms a frame on one core; a stacking participant's
+six demonstrations are 2 700 frames), 6 datasets in all."""
+CAMERA_SCENES = 2
+"""New scenes per participant of that section (each run undisturbed and perturbed, every tick perceived)."""
+CAMERA_COLUMNS = ("participants", "scenes", "N_cs", "N_nbt", "exec", "exec+p", "livelocks", "livelocks+p")
+
+
+def _camera_cells(m: MethodResult) -> str:
+    return " | ".join((f"{m.n_cs:.2f}", f"{m.n_nbt:.0f}", f"{m.exec_success:.2f}", f"{m.exec_success_perturbed:.2f}",
+                       f"{m.livelocks:.0f}", f"{m.livelocks_perturbed:.0f}"))
+
+
+def camera_section(seed: int, folder: Path, participants: int = CAMERA_PARTICIPANTS,
+                   scenes: int = CAMERA_SCENES) -> tuple[str, str]:
+    """The "Through the camera" section (Markdown) and its timing: ``bt-learn evaluate --camera`` on every task
+    in both skill styles, the first ``participants`` x ``scenes`` new scenes, exact features beside."""
+    t0 = time.perf_counter()
+    names = [participant_name(p) for p in range(participants)]
+    rows = []
+    for style in SKILL_STYLES:
+        for task in TASK_NAMES:
+            root = folder / f"camera-{task}-{style}"
+            simulate_dataset(task, root, participants=participants, seed=seed, skill_style=style)
+            exact, camera = evaluate_through_camera(read_dataset(root), participants=names, n_scenes=scenes,
+                                                    seed=seed, progress=False).methods
+            rows.append(f"| {task} | {style} | {', '.join(names)} | {scenes} | {_camera_cells(exact)} | "
+                        f"{_camera_cells(camera)} |")
+    header = " | ".join(CAMERA_COLUMNS[:2] + tuple(f"{c} exact" for c in CAMERA_COLUMNS[2:])
+                        + tuple(f"{c} camera" for c in CAMERA_COLUMNS[2:]))
+    text = f"""## Through the camera (default learner, a subset)
+
+`bt-learn evaluate DATASET --camera` (`bt_learner_ros/evaluation/camera.py`): every frame of a participant's
+demonstrations is rendered by the simulated webcam (`config/sim_camera.yaml`, the markers of
+`config/sim_markers_<task>.yaml` where their object frames put them; blur, noise, JPEG, the hand hiding what
+it passes over) and perceived by the real pipeline (OpenCV ArUco, the pose checks, the occlusion hold); the
+default learner learns from these perceived demonstrations, and its tree runs in new scenes (the headline's
+protocol: same scenes, disturbances and success rule) with its conditions ticking on perceived features,
+every tick rendered and perceived. Beside it, *exact*: the same default learner on the exact-feature
+recordings of the same participants, run in the same scenes. For time, {participants} participants x
+{scenes} new scenes per task and style (each run undisturbed and perturbed), seed {seed}; more with
+`bt-learn evaluate DATASET --camera --participants ... --scenes N`.
+
+| task | style | {header} |
+|---|---|---|---:|{"---:|" * (2 * (len(CAMERA_COLUMNS) - 2))}
+{chr(10).join(rows)}
+"""
+    return text, f"through the camera, {len(rows)} datasets: {time.perf_counter() - t0:.0f} s"
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "results.md")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--only", choices=("camera",), default=None,
+                        help="print only this section (no page written): camera = 'Through the camera'")
     args = parser.parse_args()
     started = time.perf_counter()
+    if args.only == "camera":
+        with tempfile.TemporaryDirectory() as tmp:
+            text, took = camera_section(args.seed, Path(tmp))
+        print(text)
+        print(f"Timing: {took}.")
+        return 0
     sections: list[str] = []
     headline: dict[tuple[str, str], MethodResult] = {}
     timing: list[str] = []
@@ -142,6 +203,8 @@ def main() -> int:
             for task in TASK_NAMES:
                 headline[(task, style)] = _default_in(task, style, Path(tmp) / f"{task}-{style}", args.seed)
             timing.append(f"{style} style, 3 tasks: {time.perf_counter() - t0:.0f} s")
+        camera_text, camera_timing = camera_section(args.seed, Path(tmp))
+        timing.append(camera_timing)
     headline_rows = "\n".join(_headline_row(task, style, headline[(task, style)])
                                for style in SKILL_STYLES for task in TASK_NAMES)
     chosen = "\n".join(
@@ -197,6 +260,7 @@ jittered copies; pre-selection and ranges from the recorded demonstrations; back
 subtrees never merge a condition checked once with one re-checked every tick).
 
 {chr(10).join(sections)}
+{camera_text}
 ## Tidy-up: the order varies (not in the paper)
 
 A paper ball goes into the trashcan and a cup into a bin, in either order: each pair of a participant's
