@@ -28,7 +28,7 @@ hold_time: 0.5               # seconds an occluded object keeps its last positio
 reference_hold_time: 5.0
 corner_refinement: lines
 object_frames:               # marker -> object (static transform, marker's frame, metres): the object's point
-  0: {translation: [0.02, 0.0, -0.06]}   # hand: the hand's marker on a 6 cm post, 2 cm behind the grip point
+  0: {translation: [0.02, -0.03, -0.06]}  # hand: on a 6 cm post, 2 cm behind the grip point, 3 cm to its far side
   3: {translation: [-0.15, 0.02, 0.0]}   # trashcan: beside the can, 15 cm to its +x side
   1: {translation: [-0.3, 0.22, 0.0]}   # table: in a free corner; the table frame's origin from there
 features:

@@ -1,7 +1,7 @@
 """Regenerate docs/results.md: simulated datasets, threshold sweeps, our Tables 1-4 next to the paper's.
 
     scripts/with_env.sh python scripts/make_results.py [--out docs/results.md] [--seed 0]
-    scripts/with_env.sh python scripts/make_results.py --only camera [--seed 0]   (prints that section only)
+    scripts/with_env.sh python scripts/make_results.py --only camera [--seed 0] [--workers N]   (that section only)
 
 Simulates the paper-sized datasets of both tasks, sweeps every selector's threshold, runs the whole
 grid (with execution in new scenes of the simulated world, and in the demonstrated scene), runs the
@@ -95,7 +95,7 @@ def _camera_cells(m: MethodResult) -> str:
 
 
 def camera_section(seed: int, folder: Path, participants: int = CAMERA_PARTICIPANTS,
-                   scenes: int = CAMERA_SCENES) -> tuple[str, str]:
+                   scenes: int = CAMERA_SCENES, workers: int | None = None) -> tuple[str, str]:
     """The "Through the camera" section (Markdown) and its timing: ``bt-learn evaluate --camera`` on every task
     in both skill styles, the first ``participants`` x ``scenes`` new scenes, exact features beside."""
     t0 = time.perf_counter()
@@ -106,7 +106,7 @@ def camera_section(seed: int, folder: Path, participants: int = CAMERA_PARTICIPA
             root = folder / f"camera-{task}-{style}"
             simulate_dataset(task, root, participants=participants, seed=seed, skill_style=style)
             exact, camera = evaluate_through_camera(read_dataset(root), participants=names, n_scenes=scenes,
-                                                    seed=seed, progress=False).methods
+                                                    seed=seed, workers=workers, progress=False).methods
             rows.append(f"| {task} | {style} | {', '.join(names)} | {scenes} | {_camera_cells(exact)} | "
                         f"{_camera_cells(camera)} |")
     header = " | ".join(CAMERA_COLUMNS[:2] + tuple(f"{c} exact" for c in CAMERA_COLUMNS[2:])
@@ -137,11 +137,12 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--only", choices=("camera",), default=None,
                         help="print only this section (no page written): camera = 'Through the camera'")
+    parser.add_argument("--workers", type=int, default=None, help="processes of --only camera (default: up to 2)")
     args = parser.parse_args()
     started = time.perf_counter()
     if args.only == "camera":
         with tempfile.TemporaryDirectory() as tmp:
-            text, took = camera_section(args.seed, Path(tmp))
+            text, took = camera_section(args.seed, Path(tmp), workers=args.workers)
         print(text)
         print(f"Timing: {took}.")
         return 0

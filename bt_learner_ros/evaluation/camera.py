@@ -139,9 +139,23 @@ class CameraView:
         once per world state (time and positions: the tree reads them at its ticks, and a disturbance
         moves objects without time passing). The world's own noisy features are still computed, unused,
         so that its random stream (the spots of the disturbances) stays that of the exact-feature run of
-        the same scene."""
+        the same scene.
+
+        A disturbance (:meth:`~bt_learner_ros.simulation.world.World.perturb`) moves an object to its new
+        place in no time, which no camera follows: the pose checks would reject the jump as faster than
+        anything on a table moves (``pose_checks.max_speed``) and the hold would keep the old place for a
+        tick or two, long enough for a tree to return SUCCESS on an object no longer where it is seen.
+        A person's disturbance takes the better part of a second, which the camera would track; so
+        perception starts afresh after each disturbance, as for a new recording (the objects are all in
+        view then)."""
         self.pipeline.reset()
         own = world.features
+        perturb = world.perturb
+
+        def perturbed(*args, **kwargs) -> str:  # noqa: ANN002, ANN003 - World.perturb's
+            done = perturb(*args, **kwargs)
+            self.pipeline.reset()
+            return done
         cache: dict[tuple[float, bytes], np.ndarray] = {}
 
         def features() -> np.ndarray:
@@ -153,6 +167,7 @@ class CameraView:
             return cache[key]
 
         world.features = features
+        world.perturb = perturbed
 
 
 def perceived_demonstrations(view: CameraView, dataset: DemonstrationSet, participant: str) -> list[Demonstration]:

@@ -21,10 +21,15 @@ from bt_learner_ros.simulation.tasks import TaskDefinition
 #: and perception both read): the object's reference point in the marker's frame, metres. Every marker
 #: lies flat with the table's axes (marker x = table x, y = table y, z up), so the object point is the
 #: marker's centre plus the translation, in table axes too. The hand's marker stands on a short post 6 cm
-#: above the back of the hand, 2 cm behind the grip point (at the grip point it would hide a held object's
-#: marker from any camera that sees the hand); the trashcan's lies on the table beside the can, 15 cm to
+#: above the back of the hand, 2 cm behind the grip point and 3 cm to its far side, away from the camera
+#: (at the grip point it would hide a held object's marker from any camera that sees the hand; 2 cm behind
+#: only, it still covered the rim of the held object's marker from the demonstrator's side: the pose
+#: checks rejected the held object in 12 % of the frames of the trash grasps and carries of nominal runs,
+#: 10 % on stacking, against 0.4 % and 7 % with the 3 cm to the far side -- 9 new scenes each, descend
+#: style, 10 Hz); the trashcan's lies on the table beside the can, 15 cm to
 #: its -x side (at its bottom the trash hides it); the table's reference marker lies in a free corner of
-#: the table, where no object is put down, and the table frame's origin is 30 cm and 22 cm away from it.
+#: the table, where no object is put down, and the table frame's origin is 30 cm and 22 cm away from it
+#: (tidy: the bin's marker 14 cm to the bin's +x side, the table's at its free left edge).
 #: The other objects' markers are on their points (no entry). Perception composes each marker's pose with
 #: its transform, so the perceived features are the object features of the exact-feature simulation
 #: (hand grip point to trash centre, not marker to marker). (Stacking: a cube's marker on its top is
@@ -32,10 +37,10 @@ from bt_learner_ros.simulation.tasks import TaskDefinition
 #: loses the lower cubes while they are stacked.)
 #: Each entry is an ``object_frames`` entry of the markers file, by object name.
 MARKER_MOUNTS: dict[str, dict[str, dict[str, tuple[float, float, float]]]] = {
-    "trash": {"hand": {"translation": (0.02, 0.0, -0.06)}, "trashcan": {"translation": (-0.15, 0.02, 0.0)},
+    "trash": {"hand": {"translation": (0.02, -0.03, -0.06)}, "trashcan": {"translation": (-0.15, 0.02, 0.0)},
               "table": {"translation": (-0.30, 0.22, 0.0)}},
-    "stacking": {"hand": {"translation": (0.02, 0.0, -0.06)}, "table": {"translation": (0.45, 0.28, 0.0)}},
-    "tidy": {"hand": {"translation": (0.02, 0.0, -0.06)}, "trashcan": {"translation": (-0.15, 0.02, 0.0)},
+    "stacking": {"hand": {"translation": (0.02, -0.03, -0.06)}, "table": {"translation": (0.45, 0.28, 0.0)}},
+    "tidy": {"hand": {"translation": (0.02, -0.03, -0.06)}, "trashcan": {"translation": (-0.15, 0.02, 0.0)},
              "bin": {"translation": (-0.14, 0.0, 0.0)}, "table": {"translation": (0.50, -0.02, 0.0)}},
 }
 

@@ -70,3 +70,22 @@ def test_evaluate_camera_on_a_dataset_not_simulated_fails_with_one_line(
     assert main(["evaluate", str(tmp_path / "ds"), "--camera", "--no-progress", "--workers", "1"]) == 2
     err = capsys.readouterr().err
     assert "--camera needs a simulated dataset" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_watched_world_is_sensed_through_the_camera_and_seen_at_once_where_a_disturbance_put_an_object() -> None:
+    from bt_learner_ros.simulation.scenes import make_scenes, scene_world
+
+    task = get_task("trash")
+    scene = make_scenes(task, 7, 1)[0]
+    world = scene_world(task, scene)
+    view = CameraView(load_setup("trash"), task, seed=3)
+    view.watch(world)
+    column = task.feature_names.index("d_table_trash")
+    before = world.feature("d_table_trash")
+    assert abs(before - task.layout.compute(world.positions)[column]) < 0.005
+    world.step(0.1)
+    world.feature("d_table_trash")
+    world.perturb("move", "trash")  # the trash put elsewhere in no time
+    exact = task.layout.compute(world.positions)[column]
+    assert abs(exact - before) > 0.05  # it did move
+    assert abs(world.feature("d_table_trash") - exact) < 0.005  # seen there at once, not held where it was
