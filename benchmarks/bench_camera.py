@@ -14,7 +14,7 @@ Three parts, each printing its figures:
    its webcam, perception, recorder, learner, executor); while the robot runs the learned tree, the
    demo counts frames in (camera_info), feature frames out and the latency image -> features.
 
-Part 4 (not run by default; ROS-free; half a minute to a minute and a half per participant): the new-scene
+Part 4 (not run by default; ROS-free; 10-30 ms per frame, about 100 s per trash participant when loaded): the new-scene
 evaluation through the camera (``bt-learn evaluate --camera``, :mod:`bt_learner_ros.evaluation.camera`)
 on a simulated dataset -- the default learner learns from each participant's demonstrations rendered by
 the webcam and perceived, and its tree runs in new scenes, undisturbed and perturbed, on perceived

@@ -82,7 +82,7 @@ def _default_in(task: str, style: str, folder: Path, seed: int) -> MethodResult:
 
 CAMERA_PARTICIPANTS = 2
 """Participants per task and style of the "Through the camera" section (the first ones), for time: every frame
-of their demonstrations is rendered and perceived (about 20 ms a frame on one core; a stacking participant's
+of their demonstrations is rendered and perceived (about 10 ms a frame on a quiet core; a stacking participant's
 six demonstrations are 2 700 frames), 6 datasets in all."""
 CAMERA_SCENES = 2
 """New scenes per participant of that section (each run undisturbed and perturbed, every tick perceived)."""

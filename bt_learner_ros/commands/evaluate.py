@@ -8,7 +8,7 @@ see :mod:`bt_learner_ros.simulation.scenes`; ``--disturbances``) in the skill st
 ``task.yaml`` names (``bt-learn simulate --style``) and, secondary, in the participant's demonstrated scene.
 ``--camera``: the default learner through the simulated webcam against exact features, on the same
 participants and new scenes (:mod:`bt_learner_ros.evaluation.camera`; a simulated dataset; every frame
-rendered and perceived: about half a minute to a minute and a half per participant and task).
+rendered and perceived: 10-30 ms a frame, 1 000 to 2 800 frames of demonstrations per participant).
 ``--grid``: the whole grid of Tables 1-4 (3 selectors x 2 thresholds x {none, DT, correlation}) plus
 the baseline and the default. ``--sweep``: every selector over a range of thresholds.
 

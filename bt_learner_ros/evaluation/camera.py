@@ -21,8 +21,8 @@ Beside it, the same default learner on the dataset's exact-feature demonstration
 participants**, run in the **same scenes** (the exact-feature protocol unchanged), so the two rows compare
 sensing only. Learning runs without the leave-one-out replay and the demonstrated-scene protocol (not
 needed for exec / exec+p; they would double the time). The cost is rendering and perceiving every frame
-(about 20-30 ms per 640x480 frame on one core): a participant's demonstrations are perceived once, and in
-execution only the ticks are rendered (10 Hz).
+(about 10 ms per 640x480 frame on a quiet core, 29 ms on a loaded one): a participant's demonstrations
+are perceived once, and in execution only the ticks are rendered (10 Hz).
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ from bt_learner_ros.simulation.tasks import TaskDefinition
 
 CAMERA_PARTICIPANTS = 4
 """Participants of ``--camera`` when none are named: the dataset's first four (for time: perceiving one
-participant's demonstrations takes 20-80 s, trash to stacking, on one core)."""
+participant's demonstrations, 1 000 to 2 800 frames from trash to stacking, takes 10-80 s on one core)."""
 CAMERA_SCENES = 4
 """New scenes per participant of ``--camera`` when ``--scenes`` is not given (each run undisturbed and
 perturbed, every tick rendered and perceived)."""
