@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bt_learner_ros.perception.config import PoseChecks, load_camera, load_markers
+from bt_learner_ros.perception.config import ObjectFrame, PoseChecks, load_camera, load_markers
 from bt_learner_ros.perception.detector import MarkerObservation
 from bt_learner_ros.perception.pipeline import PerceptionPipeline
 from bt_learner_ros.perception.trust import JUMP_TOLERANCE, PoseScreen, jumps
@@ -60,6 +60,9 @@ def test_the_hand_passing_over_the_box_does_not_publish_its_bad_pose() -> None:
     task = get_task("trash")
     camera = load_camera(REPO / "config" / "sim_camera.yaml")
     markers = load_markers(REPO / "config" / "sim_markers_trash.yaml")
+    # the hand's marker 2 cm behind the grip point only (the simulated mount before it moved 3 cm to the far
+    # side), where it covers the box's marker at that frame
+    markers = dataclasses.replace(markers, object_frames={**markers.object_frames, 0: ObjectFrame.at(0.02, 0.0, -0.06)})
     webcam = SimulatedCamera(camera, markers, task.object_names, seed=0)
     scenes = replayed_scenes(task, 0, 0)
     box = task.index("box")
