@@ -31,8 +31,8 @@ reference_hold_time: 5.0
 corner_refinement: lines
 object_frames:               # marker -> object (static transform, marker's frame, metres): the object's point
   0: {translation: [0.02, -0.03, -0.06]}  # hand: on a 6 cm post, 2 cm behind the grip point, 3 cm to its far side
-  3: {translation: [-0.15, 0.02, 0.0]}   # trashcan: beside the can, 15 cm to its +x side
-  9: {translation: [-0.14, 0.0, 0.0]}    # bin: beside the bin, 14 cm to its +x side
+  3: {translation: [0.10, 0.15, 0.0]}    # trashcan: on the table 10 cm to its -x side, 15 cm towards the camera
+  9: {translation: [-0.14, 0.10, 0.0]}   # bin: on the table 14 cm to its +x side, 10 cm towards the camera
   1: {translation: [0.5, -0.02, 0.0]}    # table: at the free left edge; the table frame's origin from there
 features:
   - d_hand_table

@@ -29,7 +29,12 @@ from bt_learner_ros.simulation.tasks import TaskDefinition
 #: style, 10 Hz); the trashcan's lies on the table beside the can, 15 cm to
 #: its -x side (at its bottom the trash hides it); the table's reference marker lies in a free corner of
 #: the table, where no object is put down, and the table frame's origin is 30 cm and 22 cm away from it
-#: (tidy: the bin's marker 14 cm to the bin's +x side, the table's at its free left edge).
+#: (tidy: the table's at its free left edge; the trashcan's 10 cm to the can's -x side and 15 cm towards
+#: the camera, the bin's 14 cm to its +x side and 10 cm towards the camera: beside the containers on their
+#: +x side only, the carried cup and the hand over the bin hid the trashcan's marker from the camera for
+#: longer than the hold, so the paper's place in the trashcan was unknown while the cup was put away, and
+#: the goal learned from perceived demonstrations lost the paper's relations -- projected markers of p01-p04's
+#: demonstrations, frames in an occlusion longer than 0.5 s: trashcan 15.7 % -> 0.7 %, bin 10.3 % -> 0 %).
 #: The other objects' markers are on their points (no entry). Perception composes each marker's pose with
 #: its transform, so the perceived features are the object features of the exact-feature simulation
 #: (hand grip point to trash centre, not marker to marker). (Stacking: a cube's marker on its top is
@@ -40,8 +45,8 @@ MARKER_MOUNTS: dict[str, dict[str, dict[str, tuple[float, float, float]]]] = {
     "trash": {"hand": {"translation": (0.02, -0.03, -0.06)}, "trashcan": {"translation": (-0.15, 0.02, 0.0)},
               "table": {"translation": (-0.30, 0.22, 0.0)}},
     "stacking": {"hand": {"translation": (0.02, -0.03, -0.06)}, "table": {"translation": (0.45, 0.28, 0.0)}},
-    "tidy": {"hand": {"translation": (0.02, -0.03, -0.06)}, "trashcan": {"translation": (-0.15, 0.02, 0.0)},
-             "bin": {"translation": (-0.14, 0.0, 0.0)}, "table": {"translation": (0.50, -0.02, 0.0)}},
+    "tidy": {"hand": {"translation": (0.02, -0.03, -0.06)}, "trashcan": {"translation": (0.10, 0.15, 0.0)},
+             "bin": {"translation": (-0.14, 0.10, 0.0)}, "table": {"translation": (0.50, -0.02, 0.0)}},
 }
 
 
