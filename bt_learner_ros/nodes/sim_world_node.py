@@ -42,6 +42,11 @@ from bt_learner_ros.simulation.scenes import new_scene
 from bt_learner_ros.simulation.tasks import DEFAULT_SKILL_STYLE, SKILL_STYLES, TASK_NAMES, get_task
 from bt_learner_ros.simulation.world import World, skill_geometry
 
+REPLAY_FRAME_TIMEOUT = 1.0
+"""Seconds a replay through the camera waits for perception's features of a frame before it counts the frame
+as lost and goes on (perception takes about 10 ms a frame, 30 ms on a loaded machine: a second is a frame that
+will not come)."""
+
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: The image frame's name (``header.frame_id`` of ``image`` and ``camera_info``).
 CAMERA_FRAME = "sim_camera"
@@ -169,6 +174,11 @@ class SimWorldNode(Node):
             self.image_pub = self.create_publisher(Image, "image", qos_profile_sensor_data)
             self.info_pub = self.create_publisher(CameraInfo, "camera_info", qos_profile_sensor_data)
             self.create_timer(1.0 / self.camera_rate_hz, self._on_camera_frame, MutuallyExclusiveCallbackGroup())
+            # what perception made of the replayed frames: a replay waits for each frame's features (below)
+            self._perceived = threading.Condition()
+            self._perceived_stamps: set[int] = set()
+            self.create_subscription(FeatureFrame, "features", self._on_perceived, 100,
+                                     callback_group=MutuallyExclusiveCallbackGroup())
             self.create_service(SetBool, "~/camera_connected", self._on_camera_connected,
                                 callback_group=MutuallyExclusiveCallbackGroup())
         self.label_pub = self.create_publisher(String, "action_label", 10)
@@ -220,6 +230,20 @@ class SimWorldNode(Node):
         self.image_pub.publish(array_to_image(image, self.image_encoding, stamp, CAMERA_FRAME))
         self.info_pub.publish(camera_to_camera_info(camera.camera, stamp, CAMERA_FRAME))
         self.frames_published += 1
+
+    def _on_perceived(self, msg: FeatureFrame) -> None:
+        with self._perceived:
+            if self._replaying:
+                self._perceived_stamps.add(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+                self._perceived.notify_all()
+
+    def _wait_perceived(self, stamp_seconds: float, timeout: float = REPLAY_FRAME_TIMEOUT) -> bool:
+        """Block until perception's features of the replayed frame stamped ``stamp_seconds`` are out
+        (False after ``timeout``: the frame counts as lost, the replay goes on)."""
+        msg = seconds_to_stamp(stamp_seconds)
+        key = msg.sec * 1_000_000_000 + msg.nanosec
+        with self._perceived:
+            return self._perceived.wait_for(lambda: key in self._perceived_stamps, timeout=timeout)
 
     def _on_camera_frame(self) -> None:
         with self._lock:
@@ -364,16 +388,21 @@ class SimWorldNode(Node):
         of wall time, as a real camera would see a person moving ``speed`` times faster (samples in
         between are not seen), and always an action's last sample: a fast replay would otherwise skip
         the few samples that show an action's end (the trash landing in the can), which a camera at
-        the person's own pace sees."""
+        the person's own pace sees. Through the camera the person waits for perception: each frame is
+        followed by perception's features of it (or :data:`REPLAY_FRAME_TIMEOUT`), and a replay that fell
+        behind goes on from where it is, so a loaded machine sees the same frames more slowly instead of
+        losing whole actions (which then cannot be learned)."""
         base = stamp_to_seconds(self.get_clock().now().to_msg())
         wall_start = time.monotonic()
         label = None
-        last_frame = -float("inf")
-        frame_period = 0.95 / self.camera_rate_hz
+        next_frame = -float("inf")  # the demonstration time of the next frame the camera sees
+        frame_period = 0.95 * speed / self.camera_rate_hz
         for index, (t, action, values) in enumerate(zip(demo.t, demo.actions, demo.values)):
             delay = wall_start + (t - demo.t[0]) / speed - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
+            elif scenes is not None:
+                wall_start -= delay  # behind (perception is slower than the replay): the person waits
             if action != label:
                 label = action
                 self.label_pub.publish(String(data=str(action)))
@@ -381,10 +410,11 @@ class SimWorldNode(Node):
             stamp = base + t - demo.t[0]  # the demonstration's own time, whatever the playback speed
             if scenes is None:
                 self.features_pub.publish(feature_frame(demo.feature_names, values, seconds_to_stamp(stamp)))
-            elif time.monotonic() - last_frame >= frame_period or index == len(demo.t) - 1 \
+            elif t >= next_frame or index == len(demo.t) - 1 \
                     or demo.actions[index + 1] != action:  # an action's last sample: its end state is seen
-                last_frame = time.monotonic()
+                next_frame = t + frame_period
                 self._publish_image(scenes.positions[index], stamp)
+                self._wait_perceived(stamp)
         time.sleep(0.2 if scenes is None else 0.5)  # let the last frames arrive before the recorder is told to stop
 
 
