@@ -40,7 +40,7 @@ from bt_learner_ros.errors import ConfigError, DatasetError, LearningError
 from bt_learner_ros.evaluation.methods import default_method
 from bt_learner_ros.evaluation.runner import (Evaluation, MethodResult, ParticipantResult, _common_config,
                                               _participant_seed, _progress, _settings, run_in_new_scenes)
-from bt_learner_ros.perception.config import CameraModel, MarkerConfig, load_camera, load_markers
+from bt_learner_ros.perception.config import CameraModel, MarkerConfig, load_camera, load_markers, package_config_file
 from bt_learner_ros.perception.pipeline import FeatureFrameResult, PerceptionPipeline
 from bt_learner_ros.perception.webcam import ImageQuality, SimulatedCamera
 from bt_learner_ros.simulation.tasks import TaskDefinition
@@ -51,8 +51,6 @@ participant's demonstrations, 1 000 to 2 800 frames from trash to stacking, take
 CAMERA_SCENES = 4
 """New scenes per participant of ``--camera`` when ``--scenes`` is not given (each run undisturbed and
 perturbed, every tick rendered and perceived)."""
-CONFIG_FOLDER = Path(__file__).resolve().parents[2] / "config"
-"""The package's configuration files in the source tree (``config/``)."""
 
 
 @dataclass(frozen=True)
@@ -71,30 +69,11 @@ class CameraSetup:
     quality: ImageQuality = field(default_factory=ImageQuality)
 
 
-def config_file(name: str) -> Path:
-    """A file of the package's ``config/``: the source tree's, else the installed share directory's.
-
-    Raises:
-        ConfigError: neither has it.
-    """
-    candidates = [CONFIG_FOLDER / name]
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        candidates.append(Path(get_package_share_directory("bt_learner_ros")) / "config" / name)
-    except (ImportError, LookupError, ValueError):
-        pass
-    for path in candidates:
-        if path.is_file():
-            return path
-    raise ConfigError(f"no configuration file {name} in the package's config folder")
-
-
 def load_setup(task: str, camera_file: Path | None = None, markers_file: Path | None = None) -> CameraSetup:
     """The simulated webcam of ``task``: ``camera_file`` (default ``config/sim_camera.yaml``) and
     ``markers_file`` (default ``config/sim_markers_<task>.yaml``)."""
-    camera = load_camera(camera_file or config_file("sim_camera.yaml"))
-    return CameraSetup(camera, load_markers(markers_file or config_file(f"sim_markers_{task}.yaml")))
+    camera = load_camera(camera_file or package_config_file("sim_camera.yaml"))
+    return CameraSetup(camera, load_markers(markers_file or package_config_file(f"sim_markers_{task}.yaml")))
 
 
 class CameraView:

@@ -6,7 +6,6 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -34,7 +33,7 @@ from bt_learner_ros.nodes.conversions import (
 from bt_learner_ros.nodes.params import declare, parameter
 from bt_learner_ros.nodes.services import call_service
 from bt_learner_ros.nodes.spinning import spin_until_shutdown
-from bt_learner_ros.perception.config import load_camera, load_markers
+from bt_learner_ros.perception.config import load_camera, load_markers, package_config_file
 from bt_learner_ros.perception.webcam import ImageQuality, SimulatedCamera
 from bt_learner_ros.simulation.camera import replayed_scenes
 from bt_learner_ros.simulation.demonstrations import demonstrated_scene, simulate_demonstration
@@ -50,16 +49,6 @@ will not come)."""
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: The image frame's name (``header.frame_id`` of ``image`` and ``camera_info``).
 CAMERA_FRAME = "sim_camera"
-
-
-def _config_file(name: str) -> str:
-    """A file of the package's ``config/`` (installed share directory, else the source tree)."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        return str(Path(get_package_share_directory("bt_learner_ros")) / "config" / name)
-    except (ImportError, LookupError, ValueError):
-        return str(Path(__file__).resolve().parents[2] / "config" / name)
 
 
 @dataclass(frozen=True)
@@ -203,8 +192,8 @@ class SimWorldNode(Node):
     def _camera_settings(self) -> bool:
         """Read the webcam's parameters; whether the world is seen through it."""
         config = self.config
-        self.camera_file = config.camera_file or _config_file("sim_camera.yaml")
-        self.markers_file = config.markers_file or _config_file(f"sim_markers_{self.task_name}.yaml")
+        self.camera_file = config.camera_file or str(package_config_file("sim_camera.yaml"))
+        self.markers_file = config.markers_file or str(package_config_file(f"sim_markers_{self.task_name}.yaml"))
         self.camera_rate_hz = config.camera_rate_hz
         self.image_encoding = config.image_encoding
         self.image_quality = ImageQuality(blur_sigma=config.blur_sigma, noise_sigma=config.noise_sigma,

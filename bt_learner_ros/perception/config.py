@@ -208,6 +208,30 @@ def camera_from_dict(data: Mapping, source: str = "camera") -> CameraModel:
                        str(data.get("camera_name", "")), source)
 
 
+PACKAGE_CONFIG = Path(__file__).resolve().parents[2] / "config"
+"""The package's configuration files in the source tree (``config/``)."""
+
+
+def package_config_file(name: str) -> Path:
+    """A file of the package's ``config/``: the source tree's, else the installed share directory's
+    (``share/bt_learner_ros/config/<name>``).
+
+    Raises:
+        ConfigError: neither has it.
+    """
+    candidates = [PACKAGE_CONFIG / name]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        candidates.append(Path(get_package_share_directory("bt_learner_ros")) / "config" / name)
+    except (ImportError, LookupError, ValueError):
+        pass
+    for path in candidates:
+        if path.is_file():
+            return path
+    raise ConfigError(f"no configuration file {name} in the package's config folder")
+
+
 def load_camera(path: str | Path) -> CameraModel:
     """Read a camera from a ROS ``camera_info`` YAML file."""
     path = Path(path)
