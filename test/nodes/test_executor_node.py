@@ -208,7 +208,7 @@ SETTLE_TIMEOUT_S = 60.0
 
 def test_a_result_counts_on_a_frame_stamped_after_it_not_on_an_older_frame_that_arrives_after_it(
         tmp_path: Path) -> None:
-    with ExecutorRig(tmp_path, "/ex5", feature_timeout_s=SETTLE_TIMEOUT_S, skill_args=("--duration", "1.0")) as rig:
+    with ExecutorRig(tmp_path, "/ex5", feature_timeout_s=SETTLE_TIMEOUT_S, skill_args=("--duration", "3.0")) as rig:
         rig.ready()
         rig.publish_tree(grasp_xml())  # the goal d_hand_trash <= 0.05, else Grasp-Trash; the trash 0.3 m away
         rig.publishing.set()
