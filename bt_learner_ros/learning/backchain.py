@@ -88,7 +88,14 @@ __all__ = ["DEFAULT_MAX_EXPANSIONS", "DEFAULT_MAX_NODES", "DEFAULT_RECOVERY_BUDG
            "require_built"]
 
 DEFAULT_MAX_EXPANSIONS = 2000
+"""A bound that ends a build that does not converge, not a budget that shapes trees: on every participant of
+``bt-learn simulate --seed 0`` and ``--seed 21`` of the three tasks in both styles, the default learner's
+builds take at most 8 expansions and the paper's steps (``--paper --preselect none``, VAD 1e-3) at most 132
+(stacking); 2000 is 15 times that."""
 DEFAULT_MAX_NODES = 200_000
+"""A bound on the tree's size, for the same reason: the largest tree of those builds has 384 nodes with the
+defaults and 1765 with the paper's steps (stacking, lift style); a tree of 200 000 nodes is no longer one a
+person can read or Groot2 can draw."""
 
 
 @dataclass

@@ -67,7 +67,13 @@ DEFAULT_N_P = 5
 DEFAULT_WINDOW = 10
 """VCA rolling window omega, stretched samples: VWD(t) uses samples t-5 .. t+5."""
 DEFAULT_MARGIN = 0.005
-"""Margin added on both sides of every learned range, metres (tolerates sensor noise at run time)."""
+"""Margin added on both sides of every learned range, metres (tolerates sensor noise at run time).
+
+5 mm lies above the perception's 95th-percentile pair-distance error on real photos (3.02 mm,
+docs/perception.md, ``benchmarks/bench_perception.py``): a state on a range's edge stays in it under
+the camera's noise. It stays on in the paper's columns (min/max plus this margin): the paper takes its
+ranges' computation from its reference [14] without giving a margin, and a range that ends exactly at the
+demonstrations' extremes would fail on the noise of a single frame."""
 DEFAULT_JITTER_SIGMA = 0.005
 """Jittering noise, metres (standard deviation)."""
 DEFAULT_RELATIVE_MARGIN = 0.5
@@ -150,7 +156,7 @@ class LearnConfig:
         jitter_sigma: jittering noise standard deviation, metres (default 0.005).
         seed: seed of the jittering noise and of the decision tree.
         margin: metres added on both sides of every learned range at least (default 0.005).
-        relative_margin: the range tolerance's share of the relation's distance (default 0.25; 0 = the
+        relative_margin: the range tolerance's share of the relation's distance (default 0.5; 0 = the
             paper's ranges, min/max plus ``margin``), see :func:`bt_learner_ros.learning.ranges.condition_ranges`.
         tolerance_interval: widen ranges to the tolerance interval of the demonstrations (default; see
             :func:`bt_learner_ros.learning.ranges.condition_ranges`).
