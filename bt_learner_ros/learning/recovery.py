@@ -8,6 +8,15 @@ PPA that the same action achieves share one subtree, ``Fallback(Sequence(c1, c2)
 achieving action appears once per PPA (checking only one of them lets a condition that holds by
 coincidence skip the action the other needs). The recovery expansions add at most a budget of nodes
 (``recovery_budget`` times the plan's nodes); an expansion that does not fit is skipped.
+
+A condition checked once before its action starts (transient) and one re-checked while it runs (stable)
+do not share a subtree: the transient one would then be re-checked too, and the action invalidates it.
+But where a transient condition's subtree is the achiever of a stable one, the stable condition is also
+checked in the transient one's ``Sequence`` before the action starts (one node; two with the Sequence);
+its own leaf still re-checks it while the action runs. Without that, the carry's "held" pre-conditions
+on the hand--cube offsets failed in new scenes where the hand started level with the cube: the transient
+``dy`` held by coincidence, so the reach was skipped, and the stable ``dx``, left bare by the budget,
+failed the tree (stacking, undisturbed runs stuck at root FAILURE).
 """
 
 from __future__ import annotations
@@ -47,6 +56,12 @@ def expand_for_recovery(slots: list[Slot], actions: Sequence[ActionModel], in_tr
         if not usable:
             continue
         model = usable[0]
+        checked_once = by_action.get((model.action, False)) if slot.stable else None
+        if checked_once is not None and slot.condition not in (checked_once.condition, *checked_once.also):
+            cost = 1 if checked_once.also else 2  # the check, and the Sequence it makes
+            if cost <= budget[0]:  # the module doc's stable condition, checked before the start too
+                checked_once.also.append(slot.condition)
+                budget[0] -= cost
         if (model.action, slot.stable) in by_action:
             shared = by_action[(model.action, slot.stable)]
             if slot.condition != shared.condition and slot.condition not in shared.also:  # one check per range

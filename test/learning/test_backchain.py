@@ -311,6 +311,32 @@ def test_recovery_expansion_gives_every_achievable_condition_its_achiever_once()
         assert world.started == expected and (world.state["held"] == 1.0) == bool(expected)
 
 
+def test_a_stable_condition_whose_achiever_guards_a_transient_one_is_checked_with_it_before_the_start():
+    # Grasp checks "near the can" once before it starts (transient) and "at the object" while it runs
+    # (stable); Reach achieves both. With a budget too small for a second Reach, the stable condition
+    # is still checked in the transient one's Fallback (one node), so a hand near the can by
+    # coincidence but away from the object reaches first instead of failing the tree
+    actions, near_can, at_obj, held = _reach_grasp()
+    grasp = ActionModel("Grasp", pre=[PreCondition(near_can, stable=False, order=0), PreCondition(at_obj, order=1)],
+                        post={"held": (1, 1)}, effects={"held": 1.0}, start={"held": 0.0})
+    actions = [actions[0], grasp]
+    initial = {"d_hand_can": 0.6, "d_hand_obj": 0.5, "held": 0.0}
+    plan_only = backchain([held], actions, initial, recovery_budget=0)
+    assert plan_only.tree == Control("Fallback", [held, Control("Sequence", [
+        Control("Fallback", [near_can, Action("Reach")]), Control("ReactiveSequence", [at_obj, Action("Grasp")])])])
+    result = backchain([held], actions, initial, recovery_budget=0.3)
+    assert result.tree == Control("Fallback", [held, Control("Sequence", [
+        Control("Fallback", [Control("Sequence", [near_can, at_obj]), Action("Reach")]),
+        Control("ReactiveSequence", [at_obj, Action("Grasp")])])])
+    assert count_nodes(result.tree) == count_nodes(plan_only.tree) + 2  # the Sequence and the check
+    for tree, expected in ((plan_only.tree, []), (result.tree, ["Reach", "Grasp"])):
+        world = ReachGraspWorld(d_hand_can=0.35, d_hand_obj=0.2, held=0.0)
+        root = behaviours.build(tree, world.feature, world)
+        for _ in range(10):
+            root.tick_once()
+        assert world.started == expected and (world.state["held"] == 1.0) == bool(expected)
+
+
 def _push_pick_place() -> tuple[list[ActionModel], dict[str, set[str]], Condition]:
     """PA-BT's textbook conflict: placing the cube needs it held and the way cleared; pushing the obstacle
     away needs the hand free, and only the placing frees it."""
