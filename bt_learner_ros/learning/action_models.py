@@ -6,6 +6,8 @@
 - :func:`goal_conditions` -- the goal: the post-conditions of the demonstrations' last actions that hold
   at the end of every demonstration (one last action's, when all end alike), ordered by when they
   became true for good;
+- :func:`goal_centred` -- the goal's horizontal offsets between two objects, widened to reach the centre
+  of what the object rests in or on;
 - :func:`order_dependent` -- with demonstrations in different orders: is a condition made true by different
   actions in different demonstrations (an artefact of the order)?
 - :func:`in_range_since` -- the first sample of the run of in-range samples that ends at a given sample.
@@ -24,10 +26,11 @@ from bt_learner_ros.data.features import feature_kind, feature_objects
 from bt_learner_ros.learning.backchain import ActionModel, GoalCondition, PreCondition
 from bt_learner_ros.errors import LearningError
 from bt_learner_ros.learning.config import (DEFAULT_ACTOR, DEFAULT_INVARIANT_SHARE, DEFAULT_MARGIN, DEFAULT_N_P,
-                                           DEFAULT_REST_GOAL,
+                                           DEFAULT_CENTRED_GOAL, DEFAULT_REST_GOAL,
                                            DEFAULT_TOLERANCE_INTERVAL)
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, where
-from bt_learner_ros.learning.ranges import ActionConditions, end_state_ranges
+from bt_learner_ros.learning.ranges import (ActionConditions, earlier_starts, end_samples, end_state_ranges,
+                                          exclude_counter_examples)
 
 
 def in_range_since(series: np.ndarray, index: int, low: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -166,7 +169,8 @@ def order_dependent(aligned: AlignedDemonstrations, condition: Condition,
 def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
                     actor: str = DEFAULT_ACTOR, at_rest: bool = DEFAULT_REST_GOAL, n_p: int = DEFAULT_N_P,
                     margin: float = DEFAULT_MARGIN,
-                    tolerance_interval: bool = DEFAULT_TOLERANCE_INTERVAL) -> list[GoalCondition]:
+                    tolerance_interval: bool = DEFAULT_TOLERANCE_INTERVAL,
+                    centred: bool = DEFAULT_CENTRED_GOAL) -> list[GoalCondition]:
     """The goal: the post-conditions of the demonstrations' last actions that hold at the end of every
     demonstration, ordered by when they became true for good.
 
@@ -191,7 +195,9 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
 
     With ``at_rest`` (:func:`goal_at_rest`), the relations between two objects then get the range the
     demonstrations' end states support (``n_p``, ``margin``, ``tolerance_interval``: as there) before the
-    goal is ordered, so that the order is when each became true for good in its final range.
+    goal is ordered, so that the order is when each became true for good in its final range. With
+    ``centred`` (:func:`goal_centred`), the horizontal offsets between two objects also reach offset 0
+    (the centre of what the object rests in or on), as far as the goal still fails before the last actions.
 
     Raises:
         LearningError: a demonstration does not end in the state another one's last action leaves.
@@ -227,6 +233,9 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
     if at_rest:
         kept = [g.condition for g in goal_at_rest(aligned, [GoalCondition(c) for c in kept], actor, n_p, margin,
                                                   tolerance_interval)]
+    if centred:
+        kept = [g.condition for g in goal_centred(aligned, [GoalCondition(c) for c in kept], lasts, actor, n_p,
+                                                  margin)]
     columns = [index[c.feature] for c in kept]
     low = np.array([c.min for c in kept])
     high = np.array([c.max for c in kept])
@@ -272,4 +281,65 @@ def goal_at_rest(aligned: AlignedDemonstrations, goal: list[GoalCondition], acto
             c = g.condition
             g = replace(g, condition=replace(c, min=max(c.min, low), max=min(c.max, high)))
         result.append(g)
+    return result
+
+
+
+def goal_centred(aligned: AlignedDemonstrations, goal: list[GoalCondition], lasts: Sequence[str],
+                 actor: str = DEFAULT_ACTOR, n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN
+                 ) -> list[GoalCondition]:
+    """The goal with each horizontal offset (``dx``, ``dy``) between two objects (neither the ``actor``)
+    widened to reach the centre of the object it rests in or on (offset 0) with the tolerance it has, as
+    far as the goal, as a set, still fails at the start of every segment before the last actions
+    (``lasts``). ``n_p``: samples of each demonstration's end and of each segment's start. Metres.
+
+    Derivation. In the goal an object rests in or on another (the trash in the trashcan, a cube on the
+    cube below): a container's marker sits at the centre of its bottom, an object's at its centre, and a
+    container or a support face is convex. So if the demonstrations show the object resting at offset
+    ``v`` (the values over the last ``n_p`` labelled samples of every demonstration), every offset between
+    0 and ``v`` also lies in or on it: what the demonstrations show as "in" is the hull of their end values
+    and 0, not only the end values. Where the end values all lie on one side of 0, the range is made to
+    reach beyond 0 by the tolerance it has beyond the end values on its far side (the relative margin,
+    at least ``margin``): the hull widened alike at both ends. Three drops of one participant all landed
+    on one side of the trashcan's centre (``dy_trash_trashcan`` ended in [-0.039, -0.024]), the goal ended
+    at -0.002, the robot drops at the centre, marker noise flipped the goal and the tree redid the pick
+    from the can. Only the side towards 0 can grow: the far side, and a range that already reaches that
+    far beyond 0, stay as learned. The goal's distances and heights are not touched: the offset alone
+    reaching 0 accepts no state farther from the centre than the demonstrations' own.
+
+    Discrimination (:func:`~.ranges.exclude_counter_examples`): the counter-examples are the states at
+    the start of every segment before a last action (:func:`~.ranges.earlier_starts`: the object not yet
+    in place) that the goal's other conditions accept; a widened range is clipped half-way to the
+    nearest of them, never below the range it had.
+    """
+    widened = [k for k, g in enumerate(goal)
+               if feature_kind(g.condition.feature) in ("dx", "dy")
+               and actor not in (feature_objects(g.condition.feature) or ())
+               and math.isfinite(g.condition.min) and math.isfinite(g.condition.max)]
+    if not widened or not aligned.demos:
+        return goal
+    index = {n: i for i, n in enumerate(aligned.feature_names)}
+    columns = [index[goal[k].condition.feature] for k in widened]
+    ends = np.concatenate(end_samples(aligned, columns, n_p), axis=0)
+    shown_low, shown_high = np.nanmin(ends, axis=0), np.nanmax(ends, axis=0)
+    low = np.array([goal[k].condition.min for k in widened])
+    high = np.array([goal[k].condition.max for k in widened])
+    below = np.maximum(margin, shown_low - low)  # the tolerance the learned range has on each side
+    above = np.maximum(margin, high - shown_high)
+    # end values all on one side of 0: the hull reaches 0, widened there by the far side's tolerance
+    new_low = np.where(shown_low > 0, np.minimum(low, -above), low)
+    new_high = np.where(shown_high < 0, np.maximum(high, below), high)
+    others = [g.condition for k, g in enumerate(goal) if k not in widened]
+    other_columns = [index[c.feature] for c in others]
+    counter = []
+    for action in lasts:
+        states = earlier_starts(aligned, action, columns + other_columns, n_p)
+        counter.extend(row[:len(columns)] for row in states
+                       if all(c.holds(float(v)) for c, v in zip(others, row[len(columns):])))
+    if counter:
+        new_low, new_high = exclude_counter_examples(new_low, new_high, low, high, np.array(counter), margin)
+    result = list(goal)
+    for j, k in enumerate(widened):
+        result[k] = replace(goal[k], condition=replace(goal[k].condition, min=float(new_low[j]),
+                                                       max=float(new_high[j])))
     return result

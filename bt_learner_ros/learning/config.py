@@ -87,6 +87,13 @@ DEFAULT_DISCRIMINATE = True
 DEFAULT_REST_GOAL = True
 """The goal's heights between objects take the range of the demonstrations' end states, without the
 relative margin (:func:`~bt_learner_ros.learning.action_models.goal_at_rest`). Not in the paper."""
+DEFAULT_CENTRED_GOAL = True
+"""The goal's horizontal offsets between objects reach the centre of what the object rests in or on, as
+far as the goal still fails before the last action (:func:`~bt_learner_ros.learning.action_models.goal_centred`).
+Not in the paper. Measured (``bt-learn simulate`` seeds 0 and 21, both styles, the ``default`` column, 10 new
+scenes per participant): seed 0 trash exec / exec+p 0.94/0.94 -> 0.99/0.99 and livelocks 0,8 -> 0,0, lift style
+0.94/0.94 -> 1.00/0.99 and 0,7 -> 0,0; stacking and tidy unchanged; seed 21 unchanged but lift-style trash
+0.96/0.97 -> 0.97/0.98."""
 DEFAULT_CHECK_EFFECTS = True
 """Give an action whose post-conditions held at its start the effect it shows (see :mod:`.effects`)."""
 DEFAULT_ACTOR = "hand"
@@ -120,7 +127,7 @@ MIN_DEMONSTRATIONS = 2
 
 
 PAPER_STEPS: dict[str, object] = {"relative_margin": 0.0, "tolerance_interval": False, "discriminate": False,
-                                  "check_effects": False, "rest_goal": False, "actor": "",
+                                  "check_effects": False, "rest_goal": False, "centred_goal": False, "actor": "",
                                   "invariant_share": None, "recovery_budget": 1.0,
                                   "scope_conditions": False}
 """The :class:`LearnConfig` values that turn our additions off, for the paper's methods."""
@@ -164,6 +171,10 @@ class LearnConfig:
         rest_goal: the goal's heights (``dz``) between two objects (not the actor) get the range the
             demonstrations' end states support, without the relative margin (default), see
             :func:`bt_learner_ros.learning.ranges.end_state_ranges`.
+        centred_goal: the goal's horizontal offsets (``dx``, ``dy``) between two objects (not the actor)
+            reach offset 0, the centre of what the object rests in or on, by the tolerance they have, as
+            far as the goal still fails before the last action (default), see
+            :func:`bt_learner_ros.learning.action_models.goal_centred`.
         invariant_share: re-check a pre-condition while its action runs only when the feature stays put
             (moves by at most this share of its range; default 0.25; None = the paper's layout: in range
             is enough), see :func:`bt_learner_ros.learning.action_models.action_models`.
@@ -201,6 +212,7 @@ class LearnConfig:
     discriminate: bool = DEFAULT_DISCRIMINATE
     check_effects: bool = DEFAULT_CHECK_EFFECTS
     rest_goal: bool = DEFAULT_REST_GOAL
+    centred_goal: bool = DEFAULT_CENTRED_GOAL
     invariant_share: float | None = DEFAULT_INVARIANT_SHARE
     actor: str = DEFAULT_ACTOR
     contact_radius: float = DEFAULT_CONTACT_RADIUS

@@ -510,7 +510,7 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
     started = time.perf_counter() if started is None else started
     models = action_models(aligned, conditions, config.n_p, config.invariant_share, config.actor)
     goal = goal_conditions(aligned, conditions, config.actor, config.rest_goal, config.n_p, config.margin,
-                           config.tolerance_interval)
+                           config.tolerance_interval, config.centred_goal)
     if config.check_effects:
         check_goal(aligned, [g.condition for g in goal])
     initial = dict(zip(aligned.feature_names, aligned.initial_values().tolist()))

@@ -240,6 +240,15 @@ recording's own (the samples' spread about each demonstration's end value, the o
 same camera's noise at run time is what is tolerated."""
 
 
+def end_samples(aligned: AlignedDemonstrations, columns: list[int], n_p: int = DEFAULT_N_P) -> list[np.ndarray]:
+    """Each demonstration's last ``n_p`` labelled samples of ``columns``: its end state, (<= n_p, m) each."""
+    ends = []
+    for prepared in aligned.demos:
+        stop = prepared.segments[-1].stop if prepared.segments else prepared.values.shape[0]
+        ends.append(prepared.values[max(0, stop - max(1, n_p)):stop][:, columns])
+    return ends
+
+
 def end_state_ranges(aligned: AlignedDemonstrations, features: list[str], n_p: int = DEFAULT_N_P,
                      margin: float = DEFAULT_MARGIN, tolerance_interval: bool = DEFAULT_TOLERANCE_INTERVAL
                      ) -> dict[str, tuple[float, float]]:
@@ -272,11 +281,7 @@ def end_state_ranges(aligned: AlignedDemonstrations, features: list[str], n_p: i
     ranges: dict[str, tuple[float, float]] = {}
     if not features or not aligned.demos:
         return ranges
-    columns = [index[f] for f in features]
-    ends = []
-    for prepared in aligned.demos:
-        stop = prepared.segments[-1].stop if prepared.segments else prepared.values.shape[0]
-        ends.append(prepared.values[max(0, stop - max(1, n_p)):stop][:, columns])
+    ends = end_samples(aligned, [index[f] for f in features], n_p)
     samples = np.concatenate(ends, axis=0)
     means = np.array([np.nanmean(e, axis=0) for e in ends])
     residuals = np.concatenate([e - m for e, m in zip(ends, means)], axis=0)

@@ -10,7 +10,8 @@ from constructed_demos import constructed
 
 from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.bt.tree import Condition
-from bt_learner_ros.learning.action_models import action_models, goal_at_rest, goal_conditions, in_range_since
+from bt_learner_ros.learning.action_models import (action_models, goal_at_rest, goal_centred, goal_conditions,
+                                                   in_range_since)
 from bt_learner_ros.learning.strips import GoalCondition
 from bt_learner_ros.learning.preprocessing import align_actions
 from bt_learner_ros.learning.config import PAPER_STEPS
@@ -144,3 +145,38 @@ def test_the_goal_at_rest_takes_the_end_states_range_not_the_distance_margin() -
     for feature in ("dx_base_cube", "d_base_cube"):
         offset = Condition(feature, -0.03, 0.03)
         assert goal_at_rest(aligned, [GoalCondition(offset)], "hand", n_p=5)[0].condition == offset
+
+
+def _drop_demos(start_dy: float) -> list[Demonstration]:
+    """Carry (the trash held 0.30 m from the can's marker, from sideways offset ``start_dy``, where it waits
+    for 5 samples, to its end offset), then Drop (it falls and rests 0.045 m from the marker, the offset
+    unchanged). The three demonstrations drop it on one side of the can's centre: end offsets -0.030,
+    -0.025, -0.035 m."""
+    demos = []
+    for i, end in enumerate((-0.030, -0.025, -0.035)):
+        dy = np.concatenate([np.full(5, start_dy), np.linspace(start_dy, end, 15), np.full(20, end)])
+        d = np.concatenate([np.full(20, 0.30), np.linspace(0.30, 0.045, 10), np.full(10, 0.045)])
+        labels = np.array(["Carry"] * 20 + ["Drop"] * 20, dtype=object)
+        demos.append(Demonstration("p", f"d{i}", np.arange(40) * 0.1, labels, ["dy_trash_can", "d_trash_can"],
+                                   np.stack([dy, d], axis=1)))
+    return demos
+
+
+def test_the_goal_offset_reaches_the_centre_of_what_the_object_rests_in() -> None:
+    aligned = align_actions(_drop_demos(start_dy=0.006))
+    # the end offsets span [-0.035, -0.025]; the learned goal range has 1 cm of tolerance on either side
+    offset = GoalCondition(Condition("dy_trash_can", -0.045, -0.015))
+    rest = GoalCondition(Condition("d_trash_can", 0.03, 0.06))
+    centred = goal_centred(aligned, [offset, rest], ["Drop"], actor="hand", n_p=3, margin=0.005)
+    # hull of the end offsets and 0, [-0.035, 0], widened by the same 1 cm: the robot dropping at the centre
+    # passes; the carry's start (offset 0.006) is no counter-example: the trash is 0.30 m away there
+    assert centred[0].condition.min == pytest.approx(-0.045) and centred[0].condition.max == pytest.approx(0.010)
+    assert centred[1] == rest  # a distance is not an offset
+    # alone, the widened offset would accept the carry's start: clipped half-way from -0.015 to 0.006
+    (alone,) = goal_centred(aligned, [offset], ["Drop"], actor="hand", n_p=3, margin=0.005)
+    assert alone.condition.min == pytest.approx(-0.045) and alone.condition.max == pytest.approx(-0.0045)
+    # a range that already holds 0 with its tolerance, and the actor's offsets, stay as learned
+    around = GoalCondition(Condition("dy_trash_can", -0.045, 0.02))
+    assert goal_centred(aligned, [around, rest], ["Drop"], actor="hand", n_p=3)[0] == around
+    hand = GoalCondition(Condition("dy_hand_can", -0.045, -0.015))
+    assert goal_centred(aligned, [hand], ["Drop"], actor="hand", n_p=3) == [hand]
