@@ -37,8 +37,8 @@ def test_as_in_paper_switches_off_only_our_additions() -> None:
     assert steps == (0.0, False, "", None) and paper.recovery_budget == 1.0
     assert (paper.selector, paper.threshold, paper.preselect, paper.margin) == ("ssd", 1e-4, "dt", 0.004)
     assert (ours.relative_margin, ours.tolerance_interval, ours.actor) == (0.5, True, "hand")
-    assert (ours.discriminate, ours.check_effects, ours.rest_goal) == (True, True, True)
-    assert (paper.discriminate, paper.check_effects, paper.rest_goal) == (False, False, False)
+    assert (ours.discriminate, ours.check_effects, ours.rest_goal, ours.centred_goal) == (True, True, True, True)
+    assert not any((paper.discriminate, paper.check_effects, paper.rest_goal, paper.centred_goal))
 
 
 def test_from_options_keeps_the_default_of_every_option_not_set() -> None:
