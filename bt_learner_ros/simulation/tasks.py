@@ -61,8 +61,10 @@ skills of a dataset share its style, written to ``task.yaml`` as ``skill_style``
   does not change during the grasp (a marker on the back of a hand, a robot's pick skill that ends its
   reach at the grasp pose): the grasp's only effect is the object's height over what it lay on. The
   carry, drop and place that follow are the same in both styles (the object is carried from the lifted
-  pose; a placed object is lowered onto its support from the carry's end). Each grasp has one
-  necessary condition more: its post-condition on ``dz_table_<object>`` (lifted).
+  pose; a placed object is lowered onto its support from the carry's end). Each grasp's necessary
+  post-conditions are what it changes: its post-condition on ``dz_table_<object>`` (lifted) instead of
+  the descend style's two on the hand's distance and height to the object, which the lift style's grasp
+  leaves as the reach left them (trash 12 necessary conditions, stacking 42, tidy 24; :func:`_held`).
 
 **Skills** (what the robot does for each action kind, :class:`ActionSpec`; the world simulator runs
 them with the same minimum-jerk kinematics the human demonstrations are generated with):
@@ -503,9 +505,18 @@ def _pick(move: str, grasp: str, obj: str, style: str) -> tuple[ActionSpec, Acti
     return ActionSpec(move, "reach", obj, height=PREGRASP_HEIGHT), ActionSpec(grasp, "grasp", obj, height=GRASP_HEIGHT)
 
 
-def _lifted(grasp: str, obj: str, style: str) -> tuple[NecessaryCondition, ...]:
-    """The ``lift`` style's extra necessary condition: the grasp's effect, ``obj`` off the table."""
-    return (NecessaryCondition(grasp, "post", f"dz_table_{obj}"),) if style == "lift" else ()
+def _held(grasp: str, obj: str, style: str) -> tuple[NecessaryCondition, ...]:
+    """The grasp's necessary post-conditions: what the grasp changes in style ``style``.
+
+    ``descend``: the hand's distance and height to ``obj`` (the hand comes down from the pre-grasp pose to
+    the grasp pose: "held" differs from "hand at the object" in these two relations). ``lift``: the reach
+    already ends at the grasp pose, and the grasp only closes the hand and lifts ``obj`` by
+    :data:`GRASP_LIFT`: the hand's relations to ``obj`` stay as the reach left them (no demonstration can
+    show them as an effect of the grasp), and the grasp's one effect is ``obj``'s height over the table it
+    lay on, ``dz_table_<obj>``."""
+    if style == "lift":
+        return (NecessaryCondition(grasp, "post", f"dz_table_{obj}"),)
+    return NecessaryCondition(grasp, "post", f"d_hand_{obj}"), NecessaryCondition(grasp, "post", f"dz_hand_{obj}")
 
 
 def _trash(style: str = DEFAULT_SKILL_STYLE) -> TaskDefinition:
@@ -529,8 +540,7 @@ def _trash(style: str = DEFAULT_SKILL_STYLE) -> TaskDefinition:
         nc("Move-to-Trash", "post", "dz_hand_trash"),
         nc("Grasp-Trash", "pre", "d_hand_trash"),
         nc("Grasp-Trash", "pre", "dz_hand_trash"),
-        nc("Grasp-Trash", "post", "d_hand_trash"),
-        nc("Grasp-Trash", "post", "dz_hand_trash"),
+        *_held("Grasp-Trash", "trash", style),
         nc("Move-to-Trashcan", "pre", "d_hand_trash"),
         nc("Move-to-Trashcan", "post", "d_trash_trashcan"),
         nc("Move-to-Trashcan", "post", "dx_trash_trashcan"),
@@ -538,7 +548,6 @@ def _trash(style: str = DEFAULT_SKILL_STYLE) -> TaskDefinition:
         nc("Drop-Trash", "pre", "d_trash_trashcan"),
         nc("Drop-Trash", "post", "d_trash_trashcan"),
         nc("Drop-Trash", "post", "dz_trash_trashcan"),
-        *_lifted("Grasp-Trash", "trash", style),
     )
     baseline = ("d_hand_trash", "dz_hand_trash", "d_hand_trashcan", "d_trash_trashcan", "dx_trash_trashcan",
                 "dy_trash_trashcan", "dz_table_trash")
@@ -571,7 +580,7 @@ def _cube_actions(cube: str, base: str, clearance: float, style: str) -> tuple[A
 
 
 def _cube_conditions(cube: str, base: str, style: str) -> tuple[NecessaryCondition, ...]:
-    """The 22 necessary conditions of moving ``cube`` onto ``base`` (23 in the ``lift`` style)."""
+    """The 22 necessary conditions of moving ``cube`` onto ``base`` (21 in the ``lift`` style, :func:`_held`)."""
     c, b = cube.capitalize(), base.capitalize()
     move, grasp, carry, place = f"Move-to-{c}", f"Grasp-{c}", f"Move-{c}-to-{b}", f"Place-{c}"
     nc = NecessaryCondition
@@ -580,12 +589,11 @@ def _cube_conditions(cube: str, base: str, style: str) -> tuple[NecessaryConditi
     return (
         *(nc(move, "post", f) for f in hand),                                   # 4: hand over the cube
         nc(grasp, "pre", hand[0]), nc(grasp, "pre", hand[3]),                   # 2: close enough to grasp
-        nc(grasp, "post", hand[0]), nc(grasp, "post", hand[3]),                 # 2: held
+        *_held(grasp, cube, style),                                             # 2: held (lift: 1, lifted)
         nc(carry, "pre", hand[0]),                                              # 1: still held
         *(nc(carry, "post", f) for f in on), nc(carry, "post", f"d_hand_{base}"),  # 5: over its base
         nc(place, "pre", on[0]), nc(place, "pre", on[1]), nc(place, "pre", on[2]), nc(place, "pre", hand[0]),  # 4
         *(nc(place, "post", f) for f in on),                                    # 4: on its base
-        *_lifted(grasp, cube, style),                                           # lift style: 1, lifted
     )
 
 
@@ -630,7 +638,7 @@ def _stacking(style: str = DEFAULT_SKILL_STYLE) -> TaskDefinition:
 
 def _into_container(obj: str, container: str, style: str) -> tuple[tuple[ActionSpec, ...],
                                                                   tuple[NecessaryCondition, ...], tuple[str, ...]]:
-    """The actions, the 13 necessary conditions (14 in the ``lift`` style) and the 7 baseline features of
+    """The actions, the 13 necessary conditions (12 in the ``lift`` style, :func:`_held`) and the 7 baseline features of
     putting ``obj`` into ``container``: the trash task's, named after ``obj`` and ``container``."""
     label, into = obj.capitalize(), container.capitalize()
     move, grasp, carry, drop = f"Move-to-{label}", f"Grasp-{label}", f"Move-{label}-to-{into}", f"Drop-{label}"
@@ -644,12 +652,11 @@ def _into_container(obj: str, container: str, style: str) -> tuple[tuple[ActionS
     necessary = (
         nc(move, "post", f"d_{hand}"), nc(move, "post", f"dz_{hand}"),
         nc(grasp, "pre", f"d_{hand}"), nc(grasp, "pre", f"dz_{hand}"),
-        nc(grasp, "post", f"d_{hand}"), nc(grasp, "post", f"dz_{hand}"),
+        *_held(grasp, obj, style),
         nc(carry, "pre", f"d_{hand}"),
         nc(carry, "post", f"d_{rel}"), nc(carry, "post", f"dx_{rel}"), nc(carry, "post", f"dy_{rel}"),
         nc(drop, "pre", f"d_{rel}"),
         nc(drop, "post", f"d_{rel}"), nc(drop, "post", f"dz_{rel}"),
-        *_lifted(grasp, obj, style),
     )
     baseline = (f"d_{hand}", f"dz_{hand}", f"d_hand_{container}", f"d_{rel}", f"dx_{rel}", f"dy_{rel}",
                 f"dz_table_{obj}")

@@ -224,6 +224,6 @@ def test_the_default_style_is_descend_and_the_lift_style_is_written_to_task_yaml
     assert "trash (lift style)" in capsys.readouterr().out
     dataset = read_dataset(out)
     assert dataset.task is not None and dataset.task.extra["skill_style"] == "lift"
-    assert len(dataset.task.necessary_conditions) == 14
+    assert len(dataset.task.necessary_conditions) == 12
     with pytest.raises(SystemExit):
         main(["simulate", "--task", "trash", "--out", str(tmp_path / "x"), "--style", "grab"])

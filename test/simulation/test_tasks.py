@@ -112,7 +112,7 @@ def test_released_objects_land_on_what_lies_below() -> None:
     assert stacking.relation_holds(stacking.goal_relations[0], positions)
 
 
-@pytest.mark.parametrize("name, n_conditions", [("trash", 14), ("stacking", 46), ("tidy", 28)])
+@pytest.mark.parametrize("name, n_conditions", [("trash", 12), ("stacking", 42), ("tidy", 24)])
 def test_the_lift_style_reaches_to_the_grasp_pose_and_its_grasps_lift(name: str, n_conditions: int) -> None:
     descend, lift = get_task(name), get_task(name, "lift")
     assert (descend.skill_style, lift.skill_style) == ("descend", "lift")
@@ -125,11 +125,15 @@ def test_the_lift_style_reaches_to_the_grasp_pose_and_its_grasps_lift(name: str,
             assert (old.height, old.lift, new.height, new.lift) == (GRASP_HEIGHT, 0.0, GRASP_HEIGHT, GRASP_LIFT)
         else:
             assert new == old
-    # one more necessary condition per grasp: the object off the table
+    # a grasp's necessary post-conditions are what it changes: the object off the table (lift), instead of
+    # the hand's distance and height to the object, which only the descend style's grasp changes
     extra = set(lift.necessary_conditions) - set(descend.necessary_conditions)
+    gone = set(descend.necessary_conditions) - set(lift.necessary_conditions)
     assert len(lift.necessary_conditions) == n_conditions
-    assert {(c.action, c.kind, c.feature) for c in extra} == {
-        (a.name, "post", f"dz_table_{a.obj}") for a in lift.actions if a.kind == "grasp"}
+    grasps = [a for a in lift.actions if a.kind == "grasp"]
+    assert {(c.action, c.kind, c.feature) for c in extra} == {(a.name, "post", f"dz_table_{a.obj}") for a in grasps}
+    assert {(c.action, c.kind, c.feature) for c in gone} == {
+        (a.name, "post", f"{k}_hand_{a.obj}") for a in grasps for k in ("d", "dz")}
     assert lift.task_spec().extra["skill_style"] == "lift"
     assert descend.task_spec().extra["skill_style"] == "descend"
 
