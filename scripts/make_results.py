@@ -235,7 +235,15 @@ orders).
 {headline_rows}
 
 - **N_cs**: share of the necessary conditions (task.yaml) found, mean over participants; **N_cs tree**:
-  the same, counting only the conditions the built tree checks.
+  the same, counting only the conditions the built tree checks. The necessary conditions are the paper's
+  in the `descend` style (trash 13, stacking 44, tidy 26). In the `lift` style a grasp's necessary
+  post-condition is what that grasp changes, the object's height over the table it lay on
+  (`dz_table_<object>`), instead of the hand's distance and height to the object: the reach already ends
+  at the grasp pose, so no demonstration of that style can show those two as the grasp's effect (trash
+  12, stacking 42, tidy 24; `bt_learner_ros/simulation/tasks.py`, `_held`). The learner shows the lift
+  against the trashcan or another cube instead, which stand on the same table (the support group's
+  representative, `learning/relevance.py`), so the lift-style N_cs and N_cs tree miss that one condition
+  per grasp.
 - **N_sbb**: share of participants whose tree was built. **N_nbt**: tree nodes, mean over built trees.
 - **distractors**: share of the tree's condition leaves that involve an object the task does not use.
 - {EXEC_NOTE}.

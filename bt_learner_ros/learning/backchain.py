@@ -31,6 +31,21 @@ it true), so such conditions are kept in the learned conditions but not put in t
 reported as ``scene_conditions``. A condition that no action achieves and that does not hold
 initially still ends the build (below).
 
+Undone pre-conditions (``check_undone_preconditions``): judging a condition by the initial state
+alone calls scenery what the task needs but the demonstrations happened to start with -- the hand's
+rest height equals the height over the trash that the grasp needs. The paper's tree checks every
+pre-condition (a PPA is all pre-conditions of its action, then the action). A pre-condition that holds
+initially is kept in the tree when some action ends, in the demonstrations, with its feature outside the
+range (the drop leaves the hand high above the trash: another action can undo it; the action's own
+motion is the transient layout's case) and an action that comes before it in a demonstration holds it
+by its post-condition (the reach: it can be restored) -- a relation of the actor (the hand), which an
+action moves; a relation between two objects that an action merely held (the cup's height to the
+trashcan while the paper is dropped, in the tidy-up) is not restored by it. It holds in the model's
+nominal run, so the plan does not change; the recovery expansions give it that restorer (the plain
+ILBERT rule, :mod:`.recovery`), so that after a disturbance the tree redoes the reach instead of
+grasping from wherever the hand is. What no action changes (distances between static objects, the
+trashcan's height under the trash) stays a scene condition.
+
 Order: the demonstrations may show the actions in different orders; backchaining orders them from
 their conditions alone (an action runs when its pre-conditions hold, and those are achieved first), the
 way PA-BT derives ordering constraints. The demonstrated order of ``actions`` only breaks ties between
@@ -74,9 +89,10 @@ from dataclasses import dataclass, field
 from typing import Collection, Mapping, Sequence
 
 from bt_learner_ros.bt.tree import Condition, Node
+from bt_learner_ros.data.features import feature_objects
 from bt_learner_ros.errors import TreeBuildError
 from bt_learner_ros.learning.achievers import achiever_options, achievers, implicit_achievers
-from bt_learner_ros.learning.config import DEFAULT_RECOVERY_BUDGET
+from bt_learner_ros.learning.config import DEFAULT_ACTOR, DEFAULT_RECOVERY_BUDGET
 from bt_learner_ros.learning.conflicts import undoing_sibling
 from bt_learner_ros.learning.plan_tree import ModelRun, Slot, checked, make_ppa, ppa_size, tick_slots
 from bt_learner_ros.learning.recovery import expand_for_recovery
@@ -127,32 +143,52 @@ class _SceneConditions:
     """Judges which learned conditions are scene conditions (module doc) and collects them."""
 
     def __init__(self, actions: Sequence[ActionModel], initial: Mapping[str, float], check: bool,
-                 preceding: Mapping[str, Collection[str]] | None) -> None:
+                 preceding: Mapping[str, Collection[str]] | None, undone: bool = False, actor: str = "") -> None:
         if preceding is None:
             preceding = {a.action: {b.action for b in actions[:i]} for i, a in enumerate(actions)}
         self.actions, self.initial, self.check, self.preceding = actions, initial, check, preceding
+        self.undone, self.actor = undone, actor
         self.every = {a.action for a in actions}
         self.judged: dict[tuple[Condition, str | None], bool] = {}
         self.found: list[tuple[str, Condition]] = []
 
     def __call__(self, condition: Condition, owner: str | None) -> bool:
         """False for a scene condition: it holds in the initial state and no action that comes before
-        ``owner`` in a demonstration achieves it."""
+        ``owner`` in a demonstration achieves it -- and, with ``undone``, it has no restorers
+        (:meth:`restorers`)."""
         key = (condition, owner)
         if key not in self.judged:
             before = set(self.preceding.get(owner, ())) if owner is not None else self.every
             self.judged[key] = (self.check or not holds(condition, self.initial)
-                                or any(m.action in before for m in achievers(condition, self.actions, owner)))
+                                or any(m.action in before for m in achievers(condition, self.actions, owner))
+                                or (self.undone and bool(self.restorers(condition, owner))))
             if not self.judged[key]:
                 self.found.append((owner or "goal", condition))
         return self.judged[key]
+
+    def restorers(self, condition: Condition, owner: str | None) -> list[ActionModel]:
+        """The actions that restore an undone pre-condition of ``owner`` (module doc, "Undone
+        pre-conditions"): empty unless an action other than ``owner`` ends, in the demonstrations, with the
+        feature outside the range (it can undo it); then the actions that come before ``owner`` in a
+        demonstration and hold the condition by their post-condition (the plain ILBERT rule), best first.
+        With an ``actor``, only the actor's relations are restored: an action moves the actor, and a relation
+        between two objects that it held by its post-condition without changing it is not its doing."""
+        feature = condition.feature
+        if owner is None or (self.actor and self.actor not in (feature_objects(feature) or ())):
+            return []
+        if not any(m.action != owner and feature in m.end and not condition.holds(m.end[feature])
+                   for m in self.actions):
+            return []
+        before = set(self.preceding.get(owner, ()))
+        return [m for m in achievers(condition, self.actions, owner, held_at_start=True) if m.action in before]
 
 
 def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[ActionModel],
               initial: Mapping[str, float], split_transient: bool = True, reactive_fallback: bool = False,
               check_scene_conditions: bool = False, recovery_budget: float = DEFAULT_RECOVERY_BUDGET,
               max_expansions: int = DEFAULT_MAX_EXPANSIONS, max_nodes: int = DEFAULT_MAX_NODES,
-              preceding: Mapping[str, Collection[str]] | None = None) -> BackchainResult:
+              preceding: Mapping[str, Collection[str]] | None = None,
+              check_undone_preconditions: bool = True, actor: str = DEFAULT_ACTOR) -> BackchainResult:
     """Build the tree that achieves ``goal`` from ``initial`` with ``actions`` (see the module doc).
 
     Args:
@@ -172,6 +208,13 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
         max_expansions, max_nodes: bounds that end the build with a reason.
         preceding: action -> the actions that come before it in at least one demonstration (for scene
             conditions); default: the actions before it in ``actions``' order.
+        check_undone_preconditions: keep in the tree a pre-condition that holds in the initial state when an
+            action undoes it and another restores it (module doc, "Undone pre-conditions"), and give it
+            its restorer in the recovery expansions; default ``True``, as
+            :class:`~bt_learner_ros.learning.config.LearnConfig`'s (``False``: the earlier scene rule, the
+            paper's columns).
+        actor: the object that acts (the hand): only its relations are restored (module doc); "" = any
+            relation. Default: :class:`~bt_learner_ros.learning.config.LearnConfig`'s.
 
     Returns:
         The tree, or ``tree=None`` with the reason.
@@ -181,7 +224,8 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
     goals = [g for i, g in enumerate(goals) if all(h.condition != g.condition for h in goals[:i])]
     if not goals:
         return BackchainResult(None, "empty goal: no post-condition was selected for the last action")
-    in_tree = _SceneConditions(actions, initial, check_scene_conditions, preceding)
+    in_tree = _SceneConditions(actions, initial, check_scene_conditions, preceding, check_undone_preconditions,
+                               actor)
     goals = [g for g in goals if in_tree(g.condition, None)]
     if not goals:
         return BackchainResult(None, "no goal condition is changed by the demonstrated actions: every one holds in "
@@ -195,7 +239,8 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
         run = ModelRun(dict(initial))
         if tick_slots(goal_slots, run):
             if recovery_budget > 0:  # may merge goal slots
-                expand_for_recovery(goal_slots, actions, in_tree, [int(recovery_budget * n_nodes)], split_transient)
+                expand_for_recovery(goal_slots, actions, in_tree, [int(recovery_budget * n_nodes)], split_transient,
+                                    in_tree.restorers if check_undone_preconditions else None)
             tree = to_node(goal_slots, Layout(split_transient, reactive_fallback))
             return BackchainResult(tree, "", expansions, run.executed, in_tree.found, checked(goal_slots),
                                    list(run.conflicts))

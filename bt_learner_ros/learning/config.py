@@ -122,7 +122,7 @@ MIN_DEMONSTRATIONS = 2
 PAPER_STEPS: dict[str, object] = {"relative_margin": 0.0, "tolerance_interval": False, "discriminate": False,
                                   "check_effects": False, "rest_goal": False, "actor": "",
                                   "invariant_share": None, "recovery_budget": 1.0,
-                                  "scope_conditions": False}
+                                  "scope_conditions": False, "check_undone_preconditions": False}
 """The :class:`LearnConfig` values that turn our additions off, for the paper's methods."""
 
 
@@ -184,6 +184,10 @@ class LearnConfig:
         check_scene_conditions: also check, in the tree, the learned conditions that no action achieves
             and that hold in the initial state (default: left out and reported, see
             :mod:`bt_learner_ros.learning.backchain`).
+        check_undone_preconditions: a pre-condition that holds in the initial state stays in the tree when
+            an action undoes it in the demonstrations and another restores it (default; the paper's columns
+            keep the earlier scene rule), see :mod:`bt_learner_ros.learning.backchain`, "Undone
+            pre-conditions".
     """
 
     selector: str = "vad"
@@ -210,6 +214,7 @@ class LearnConfig:
     reactive_fallback: bool = False
     check_scene_conditions: bool = False
     recovery_budget: float = DEFAULT_RECOVERY_BUDGET
+    check_undone_preconditions: bool = True
 
     @classmethod
     def from_options(cls, *, task: TaskSpec | None = None, **options: object) -> LearnConfig:

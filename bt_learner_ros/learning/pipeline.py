@@ -518,7 +518,9 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
                                          reactive_fallback=config.reactive_fallback,
                                          check_scene_conditions=config.check_scene_conditions,
                                          recovery_budget=config.recovery_budget,
-                                         preceding=aligned.preceding())
+                                         preceding=aligned.preceding(),
+                                         check_undone_preconditions=config.check_undone_preconditions,
+                                         actor=config.actor)
     used = {f for c in conditions.values() for f in (*c.pre, *c.post)}
     seconds = time.perf_counter() - started
     result = LearnResult(

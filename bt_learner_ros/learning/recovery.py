@@ -4,7 +4,9 @@ The plan's loop expands only the conditions that fail in the model's nominal run
 that held there stays a bare leaf -- and when the world later breaks it (the trash is knocked out of
 the hand), nothing in the tree can make it true again. Once the plan is found, such bare conditions
 are given their achievers too (depth first, an achiever not yet on the branch). The conditions of one
-PPA that the same action achieves share one subtree, ``Fallback(Sequence(c1, c2), PPA(a))``, so each
+PPA that the same action achieves share one subtree, ``Fallback(Sequence(c1, c2), PPA(a))`` -- also when
+the plan expanded ``c1`` with several achievers, ``a`` the first, which its Fallback tries first (a
+second copy of ``PPA(a)`` cost the trash trees about 4 nodes each, seed 21) -- so each
 achieving action appears once per PPA (checking only one of them lets a condition that holds by
 coincidence skip the action the other needs). The recovery expansions add at most a budget of nodes
 (``recovery_budget`` times the plan's nodes); an expansion that does not fit is skipped.
@@ -12,15 +14,17 @@ coincidence skip the action the other needs). The recovery expansions add at mos
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Callable, Sequence
 
+from bt_learner_ros.bt.tree import Condition
 from bt_learner_ros.learning.achievers import achievers
 from bt_learner_ros.learning.plan_tree import InTree, Slot, make_ppa, ppa_size
 from bt_learner_ros.learning.strips import ActionModel
 
 
 def expand_for_recovery(slots: list[Slot], actions: Sequence[ActionModel], in_tree: InTree,
-                        budget: list[int], split_transient: bool) -> None:
+                        budget: list[int], split_transient: bool,
+                        restore: Callable[[Condition, str | None], list[ActionModel]] | None = None) -> None:
     """Give every bare condition in ``slots`` that an action not yet on its branch achieves an
     achiever, depth first (module doc). Conditions of one PPA (or of the goal) with the same achiever
     share one subtree; merged slots are removed from ``slots`` (their condition moves to the shared
@@ -32,18 +36,32 @@ def expand_for_recovery(slots: list[Slot], actions: Sequence[ActionModel], in_tr
         in_tree: whether a pre-condition belongs in the tree (not a scene condition).
         budget: ``[nodes]`` the expansions may still add, decreased in place.
         split_transient: the layout's (for the size of a PPA).
+        restore: ``restore(condition, owner)``: the restorers of an undone pre-condition (the plain ILBERT
+            rule, :meth:`.backchain._SceneConditions.restorers`), for a condition without a regular
+            achiever; default None: regular achievers only.
     """
+    _expand_one(slots, actions, in_tree, budget, split_transient, restore)
+    for slot in slots:
+        for ppa in slot.expansion or []:
+            expand_for_recovery(ppa.slots, actions, in_tree, budget, split_transient, restore)
+
+
+def _expand_one(slots: list[Slot], actions: Sequence[ActionModel], in_tree: InTree, budget: list[int],
+                split_transient: bool, restore: Callable[[Condition, str | None], list[ActionModel]] | None) -> None:
+    """The recovery expansions of one PPA's (or the goal's) bare slots (:func:`expand_for_recovery`)."""
     # keyed by (achieving action, stable): a condition checked once (transient) must not share the
     # check of a condition re-checked every tick, or it would be re-checked too
     by_action: dict[tuple[str, bool], Slot] = {}
-    for slot in slots:
-        if slot.expansion is not None and len(slot.expansion) == 1:
+    for slot in slots:  # an expansion whose first achiever is the action: its Fallback tries that one first
+        if slot.expansion:
             by_action.setdefault((slot.expansion[0].model.action, slot.stable), slot)
     merged: list[Slot] = []
     for slot in list(slots):
         if slot.expansion is not None:
             continue
         usable = [m for m in achievers(slot.condition, actions, slot.owner) if m.action not in slot.excluded]
+        if not usable and restore is not None:
+            usable = [m for m in restore(slot.condition, slot.owner) if m.action not in slot.excluded]
         if not usable:
             continue
         model = usable[0]
@@ -62,6 +80,3 @@ def expand_for_recovery(slots: list[Slot], actions: Sequence[ActionModel], in_tr
         by_action[(model.action, slot.stable)] = slot
     for slot in merged:
         slots.remove(slot)
-    for slot in slots:
-        for ppa in slot.expansion or []:
-            expand_for_recovery(ppa.slots, actions, in_tree, budget, split_transient)

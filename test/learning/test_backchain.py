@@ -475,3 +475,106 @@ def test_an_achiever_that_needs_what_the_branch_is_achieving_is_left_out() -> No
     # the first achiever is kept even when it needs it: whether a tree is built does not change
     alone = backchain([on1], [carry, carry3], {"d_hand_cube2": 0.3, "d_cube1_cube2": 0.3}, recovery_budget=0.0)
     assert not alone.built and alone.reason.startswith("cycle: achieving pre-condition of Move-Cube3-to-Cube2")
+
+
+def _reach_grasp_drop() -> tuple[list[ActionModel], Condition, Condition, Condition]:
+    """The hand rests at the height over the object that the grasp needs, so "high enough" holds where the
+    demonstrations start and the reach, whose post-condition it is, does not change it there; the drop
+    leaves the hand 40 cm above the object (it undoes it)."""
+    at, high = Condition("d_hand_obj", 0.0, 0.02), Condition("dz_hand_obj", -0.10, -0.05)
+    held, inside = Condition("held", 1, 1), Condition("in_bin", 1, 1)
+    reach = ActionModel("Reach", post={"d_hand_obj": (0.0, 0.02), "dz_hand_obj": (-0.10, -0.05)},
+                        effects={"d_hand_obj": 0.01, "dz_hand_obj": -0.08},
+                        start={"d_hand_obj": 0.3, "dz_hand_obj": -0.08}, end={"d_hand_obj": 0.01, "dz_hand_obj": -0.08})
+    grasp = ActionModel("Grasp", pre=[PreCondition(at), PreCondition(high)], post={"held": (1, 1)},
+                        effects={"held": 1.0}, start={"held": 0.0, "dz_hand_obj": -0.08},
+                        end={"held": 1.0, "dz_hand_obj": -0.08})
+    drop = ActionModel("Drop", pre=[PreCondition(held)], post={"in_bin": (1, 1)}, effects={"in_bin": 1.0},
+                       start={"in_bin": 0.0}, end={"in_bin": 1.0, "dz_hand_obj": -0.4})
+    return [reach, grasp, drop], at, high, inside
+
+
+def test_a_precondition_that_holds_initially_but_an_action_undoes_stays_in_the_tree_with_its_restorer() -> None:
+    actions, at, high, inside = _reach_grasp_drop()
+    initial = {"d_hand_obj": 0.3, "dz_hand_obj": -0.08, "held": 0.0, "in_bin": 0.0}
+    # the earlier rule: it holds initially and no action before the grasp changes it -> scenery, left out
+    old = backchain([inside], actions, initial, check_undone_preconditions=False)
+    assert old.scene_conditions == [("Grasp", high)]
+    assert ("Grasp", "pre", "dz_hand_obj") not in old.in_tree
+    # the drop undoes it and the reach holds it by its post-condition: checked, and restored by the reach,
+    # sharing the reach that "at the object" needs (one Fallback, one Sequence more: 11 -> 13 nodes)
+    new = backchain([inside], actions, initial)
+    assert new.scene_conditions == []
+    held = Condition("held", 1, 1)
+    assert new.tree == Control("Fallback", [inside, Control("ReactiveSequence", [
+        Control("Fallback", [held, Control("ReactiveSequence", [
+            Control("Fallback", [Control("Sequence", [at, high]), Action("Reach")]), Action("Grasp")])]),
+        Action("Drop")])])
+    assert (count_nodes(old.tree), count_nodes(new.tree)) == (11, 13)
+    assert {("Grasp", "pre", "dz_hand_obj"), ("Reach", "post", "dz_hand_obj")} <= new.in_tree
+    assert new.plan == old.plan == ["Reach", "Grasp", "Drop"]
+    # the robot's hand starts at the object but 30 cm above it: only the tree that checks the height reaches
+    # first (the grasp would fail there), the other grasps at once and fails
+    start = {**initial, "d_hand_obj": 0.01, "dz_hand_obj": -0.3}
+    for tree, goal_reached in ((old.tree, False), (new.tree, True)):
+        world = StripsWorld(actions, start)
+        assert reaches(tree, world, [inside]) is goal_reached
+    assert world.started == ["Reach", "Grasp", "Drop"]
+
+
+def test_a_precondition_no_other_action_undoes_stays_a_scene_condition() -> None:
+    actions, _, high, inside = _reach_grasp_drop()
+    reach, grasp, drop = actions
+    calm = ActionModel("Drop", pre=drop.pre, post=drop.post, effects=drop.effects, start=drop.start,
+                       end={"in_bin": 1.0, "dz_hand_obj": -0.08})  # the drop leaves the hand where it was
+    initial = {"d_hand_obj": 0.3, "dz_hand_obj": -0.08, "held": 0.0, "in_bin": 0.0}
+    result = backchain([inside], [reach, grasp, calm], initial)
+    assert result.scene_conditions == [("Grasp", high)]
+    # the grasp's own motion leaving it (a transient pre-condition) is no undoing by another action either
+    self_undone = ActionModel("Grasp", pre=grasp.pre, post=grasp.post, effects=grasp.effects, start=grasp.start,
+                              end={"held": 1.0, "dz_hand_obj": -0.02})
+    result = backchain([inside], [reach, self_undone, calm], initial)
+    assert result.scene_conditions == [("Grasp", high)]
+
+
+def test_a_bare_condition_shares_the_subtree_whose_first_achiever_is_its_achiever() -> None:
+    # "at the object" is expanded in the plan with two achievers, the reach first; "at the height" holds in the
+    # model's run (the reach set it) and its achiever is the reach too: it joins the check of that subtree,
+    # Fallback(Sequence(at, height), Reach, Approach), instead of a second Fallback(height, Reach): 10 nodes, not 11
+    near, level = Condition("d_hand_obj", 0.0, 0.02), Condition("dz_hand_obj", -0.10, -0.05)
+    held = Condition("held", 1, 1)
+    approach = ActionModel("Approach", post={"d_hand_obj": (0.0, 0.02)}, effects={"d_hand_obj": 0.01},
+                           start={"d_hand_obj": 0.2})
+    reach = ActionModel("Reach", post={"d_hand_obj": (0.0, 0.02), "dz_hand_obj": (-0.10, -0.05)},
+                        effects={"d_hand_obj": 0.01, "dz_hand_obj": -0.08},
+                        start={"d_hand_obj": 0.3, "dz_hand_obj": -0.3})
+    grasp = ActionModel("Grasp", pre=[PreCondition(level, order=0.2), PreCondition(near, order=0.5)],
+                        post={"held": (1, 1)}, effects={"held": 1.0}, start={"held": 0.0})
+    result = backchain([held], [approach, reach, grasp], {"d_hand_obj": 0.3, "dz_hand_obj": -0.08, "held": 0.0})
+    assert result.tree == Control("Fallback", [held, Control("ReactiveSequence", [
+        Control("Fallback", [Control("Sequence", [near, level]), Action("Reach"), Action("Approach")]),
+        Action("Grasp")])])
+    assert count_nodes(result.tree) == 10
+    assert ("Reach", "post", "dz_hand_obj") in result.in_tree
+
+
+def test_an_undone_relation_between_two_objects_is_not_restored_by_an_action_that_merely_held_it() -> None:
+    # "the object lies level with the bin" holds initially, the drop undoes it (the object ends 30 cm lower, in
+    # the bin) and the reach's post-condition holds it (it stayed put while the hand moved): the reach does not
+    # restore it -- only the actor's (the hand's) relations are restored -- so it stays a scene condition
+    actions, _, _, inside = _reach_grasp_drop()
+    reach, grasp, drop = actions
+    level = Condition("dz_obj_bin", -0.05, 0.05)
+    reach = ActionModel("Reach", post={**reach.post, "dz_obj_bin": (-0.05, 0.05)},
+                        effects={**reach.effects, "dz_obj_bin": 0.0}, start={**reach.start, "dz_obj_bin": 0.0},
+                        end={**reach.end, "dz_obj_bin": 0.0})
+    grasp = ActionModel("Grasp", pre=[*grasp.pre, PreCondition(level)], post=grasp.post, effects=grasp.effects,
+                        start=grasp.start, end=grasp.end)
+    drop = ActionModel("Drop", pre=drop.pre, post=drop.post, effects=drop.effects, start=drop.start,
+                       end={**drop.end, "dz_obj_bin": -0.3})
+    initial = {"d_hand_obj": 0.3, "dz_hand_obj": -0.08, "held": 0.0, "in_bin": 0.0, "dz_obj_bin": 0.0}
+    result = backchain([inside], [reach, grasp, drop], initial)
+    assert result.scene_conditions == [("Grasp", level)]
+    # without an actor every relation counts, and the reach would be taken for its restorer
+    anyone = backchain([inside], [reach, grasp, drop], initial, actor="")
+    assert anyone.scene_conditions == [] and ("Reach", "post", "dz_obj_bin") in anyone.in_tree
