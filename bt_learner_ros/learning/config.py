@@ -184,10 +184,10 @@ class LearnConfig:
         check_scene_conditions: also check, in the tree, the learned conditions that no action achieves
             and that hold in the initial state (default: left out and reported, see
             :mod:`bt_learner_ros.learning.backchain`).
-        check_undone_preconditions: a pre-condition that holds in the initial state stays in the tree when
-            an action undoes it in the demonstrations and another restores it (default; the paper's columns
-            keep the earlier scene rule), see :mod:`bt_learner_ros.learning.backchain`, "Undone
-            pre-conditions".
+        check_undone_preconditions: a pre-condition on the ``actor``'s relations that holds in the initial
+            state stays in the tree when another action undoes it in the demonstrations and an earlier one
+            restores it (default; the paper's columns keep the earlier scene rule), see
+            :mod:`bt_learner_ros.learning.backchain`, "Undone pre-conditions".
     """
 
     selector: str = "vad"

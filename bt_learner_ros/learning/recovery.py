@@ -5,9 +5,9 @@ that held there stays a bare leaf -- and when the world later breaks it (the tra
 the hand), nothing in the tree can make it true again. Once the plan is found, such bare conditions
 are given their achievers too (depth first, an achiever not yet on the branch). The conditions of one
 PPA that the same action achieves share one subtree, ``Fallback(Sequence(c1, c2), PPA(a))`` -- also when
-the plan expanded ``c1`` with several achievers, ``a`` the first, which its Fallback tries first (a
-second copy of ``PPA(a)`` cost the trash trees about 4 nodes each, seed 21) -- so each
-achieving action appears once per PPA (checking only one of them lets a condition that holds by
+the plan expanded ``c1`` with several achievers, ``a`` the first, which its Fallback tries first
+(instead of a second copy of ``PPA(a)`` for ``c2``; the budget it saves goes to other bare conditions) -- so
+each achieving action appears once per PPA (checking only one of them lets a condition that holds by
 coincidence skip the action the other needs). The recovery expansions add at most a budget of nodes
 (``recovery_budget`` times the plan's nodes); an expansion that does not fit is skipped.
 """

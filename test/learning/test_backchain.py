@@ -565,16 +565,19 @@ def test_an_undone_relation_between_two_objects_is_not_restored_by_an_action_tha
     actions, _, _, inside = _reach_grasp_drop()
     reach, grasp, drop = actions
     level = Condition("dz_obj_bin", -0.05, 0.05)
-    reach = ActionModel("Reach", post={**reach.post, "dz_obj_bin": (-0.05, 0.05)},
-                        effects={**reach.effects, "dz_obj_bin": 0.0}, start={**reach.start, "dz_obj_bin": 0.0},
-                        end={**reach.end, "dz_obj_bin": 0.0})
+    # (a reach that also changes the object's distance to the bin, so that only the actor rule tells)
+    reach = ActionModel("Reach", post={**reach.post, "dz_obj_bin": (-0.05, 0.05), "d_obj_bin": (0.0, 0.1)},
+                        effects={**reach.effects, "dz_obj_bin": 0.0, "d_obj_bin": 0.05},
+                        start={**reach.start, "dz_obj_bin": 0.0, "d_obj_bin": 0.3},
+                        end={**reach.end, "dz_obj_bin": 0.0, "d_obj_bin": 0.05})
     grasp = ActionModel("Grasp", pre=[*grasp.pre, PreCondition(level)], post=grasp.post, effects=grasp.effects,
                         start=grasp.start, end=grasp.end)
     drop = ActionModel("Drop", pre=drop.pre, post=drop.post, effects=drop.effects, start=drop.start,
                        end={**drop.end, "dz_obj_bin": -0.3})
-    initial = {"d_hand_obj": 0.3, "dz_hand_obj": -0.08, "held": 0.0, "in_bin": 0.0, "dz_obj_bin": 0.0}
+    initial = {"d_hand_obj": 0.3, "dz_hand_obj": -0.08, "held": 0.0, "in_bin": 0.0, "dz_obj_bin": 0.0, "d_obj_bin": 0.3}
     result = backchain([inside], [reach, grasp, drop], initial)
     assert result.scene_conditions == [("Grasp", level)]
     # without an actor every relation counts, and the reach would be taken for its restorer
     anyone = backchain([inside], [reach, grasp, drop], initial, actor="")
     assert anyone.scene_conditions == [] and ("Reach", "post", "dz_obj_bin") in anyone.in_tree
+
