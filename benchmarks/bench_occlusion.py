@@ -16,7 +16,7 @@ largest error, the median; and with the checks, how many marker observations wer
 Held values are not measurements and are not counted (while an object is held its true position may
 move on; that is the hold's own error, bounded by ``hold_time``).
 
-    scripts/with_env.sh python benchmarks/bench_occlusion.py [--tasks trash,stacking] [--participants 0,1]
+    scripts/with_env.sh python benchmarks/bench_occlusion.py [--tasks trash,stacking,tidy] [--participants 0,1]
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ REPO = Path(__file__).resolve().parents[1]
 OUTLIER = 0.010  # metres
 #: the first word of a rejection's reason -> the check
 KINDS = {"edges": "edges not straight", "reprojection": "reprojection error", "ambiguous": "ambiguous",
-         "jumped": "jump", "margin": "margin overlap"}
+         "jumped": "jump", "margin": "margin overlap", "marker": "below rest"}
 
 
 def measure(task_name: str, participants: list[int]) -> None:

@@ -30,6 +30,18 @@ corner_refinement: lines
 object_frames:               # marker -> object (static transform, marker's frame, metres): the object's point
   0: {translation: [0.02, -0.03, -0.06]}  # hand: on a 6 cm post, 2 cm behind the grip point, 3 cm to its far side
   1: {translation: [0.45, 0.28, 0.0]}   # table: in a free corner; the table frame's origin from there
+object_permanence:           # an object at rest stays known while hidden: under another one, or while the hand
+  movers: [hand]             # is away from it (docs/perception.md); the hand moves objects, nothing else does
+  footprint: 0.03            # metres: a cover's point within a cube's half side (2.5 cm) and 0.5 cm off centre
+  height: 0.07               # metres: a cube's centre 5 cm over the one it rests on, and 2 cm margin
+resting_heights:             # metres: each marker's centre over the table when its object rests there (the
+                             # object's point: half its height); nothing can be seen lower (pose_checks.below_rest)
+  8: 0.025
+  9: 0.025
+  10: 0.025
+  4: 0.05
+  5: 0.04
+  6: 0.015
 features:
   - d_hand_table
   - dx_hand_table

@@ -34,6 +34,18 @@ object_frames:               # marker -> object (static transform, marker's fram
   3: {translation: [0.10, 0.15, 0.0]}    # trashcan: on the table 10 cm to its -x side, 15 cm towards the camera
   9: {translation: [-0.14, 0.10, 0.0]}   # bin: on the table 14 cm to its +x side, 10 cm towards the camera
   1: {translation: [0.5, -0.02, 0.0]}    # table: at the free left edge; the table frame's origin from there
+object_permanence:           # an object at rest stays known while hidden: under another one, or while the hand
+  movers: [hand]             # is away from it (docs/perception.md); the hand moves objects, nothing else does
+  footprint: 0.03            # metres: a cover's point within a cube's half side (2.5 cm) and 0.5 cm off centre
+  height: 0.07               # metres: a cube's centre 5 cm over the one it rests on, and 2 cm margin
+resting_heights:             # metres: each marker's centre over the table when its object rests there (the
+                             # object's point: half its height); nothing can be seen lower (pose_checks.below_rest)
+  2: 0.03
+  8: 0.03
+  4: 0.05
+  5: 0.04
+  6: 0.015
+  7: 0.2
 features:
   - d_hand_table
   - dx_hand_table

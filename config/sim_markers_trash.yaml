@@ -31,6 +31,17 @@ object_frames:               # marker -> object (static transform, marker's fram
   0: {translation: [0.02, -0.03, -0.06]}  # hand: on a 6 cm post, 2 cm behind the grip point, 3 cm to its far side
   3: {translation: [-0.15, 0.02, 0.0]}   # trashcan: beside the can, 15 cm to its +x side
   1: {translation: [-0.3, 0.22, 0.0]}   # table: in a free corner; the table frame's origin from there
+object_permanence:           # an object at rest stays known while hidden: under another one, or while the hand
+  movers: [hand]             # is away from it (docs/perception.md); the hand moves objects, nothing else does
+  footprint: 0.03            # metres: a cover's point within a cube's half side (2.5 cm) and 0.5 cm off centre
+  height: 0.07               # metres: a cube's centre 5 cm over the one it rests on, and 2 cm margin
+resting_heights:             # metres: each marker's centre over the table when its object rests there (the
+                             # object's point: half its height); nothing can be seen lower (pose_checks.below_rest)
+  2: 0.03
+  4: 0.05
+  5: 0.04
+  6: 0.015
+  7: 0.2
 features:
   - d_hand_table
   - dx_hand_table

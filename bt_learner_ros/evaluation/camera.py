@@ -125,15 +125,16 @@ class CameraView:
         anything on a table moves (``pose_checks.max_speed``) and the hold would keep the old place for a
         tick or two, long enough for a tree to return SUCCESS on an object no longer where it is seen.
         A person's disturbance takes the better part of a second, which the camera would track; so
-        perception starts afresh after each disturbance, as for a new recording (the objects are all in
-        view then)."""
+        perception forgets its held positions after each disturbance
+        (:meth:`~bt_learner_ros.perception.pipeline.PerceptionPipeline.restart_tracking`; the objects hidden
+        under others stay known: the camera could not have seen them move)."""
         self.pipeline.reset()
         own = world.features
         perturb = world.perturb
 
         def perturbed(*args, **kwargs) -> str:  # noqa: ANN002, ANN003 - World.perturb's
             done = perturb(*args, **kwargs)
-            self.pipeline.reset()
+            self.pipeline.restart_tracking()
             return done
         cache: dict[tuple[float, bytes], np.ndarray] = {}
 

@@ -29,6 +29,11 @@ estimated from the raw image with the camera matrix and the distortion coefficie
     object_frames:                   # optional: where each marker sits on its object
       0: {translation: [0.02, 0.0, -0.06]}                    # marker -> object point, marker frame, metres
       10: {translation: [-0.30, 0.22, 0.0], rotation: [0, 0, 0, 1]}   # quaternion x, y, z, w (or rpy: [r, p, y])
+    object_permanence:               # optional: an object at rest stays known while hidden, if nothing moved it
+      movers: [hand]                 # what moves objects: never a cover
+      footprint: 0.03                # metres: a cover's point at most this far sideways from the hidden one's
+      height: 0.08                   # metres: and above it by at most this much (the reference's z)
+    resting_heights: {1: 0.03}       # optional: a marker's centre over the table when its object rests on it
 
 Every problem raises :class:`~bt_learner_ros.errors.ConfigError` naming the file and the key.
 """
@@ -72,7 +77,7 @@ DISTORTION_MODELS: dict[str, tuple[int, ...]] = {
 MARKER_KEYS = (
     "dictionary", "marker_length", "markers", "marker_lengths", "reference", "hold_time",
     "reference_hold_time", "features", "corner_refinement", "edge_bias_correction", "detector_parameters",
-    "object_frames", "pose_checks",
+    "object_frames", "pose_checks", "object_permanence", "resting_heights",
 )
 #: Keys of one ``object_frames`` entry.
 OBJECT_FRAME_KEYS = ("translation", "rotation", "rpy")
@@ -311,6 +316,11 @@ class PoseChecks:
             for up to 1.3 s (longer than ``hold_time``) in the stacking sequences, an effect on learning
             through the camera not measured yet (``benchmarks/bench_occlusion.py`` figures in
             docs/perception.md).
+        below_rest: with a reference, reject a marker whose centre lies lower than its resting height
+            (``resting_heights``, else the reference's plane: the table) by more than this, metres: nothing
+            sinks into the table, but a marker partly covered looks smaller, hence farther along the
+            viewing ray, hence lower. 0.01 m: the rendered tidy sequences' good poses read at most 5.7 mm
+            low (p99.9, 6 mm at worst), the partly covered paper in the trashcan 51 mm low.
     """
 
     edge_straightness: float | None = 2.0
@@ -318,15 +328,43 @@ class PoseChecks:
     ambiguity: float | None = 0.6
     max_speed: float | None = 3.0
     margin_overlap: float | None = None
+    below_rest: float | None = 0.01
 
     @classmethod
     def off(cls) -> "PoseChecks":
         """Every check off: every detected pose is a measurement."""
-        return cls(None, None, None, None, None)
+        return cls(None, None, None, None, None, None)
+
+
+@dataclass(frozen=True)
+class PermanenceRule:
+    """When an unseen object at rest stays known beyond ``hold_time`` (object permanence,
+    :class:`bt_learner_ros.perception.permanence.ObjectPermanence`): while *covered* by another object put on
+    it, or while no mover comes near it.
+
+    Attributes:
+        movers: the objects that move others (the hand): never a cover; while one is within
+            ``permanence.MOVER_REACH`` of a cover, the cover may be in its grasp and the hidden object stays
+            put, otherwise it moves with its cover (a stack pushed as a whole); a hidden object that is not
+            covered stays known while every mover is farther than that from it.
+        footprint: a cover's point lies at most this far from the hidden object's point across the
+            reference's z axis, metres (the object's half side and how far off centre things are put on it).
+        height: and at most this much higher along the reference's z axis (up, for a reference lying on the
+            table), metres (the distance between the points of an object and one resting on it, plus margin).
+    """
+
+    movers: tuple[str, ...]
+    footprint: float
+    height: float
+
+
+#: Keys of ``object_permanence``.
+PERMANENCE_KEYS = ("movers", "footprint", "height")
 
 
 #: Keys of ``pose_checks``.
-POSE_CHECK_KEYS = ("edge_straightness", "max_reprojection_error", "ambiguity", "max_speed", "margin_overlap")
+POSE_CHECK_KEYS = ("edge_straightness", "max_reprojection_error", "ambiguity", "max_speed", "margin_overlap",
+                   "below_rest")
 
 
 #: The frame of a marker that gives no ``object_frames`` entry: the object's point is the marker's centre.
@@ -373,6 +411,10 @@ class MarkerConfig:
         object_frames: per marker id, where it sits on its object (:class:`ObjectFrame`); a marker without
             one stands for its object at its centre.
         pose_checks: the limits of poses published as measurements (:class:`PoseChecks`).
+        object_permanence: when an unseen object hidden under another stays known (:class:`PermanenceRule`), or None.
+        resting_heights: per marker id, the height of its centre over the reference's plane (the table) when
+            its object rests on the table, metres; a marker without one rests at 0 at the lowest
+            (``pose_checks.below_rest``).
     """
 
     dictionary: str
@@ -388,6 +430,8 @@ class MarkerConfig:
     edge_bias_correction: bool = True
     object_frames: dict[int, ObjectFrame] = field(default_factory=dict)
     pose_checks: PoseChecks = field(default_factory=PoseChecks)
+    object_permanence: PermanenceRule | None = None
+    resting_heights: dict[int, float] = field(default_factory=dict)
 
     def object_frame(self, marker_id: int) -> ObjectFrame:
         """Where marker ``marker_id`` sits on its object (the marker's centre when the file gives nothing)."""
@@ -533,7 +577,9 @@ def markers_from_dict(data: Mapping, source: str = "markers") -> MarkerConfig:
                           reference_hold_time, features, refinement,
                           _detector_parameters(data.get("detector_parameters"), source), correction,
                           _object_frames(data.get("object_frames"), source, size, dictionary, wanted),
-                          _pose_checks(data.get("pose_checks", True), source))
+                          _pose_checks(data.get("pose_checks", True), source),
+                          _permanence_rule(data.get("object_permanence"), source, markers, reference),
+                          _resting_heights(data.get("resting_heights"), source, size, dictionary, set(markers)))
     try:
         config.layout()
     except ConfigError as err:
@@ -612,6 +658,50 @@ def _pose_checks(value: Any, source: str) -> PoseChecks:
             raise ConfigError(f"{source}: key 'pose_checks.{key}': expected a number > 0 or null (off), got {limit!r}")
         limits[key] = None if limit is None else float(limit)
     return dataclasses.replace(PoseChecks(), **limits)
+
+
+def _permanence_rule(value: Any, source: str, markers: Mapping[int, str],
+                     reference: int | None) -> PermanenceRule | None:
+    """``object_permanence``: ``{movers: [names], footprint: metres, height: metres}`` (absent or null: none)."""
+    if value is None:
+        return None
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{source}: key 'object_permanence': expected a mapping of {', '.join(PERMANENCE_KEYS)}, "
+                          f"got {value!r}")
+    unknown = [str(k) for k in value if k not in PERMANENCE_KEYS]
+    missing = [k for k in PERMANENCE_KEYS if k not in value]
+    if unknown or missing:
+        what = f"'object_permanence.{unknown[0]}': unknown" if unknown else f"'object_permanence.{missing[0]}': missing"
+        raise ConfigError(f"{source}: key {what} (expected {', '.join(PERMANENCE_KEYS)})")
+    if reference is None:
+        raise ConfigError(f"{source}: key 'object_permanence': needs a 'reference' lying on the table "
+                          "(its z axis is up)")
+    movers = value["movers"]
+    if not isinstance(movers, Sequence) or isinstance(movers, str) \
+            or not all(isinstance(m, str) and m in markers.values() for m in movers):
+        raise ConfigError(f"{source}: key 'object_permanence.movers': expected a list of object names of 'markers', "
+                          f"got {movers!r}")
+    sizes = [_number({f"object_permanence.{k}": value[k]}, f"object_permanence.{k}", source, None, strict=True)
+             for k in ("footprint", "height")]
+    return PermanenceRule(tuple(movers), *sizes)
+
+
+def _resting_heights(value: Any, source: str, size: int, dictionary: str, objects: set[int]) -> dict[int, float]:
+    """``resting_heights``: ``id: metres`` for object markers (absent: none)."""
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{source}: key 'resting_heights': expected a mapping id: metres, got {value!r}")
+    heights: dict[int, float] = {}
+    for raw_id, height in value.items():
+        key = f"resting_heights.{raw_id}"
+        marker_id = _marker_id(raw_id, key, source, size, dictionary)
+        if marker_id not in objects:
+            raise ConfigError(f"{source}: key {key!r}: marker {marker_id} is no object of 'markers'")
+        if isinstance(height, bool) or not isinstance(height, (int, float)) or not math.isfinite(height):
+            raise ConfigError(f"{source}: key {key!r}: expected a height in metres, got {height!r}")
+        heights[marker_id] = float(height)
+    return heights
 
 
 def _length(value: Any, marker_id: Any, source: str) -> float:

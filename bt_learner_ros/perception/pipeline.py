@@ -2,8 +2,8 @@
 
 ``image (any supported encoding) -> grey -> ArUco markers -> marker poses (camera frame) -> composed with
 each marker's object frame (marker -> object static transform) -> object points in the reference object's
-frame -> untrustworthy poses dropped (:mod:`.trust`) -> occlusion hold -> FeatureLayout.compute -> feature
-values``.
+frame -> untrustworthy poses dropped (:mod:`.trust`) -> occlusion hold -> hidden objects that nothing
+moved kept (:mod:`.permanence`) -> FeatureLayout.compute -> feature values``.
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from bt_learner_ros.data.features import FeatureLayout
 from bt_learner_ros.perception.config import CameraModel, MarkerConfig
 from bt_learner_ros.perception.detector import MarkerDetector, MarkerObservation, OcclusionHold, to_reference
 from bt_learner_ros.perception.errors import ImageError, PerceptionError
-from bt_learner_ros.perception.trust import AMBIGUITY_TOLERANCE, PoseScreen, jumps
+from bt_learner_ros.perception.permanence import ObjectPermanence
+from bt_learner_ros.perception.trust import AMBIGUITY_TOLERANCE, PoseScreen, jumps, sunken
 
 #: Supported image encodings (ROS ``sensor_msgs/Image`` names) and their channel counts.
 ENCODINGS: dict[str, int] = {"mono8": 1, "bgr8": 3, "rgb8": 3, "bgra8": 4, "rgba8": 4}
@@ -97,6 +98,8 @@ class PerceptionPipeline:
         self._hold = OcclusionHold(len(markers.objects), markers.hold_time)
         self._reference_hold = OcclusionHold(2, markers.reference_hold_time)  # rows: rvec, tvec
         self.screen = PoseScreen(markers.pose_checks, bits=self.detector.bits)
+        reference_row = markers.ids.index(markers.reference) if markers.reference in markers.ids else None
+        self._permanence = ObjectPermanence(markers.objects, markers.object_permanence, reference_row)
 
     @property
     def frame_id(self) -> str:
@@ -113,6 +116,17 @@ class PerceptionPipeline:
         self.detector.reset()
         self._reference_hold.reset()
         self.screen.reset()
+        self._permanence.reset()
+
+    def restart_tracking(self) -> None:
+        """Objects may have moved in no time (a disturbance of a simulated world): the held positions are
+        forgotten, so the next image's are not checked for jumps from them, and so are the hidden objects
+        kept as untouched; a covered object follows its cover
+        (:meth:`~bt_learner_ros.perception.permanence.ObjectPermanence.moved_in_no_time`). The camera's
+        measured edge bias and typical straightness stay."""
+        self._hold.reset()
+        self._reference_hold.reset()
+        self._permanence.moved_in_no_time()
 
     def _reference_pose(self, t: float, observations: dict[int, MarkerObservation]
                         ) -> tuple[np.ndarray, np.ndarray] | None:
@@ -231,13 +245,32 @@ class PerceptionPipeline:
                 positions = np.full_like(camera_positions, np.nan)
             else:
                 positions = to_reference(camera_positions, *pose)
+                self._drop_sunken(trusted, pose, positions, rejected)
                 if self.markers.reference in self.markers.markers:  # the reference object is the origin
                     positions[ids.index(self.markers.reference)] = 0.0
         self._drop_jumps(t, positions, rejected)
         seen = ~np.isnan(positions).any(axis=1)
-        positions = self._hold.update(t, positions)
+        positions = self._permanence.update(self._hold.update(t, positions), seen)
         values = self.layout.compute(positions)
         return FeatureFrameResult(float(t), values, positions, seen, observations, reference_known, rejected)
+
+    def _drop_sunken(self, trusted: dict[int, MarkerObservation], pose: tuple[np.ndarray, np.ndarray],
+                     positions: np.ndarray, rejected: dict[int, str]) -> None:
+        """Set to NaN (and give the reason in ``rejected``) the rows of ``positions`` whose marker's centre lies
+        lower in the reference's frame than its resting height by more than ``pose_checks.below_rest``
+        (:func:`~bt_learner_ros.perception.trust.sunken`)."""
+        tolerance = self.markers.pose_checks.below_rest
+        if tolerance is None:
+            return
+        ids = [i for i in self.markers.ids if i in trusted and i != self.markers.reference]
+        if not ids:
+            return
+        heights = to_reference(np.array([trusted[i].translation for i in ids]), *pose)[:, 2]
+        rest = np.array([self.markers.resting_heights.get(i, 0.0) for i in ids])
+        for k in np.flatnonzero(sunken(heights, rest, tolerance)):
+            rejected[ids[k]] = (f"marker {1000 * heights[k]:.0f} mm over the table, under its resting height "
+                                f"{1000 * rest[k]:.0f} mm")
+            positions[self.markers.ids.index(ids[k])] = np.nan
 
     def _drop_jumps(self, t: float, positions: np.ndarray, rejected: dict[int, str]) -> None:
         """Set to NaN (and give the reason in ``rejected``) the rows of ``positions`` (reference frame, metres)

@@ -2,7 +2,7 @@
 
 A marker partly hidden (the hand's marker, with its white margin, passing over it), seen at a grazing
 angle, or too small to tell its two possible tilts apart gives a pose that is wrong by centimetres while
-the detector still reports it. :class:`PoseScreen` tells such poses apart by five signals
+the detector still reports it. :class:`PoseScreen` tells such poses apart by six signals
 (:class:`~bt_learner_ros.perception.config.PoseChecks` holds their limits, the ``pose_checks`` key of
 the markers file):
 
@@ -18,6 +18,10 @@ the markers file):
   more than :data:`AMBIGUITY_TOLERANCE` apart -- only then does the ambiguity matter for the features;
 - **jump**: the object's point moved farther since its last accepted measurement than anything on a
   table can move in that time (``max_speed``, plus :data:`JUMP_TOLERANCE` for the measurement's noise);
+- **below its rest**: with a reference lying on the table, the marker's centre lies lower than where it
+  sits when its object rests on the table (``resting_heights``, else the table's plane) by more than
+  ``below_rest`` (:func:`sunken`): a marker partly covered along a side looks smaller, so farther along
+  the viewing ray, and a camera looking down at the table sees it sink;
 - **margin overlap**: the marker's outline comes within ``margin_overlap`` bits of a nearer marker's
   outline (:func:`margin_overlaps`): the nearer marker's white margin lies over its quiet zone or cuts
   its black square along a side -- an edge moved straight and uniformly, which the other signals miss.
@@ -182,3 +186,17 @@ def jumps(points: np.ndarray, last: np.ndarray, elapsed: np.ndarray, max_speed: 
     allowed = max_speed * np.maximum(np.asarray(elapsed, dtype=float), 0.0) + JUMP_TOLERANCE
     with np.errstate(invalid="ignore"):
         return np.linalg.norm(np.asarray(points, dtype=float) - last, axis=1) > allowed  # NaN compares False
+
+
+def sunken(heights: np.ndarray, rest: np.ndarray, tolerance: float) -> np.ndarray:
+    """Which markers lie lower than their resting height by more than ``tolerance``.
+
+    Args:
+        heights: the markers' centres' heights over the reference's plane, shape (n,), metres.
+        rest: each one's height when its object rests on the table, shape (n,), metres.
+        tolerance: metres.
+
+    Returns:
+        shape (n,), bool.
+    """
+    return np.asarray(heights, dtype=float) < np.asarray(rest, dtype=float) - float(tolerance)

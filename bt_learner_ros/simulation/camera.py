@@ -38,8 +38,8 @@ from bt_learner_ros.simulation.tasks import TaskDefinition
 #: The other objects' markers are on their points (no entry). Perception composes each marker's pose with
 #: its transform, so the perceived features are the object features of the exact-feature simulation
 #: (hand grip point to trash centre, not marker to marker). (Stacking: a cube's marker on its top is
-#: covered once another cube stands on it -- what a camera would see, and why stacking through the camera
-#: loses the lower cubes while they are stacked.)
+#: covered once another cube stands on it -- what a camera would see; the markers files'
+#: ``object_permanence`` keeps a covered cube where it was, :mod:`bt_learner_ros.perception.permanence`.)
 #: Each entry is an ``object_frames`` entry of the markers file, by object name.
 MARKER_MOUNTS: dict[str, dict[str, dict[str, tuple[float, float, float]]]] = {
     "trash": {"hand": {"translation": (0.02, -0.03, -0.06)}, "trashcan": {"translation": (-0.15, 0.02, 0.0)},

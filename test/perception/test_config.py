@@ -82,6 +82,7 @@ def test_camera_from_values_rejects_zero_matrix() -> None:
 
 
 GOOD = "dictionary: DICT_4X4_50\nmarker_length: 0.06\nmarkers: {0: hand, 1: trash}\n"
+PERMANENCE = "reference: 0\nobject_permanence: {{movers: {movers}, footprint: {footprint}, height: {height}}}\n"
 BAD_MARKERS = {
     "unknown dictionary": (GOOD.replace("DICT_4X4_50", "DICT_9X9_7"), "key 'dictionary': unknown ArUco dictionary"),
     "no dictionary": (GOOD.replace("dictionary: DICT_4X4_50\n", ""), "missing key 'dictionary'"),
@@ -125,6 +126,19 @@ BAD_MARKERS = {
     "check text": (GOOD + "pose_checks: {ambiguity: high}\n", "key 'pose_checks.ambiguity'"),
     "frame key": (GOOD + "object_frames: {0: {offset: [0, 0, 0]}}\n", "key 'object_frames.0.offset': unknown"),
     "not yaml": (GOOD + "markers: {0: hand\n", "not valid YAML"),
+    "cover without reference": (GOOD + "object_permanence: {movers: [hand], footprint: 0.03, height: 0.07}\n",
+                                "key 'object_permanence': needs a 'reference'"),
+    "cover mover unknown": (GOOD + PERMANENCE.format(movers="[arm]", footprint=0.03, height=0.07),
+                            "key 'object_permanence.movers': expected a list of object names of 'markers'"),
+    "cover footprint": (GOOD + PERMANENCE.format(movers="[hand]", footprint=0, height=0.07),
+                        "key 'object_permanence.footprint': expected a number > 0"),
+    "cover missing height": (GOOD + "reference: 0\nobject_permanence: {movers: [hand], footprint: 0.03}\n",
+                             "key 'object_permanence.height': missing"),
+    "height of no object": (GOOD + "resting_heights: {7: 0.03}\n",
+                            "key 'resting_heights.7': marker 7 is no object of 'markers'"),
+    "height text": (GOOD + "resting_heights: {1: low}\n", "key 'resting_heights.1': expected a height in metres"),
+    "cover not a mapping": (GOOD + "reference: 0\nobject_permanence: true\n",
+                            "key 'object_permanence': expected a mapping"),
 }
 
 

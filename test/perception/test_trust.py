@@ -10,7 +10,7 @@ import numpy as np
 from bt_learner_ros.perception.config import ObjectFrame, PoseChecks, load_camera, load_markers
 from bt_learner_ros.perception.detector import MarkerObservation
 from bt_learner_ros.perception.pipeline import PerceptionPipeline
-from bt_learner_ros.perception.trust import JUMP_TOLERANCE, PoseScreen, jumps, margin_overlaps
+from bt_learner_ros.perception.trust import JUMP_TOLERANCE, PoseScreen, jumps, margin_overlaps, sunken
 from bt_learner_ros.perception.webcam import SimulatedCamera
 from bt_learner_ros.simulation.camera import replayed_scenes
 from bt_learner_ros.simulation.tasks import get_task
@@ -100,3 +100,34 @@ def test_the_hand_passing_over_the_box_does_not_publish_its_bad_pose() -> None:
     assert np.linalg.norm(plain.positions[box] - truth) > 0.05  # the bad pose, as published without checks
     assert 5 in result.rejected and not result.seen[box], result.rejected
     assert np.linalg.norm(result.positions[box] - truth) < 0.005  # held: the last good value
+
+
+def test_a_marker_under_its_resting_height_is_sunken() -> None:
+    # a paper marker rests at 30 mm: seen at 21 mm it is 9 mm low (kept, within the 10 mm), at 19 mm 11 mm low
+    # (rejected); a marker without a resting height (0: the table) may read down to -10 mm
+    heights, rest = np.array([0.021, 0.019, -0.009, -0.011]), np.array([0.03, 0.03, 0.0, 0.0])
+    assert sunken(heights, rest, 0.01).tolist() == [False, True, False, True]
+    assert PoseChecks().below_rest == 0.01
+
+
+def test_the_cup_carried_past_the_paper_in_the_trashcan_does_not_publish_its_sunken_pose() -> None:
+    # tidy, participant 0, demonstration 2: at frame 424 the carried cup's and the hand's markers cover part of
+    # the paper's marker in the trashcan; its pose passes the other checks 65 mm off along the viewing ray,
+    # 19 mm over the table where the paper's marker rests at 30 mm
+    task = get_task("tidy")
+    camera = load_camera(REPO / "config" / "sim_camera.yaml")
+    markers = load_markers(REPO / "config" / "sim_markers_tidy.yaml")
+    webcam = SimulatedCamera(camera, markers, task.object_names, seed=0)
+    scenes = replayed_scenes(task, 0, 2)
+    paper = task.index("paper")
+    checked = PerceptionPipeline(markers, camera)
+    unchecked = PerceptionPipeline(dataclasses.replace(markers, pose_checks=dataclasses.replace(
+        markers.pose_checks, below_rest=None)), camera)
+    for k in range(405, 425):
+        image = webcam.render(scenes.positions[k], float(scenes.t[k]))
+        result = checked.process(image, "bgr8", float(scenes.t[k]))
+        plain = unchecked.process(image, "bgr8", float(scenes.t[k]))
+    truth = scenes.positions[424, paper]
+    assert np.linalg.norm(plain.positions[paper] - truth) > 0.05 and plain.seen[paper]
+    assert result.rejected[2].endswith("under its resting height 30 mm") and not result.seen[paper], result.rejected
+    assert np.linalg.norm(result.positions[paper] - truth) < 0.005  # held: the last good value

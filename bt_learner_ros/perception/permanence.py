@@ -1,0 +1,156 @@
+"""Object permanence: an object at rest that the camera stops seeing stays where it is, while nothing
+could have moved it.
+
+The occlusion hold (``hold_time``) keeps an unseen object's last position for a short while, then gives
+up. Two occlusions last longer though the object does not move:
+
+- **covered**: a marker on an object's top is covered once something is put on the object (a cube
+  stacked on another); nothing can take the object away without first taking away what rests on it;
+- **untouched**: the hand carrying one object over another (the cup carried past the paper lying in
+  the trashcan) hides the other's marker for longer than the hold, but only the hand moves objects, and
+  it never came near that one.
+
+The markers file's ``object_permanence`` (:class:`~bt_learner_ros.perception.config.PermanenceRule`)
+names the ``movers`` (the hand) and when an unseen object counts as covered: another object's point
+(seen or itself kept) lies over its last known point -- at most ``footprint`` away across the
+reference's z axis and at most ``height`` above it along that axis (the reference lies on the table, so
+its z axis is up). A mover is never a cover. An unseen object is kept
+
+- while covered: where it was while a mover is within :data:`MOVER_REACH` of the cover (the cover may
+  be in its grasp, being put down or taken away), otherwise at its offset from the cover, which it
+  moves with (a stack pushed as a whole);
+- while untouched: if it was at rest when last seen (its last two sightings within
+  :data:`REST_MOTION`) and every mover is known and farther than :data:`MOVER_REACH` from it.
+
+Once its marker is seen again, its measurement replaces the kept value; otherwise, when neither holds
+any more, the kept value is dropped (unknown, beyond the ordinary hold). Positions in the reference
+object's frame, metres.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from bt_learner_ros.perception.config import PermanenceRule
+
+#: How close (metres) a mover's point must come to an object for the object to count as possibly in its
+#: grasp: 0.10 m, the contact radius of the learner's ``task`` pre-selection (``LearnConfig.contact_radius``):
+#: a carried object's point is within a few millimetres of the hand's grip point (the markers' object
+#: frames put both on the objects' own points), and a hand 10 cm from an object is not touching it.
+MOVER_REACH = 0.10
+#: How far (metres) an object's last two sightings may lie apart for it to count as at rest: 1 cm, the
+#: frame-to-frame scatter of a resting object's measured point (p99 9 mm for the farthest, most tilted
+#: marker of the rendered sequences, ``trust.JUMP_TOLERANCE``); an object falling or carried at the
+#: simulated hand's 0.5 m/s moves 1.7 cm between two images at 30 frames/s, 5 cm at the 10 Hz ticks.
+REST_MOTION = 0.01
+COVERED, UNTOUCHED, NOT_KEPT = 1, 2, 0
+
+
+class ObjectPermanence:
+    """Keeps the unseen objects of each image that nothing could have moved known (see the module doc).
+
+    Args:
+        objects: the object names, in the order of the rows of the positions.
+        rule: the movers and when an object is covered (None: nothing kept; :meth:`update` changes nothing).
+        reference_row: the row of the reference object (never kept, never a cover), or None.
+    """
+
+    def __init__(self, objects: Sequence[str], rule: PermanenceRule | None, reference_row: int | None = None) -> None:
+        self.rule = rule
+        n = len(objects)
+        self._movers = [k for k, name in enumerate(objects) if rule is not None and name in rule.movers]
+        self._candidates = [k for k in range(n) if k not in self._movers and k != reference_row]
+        self._why = np.full(n, NOT_KEPT)  # why each row is kept
+        self._cover = np.full(n, -1)  # the row of each covered object's cover, -1: none
+        self._offset = np.full((n, 3), np.nan)  # cover's point minus the covered object's, metres
+        self._place = np.full((n, 3), np.nan)  # the kept point, metres
+        self._sightings = np.full((2, n, 3), np.nan)  # each row's last two measured points, latest first
+        self._lost = np.zeros(n, bool)  # unseen and not kept at some image since its last sighting
+        self._jumped = False  # objects moved in no time before the next image
+
+    def reset(self) -> None:
+        """Forget every kept object and every sighting."""
+        self._why[:] = NOT_KEPT
+        self._cover[:] = -1
+        self._offset[:] = np.nan
+        self._place[:] = np.nan
+        self._sightings[:] = np.nan
+        self._lost[:] = False
+        self._jumped = False
+
+    def moved_in_no_time(self) -> None:
+        """Objects were moved without the camera seeing them move (a disturbance of a simulated world): in the
+        next image a covered object follows its cover wherever it went, even with a mover near it, and an
+        object kept as untouched is unknown (it may have been moved)."""
+        self._jumped = True
+
+    @property
+    def covered(self) -> dict[int, int]:
+        """The rows kept as covered in the latest :meth:`update`, each with its cover's row."""
+        return {int(k): int(self._cover[k]) for k in np.flatnonzero(self._why == COVERED)}
+
+    @property
+    def untouched(self) -> list[int]:
+        """The rows kept as untouched in the latest :meth:`update`."""
+        return [int(k) for k in np.flatnonzero(self._why == UNTOUCHED)]
+
+    def _cover_of(self, row: int, point: np.ndarray, positions: np.ndarray) -> int:
+        """The row of the object resting over ``point`` (the previous cover if it still is), else -1."""
+        rule = self.rule
+        assert rule is not None
+        best, nearest = -1, np.inf
+        for k in self._candidates:
+            if k == row or np.isnan(positions[k]).any():
+                continue
+            rise = positions[k, 2] - point[2]
+            across = float(np.hypot(*(positions[k, :2] - point[:2])))
+            if 0.0 < rise <= rule.height and across <= rule.footprint:
+                if k == self._cover[row]:
+                    return k
+                if across < nearest:
+                    best, nearest = k, across
+        return best
+
+    def _in_reach(self, positions: np.ndarray, point: np.ndarray) -> bool:
+        """Whether a mover is within :data:`MOVER_REACH` of ``point``, or unknown (it might be)."""
+        return any(np.isnan(positions[m]).any() or np.linalg.norm(positions[m] - point) <= MOVER_REACH
+                   for m in self._movers)
+
+    def _at_rest(self, row: int) -> bool:
+        latest, before = self._sightings[0, row], self._sightings[1, row]
+        return bool(np.linalg.norm(latest - before) <= REST_MOTION)  # NaN (fewer than two) compares False
+
+    def update(self, positions: np.ndarray, seen: np.ndarray) -> np.ndarray:
+        """``positions`` (after the occlusion hold; shape (n, 3), metres, NaN = unknown) with the kept
+        objects filled in; ``seen`` (shape (n,)): which rows were measured in this image."""
+        if self.rule is None:
+            return positions
+        out = np.array(positions, dtype=float)
+        for k in np.flatnonzero(seen):
+            self._sightings[1, k], self._sightings[0, k] = self._sightings[0, k], out[k]
+        unseen = [k for k in self._candidates if not seen[k] and not self._lost[k]]
+        self._why[seen] = NOT_KEPT
+        self._lost[seen] = False
+        # the highest first, so that an object under a covered one finds its cover's kept point
+        last = {k: self._place[k] if self._why[k] != NOT_KEPT else
+                self._sightings[0, k] if np.isnan(out[k]).any() else out[k] for k in unseen}  # out: the hold's
+        for row in sorted((k for k in unseen if not np.isnan(last[k]).any()), key=lambda k: -last[k][2]):
+            point, previous = last[row], (self._cover[row] if self._why[row] == COVERED else -1)
+            if previous >= 0 and not np.isnan(out[previous]).any() \
+                    and (self._jumped or not self._in_reach(out, out[previous])):
+                point = out[previous] - self._offset[row]  # nothing holds its cover: it moves with it
+            cover = self._cover_of(row, point, out)
+            if cover >= 0:
+                self._why[row], self._cover[row], self._offset[row] = COVERED, cover, out[cover] - point
+            elif self._movers and not self._jumped and (self._why[row] == UNTOUCHED or self._at_rest(row)) \
+                    and not self._in_reach(out, point):
+                self._why[row], self._cover[row] = UNTOUCHED, -1
+            else:  # it may have been moved: unknown until seen again (beyond the ordinary hold)
+                self._why[row], self._cover[row], self._lost[row] = NOT_KEPT, -1, True
+                continue
+            self._place[row] = point
+            out[row] = point
+        self._jumped = False
+        return out
