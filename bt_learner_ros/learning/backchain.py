@@ -195,7 +195,7 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
               check_scene_conditions: bool = False, recovery_budget: float = DEFAULT_RECOVERY_BUDGET,
               max_expansions: int = DEFAULT_MAX_EXPANSIONS, max_nodes: int = DEFAULT_MAX_NODES,
               preceding: Mapping[str, Collection[str]] | None = None,
-              check_undone_preconditions: bool = True, actor: str = DEFAULT_ACTOR) -> BackchainResult:
+              check_undone_preconditions: bool = False, actor: str = DEFAULT_ACTOR) -> BackchainResult:
     """Build the tree that achieves ``goal`` from ``initial`` with ``actions`` (see the module doc).
 
     Args:
@@ -217,9 +217,9 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
             conditions); default: the actions before it in ``actions``' order.
         check_undone_preconditions: keep in the tree a pre-condition that holds in the initial state when an
             action undoes it and another restores it (module doc, "Undone pre-conditions"), and give it
-            its restorer in the recovery expansions; default ``True``, as
-            :class:`~bt_learner_ros.learning.config.LearnConfig`'s (``False``: the earlier scene rule, the
-            paper's columns).
+            its restorer in the recovery expansions; default ``False``, as
+            :class:`~bt_learner_ros.learning.config.LearnConfig`'s (the scene rule; docs/method.md gives the
+            measurement: on, stacking lost 0.10 of its runs in new scenes).
         actor: the object that acts (the hand): only its relations are restored (module doc); "" = any
             relation. Default: :class:`~bt_learner_ros.learning.config.LearnConfig`'s.
 

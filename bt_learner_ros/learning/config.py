@@ -203,7 +203,8 @@ class LearnConfig:
             :mod:`bt_learner_ros.learning.backchain`).
         check_undone_preconditions: a pre-condition on the ``actor``'s relations that holds in the initial
             state stays in the tree when another action undoes it in the demonstrations and an earlier one
-            restores it (default; the paper's columns keep the earlier scene rule), see
+            restores it (off by default and in the paper's columns: on, stacking descend exec/exec+p fell
+            0.93/0.90 -> 0.83/0.76, seed 0; docs/method.md), see
             :mod:`bt_learner_ros.learning.backchain`, "Undone pre-conditions".
     """
 
@@ -232,7 +233,7 @@ class LearnConfig:
     reactive_fallback: bool = False
     check_scene_conditions: bool = False
     recovery_budget: float = DEFAULT_RECOVERY_BUDGET
-    check_undone_preconditions: bool = True
+    check_undone_preconditions: bool = False
 
     @classmethod
     def from_options(cls, *, task: TaskSpec | None = None, **options: object) -> LearnConfig:

@@ -529,7 +529,7 @@ def test_a_precondition_that_holds_initially_but_an_action_undoes_stays_in_the_t
     assert ("Grasp", "pre", "dz_hand_obj") not in old.in_tree
     # the drop undoes it and the reach holds it by its post-condition: checked, and restored by the reach,
     # sharing the reach that "at the object" needs (one Fallback, one Sequence more: 11 -> 13 nodes)
-    new = backchain([inside], actions, initial)
+    new = backchain([inside], actions, initial, check_undone_preconditions=True)
     assert new.scene_conditions == []
     held = Condition("held", 1, 1)
     assert new.tree == Control("Fallback", [inside, Control("ReactiveSequence", [
@@ -554,12 +554,12 @@ def test_a_precondition_no_other_action_undoes_stays_a_scene_condition() -> None
     calm = ActionModel("Drop", pre=drop.pre, post=drop.post, effects=drop.effects, start=drop.start,
                        end={"in_bin": 1.0, "dz_hand_obj": -0.08})  # the drop leaves the hand where it was
     initial = {"d_hand_obj": 0.3, "dz_hand_obj": -0.08, "held": 0.0, "in_bin": 0.0}
-    result = backchain([inside], [reach, grasp, calm], initial)
+    result = backchain([inside], [reach, grasp, calm], initial, check_undone_preconditions=True)
     assert result.scene_conditions == [("Grasp", high)]
     # the grasp's own motion leaving it (a transient pre-condition) is no undoing by another action either
     self_undone = ActionModel("Grasp", pre=grasp.pre, post=grasp.post, effects=grasp.effects, start=grasp.start,
                               end={"held": 1.0, "dz_hand_obj": -0.02})
-    result = backchain([inside], [reach, self_undone, calm], initial)
+    result = backchain([inside], [reach, self_undone, calm], initial, check_undone_preconditions=True)
     assert result.scene_conditions == [("Grasp", high)]
 
 
@@ -601,9 +601,9 @@ def test_an_undone_relation_between_two_objects_is_not_restored_by_an_action_tha
     drop = ActionModel("Drop", pre=drop.pre, post=drop.post, effects=drop.effects, start=drop.start,
                        end={**drop.end, "dz_obj_bin": -0.3})
     initial = {"d_hand_obj": 0.3, "dz_hand_obj": -0.08, "held": 0.0, "in_bin": 0.0, "dz_obj_bin": 0.0, "d_obj_bin": 0.3}
-    result = backchain([inside], [reach, grasp, drop], initial)
+    result = backchain([inside], [reach, grasp, drop], initial, check_undone_preconditions=True)
     assert result.scene_conditions == [("Grasp", level)]
     # without an actor every relation counts, and the reach would be taken for its restorer
-    anyone = backchain([inside], [reach, grasp, drop], initial, actor="")
+    anyone = backchain([inside], [reach, grasp, drop], initial, actor="", check_undone_preconditions=True)
     assert anyone.scene_conditions == [] and ("Reach", "post", "dz_obj_bin") in anyone.in_tree
 
