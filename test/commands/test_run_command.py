@@ -16,8 +16,9 @@ from bt_learner_ros.simulation.tasks import get_task
 
 def test_run_names_the_blocking_scene_condition_and_the_corrected_tree_reaches_the_goal(tmp_path: Path,
                                                                                         capsys) -> None:
-    """The README's worked example: participant p08's tree without the task pre-selection waits for the
-    hand's distance to the table's reference marker, a relation of where the trash happened to lie."""
+    """The README's worked example: participant p08's tree without the task pre-selection, in the scene of
+    seed 4, waits for the hand's distance to the table's reference marker, a relation of where the trash
+    happened to lie."""
     task = get_task("trash")
     for d in range(3):
         demo = simulate_demonstration(task, 7, d)  # participant p08
@@ -27,14 +28,14 @@ def test_run_names_the_blocking_scene_condition_and_the_corrected_tree_reaches_t
     assert cli.main(["learn", str(tmp_path / "data" / "p08"), "--preselect", "none", "--threshold", "1e-3",
                      "--out", str(out)]) == 0
     capsys.readouterr()
-    code = cli.main(["run", str(out), "--task", "trash"])
+    code = cli.main(["run", str(out), "--task", "trash", "--seed", "4"])
     lines = capsys.readouterr().out.splitlines()
     assert code == 1
     assert lines[0].startswith("stuck after ")
-    assert lines[1].startswith("blocked: Grasp-Trash pre d_hand_table in [")
-    assert cli.main(["edit", str(out), "--drop", "Grasp-Trash:pre:d_hand_table"]) == 0
+    assert lines[1].startswith("blocked: Move-to-Trashcan pre d_hand_table in [")
+    assert cli.main(["edit", str(out), "--drop", "Move-to-Trashcan:pre:d_hand_table"]) == 0
     capsys.readouterr()
-    code = cli.main(["run", str(out), "--task", "trash"])
+    code = cli.main(["run", str(out), "--task", "trash", "--seed", "4"])
     stdout = capsys.readouterr().out
     assert code == 0 and stdout.startswith("goal reached after ") and stdout.rstrip().endswith("> Drop-Trash"), stdout
 
