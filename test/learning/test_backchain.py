@@ -8,7 +8,7 @@ import py_trees
 
 from bt_learner_ros.bt import behaviours
 from bt_learner_ros.bt.behaviours import SkillState
-from bt_learner_ros.bt.tree import Action, Condition, Control, count_nodes
+from bt_learner_ros.bt.tree import Action, Condition, Control, Node, count_nodes
 from bt_learner_ros.learning.backchain import (
     ActionModel,
     GoalCondition,
@@ -280,6 +280,15 @@ class ReachGraspWorld:
         self.running = None
 
 
+def _ticked_near_the_can(tree: Node) -> ReachGraspWorld:
+    """``tree`` ticked 10 times in a world whose hand is near the can but away from the object."""
+    world = ReachGraspWorld(d_hand_can=0.35, d_hand_obj=0.2, held=0.0)
+    root = behaviours.build(tree, world.feature, world)
+    for _ in range(10):
+        root.tick_once()
+    return world
+
+
 def _reach_grasp() -> tuple[list[ActionModel], Condition, Condition, Condition]:
     near_can, at_obj = Condition("d_hand_can", 0.3, 0.4), Condition("d_hand_obj", 0.0, 0.01)
     held = Condition("held", 1, 1)
@@ -304,10 +313,7 @@ def test_recovery_expansion_gives_every_achievable_condition_its_achiever_once()
         Control("Fallback", [Control("Sequence", [near_can, at_obj]), Action("Reach")]), Action("Grasp")])])
     # the world puts the hand near the can but away from the object: only the recovering tree acts
     for tree, expected in ((plan_only.tree, []), (result.tree, ["Reach", "Grasp"])):
-        world = ReachGraspWorld(d_hand_can=0.35, d_hand_obj=0.2, held=0.0)
-        root = behaviours.build(tree, world.feature, world)
-        for _ in range(10):
-            root.tick_once()
+        world = _ticked_near_the_can(tree)
         assert world.started == expected and (world.state["held"] == 1.0) == bool(expected)
 
 
@@ -330,10 +336,7 @@ def test_a_stable_condition_whose_achiever_guards_a_transient_one_is_checked_wit
         Control("ReactiveSequence", [at_obj, Action("Grasp")])])])
     assert count_nodes(result.tree) == count_nodes(plan_only.tree) + 2  # the Sequence and the check
     for tree, expected in ((plan_only.tree, []), (result.tree, ["Reach", "Grasp"])):
-        world = ReachGraspWorld(d_hand_can=0.35, d_hand_obj=0.2, held=0.0)
-        root = behaviours.build(tree, world.feature, world)
-        for _ in range(10):
-            root.tick_once()
+        world = _ticked_near_the_can(tree)
         assert world.started == expected and (world.state["held"] == 1.0) == bool(expected)
 
 
