@@ -216,6 +216,8 @@ class DemonstrationRecorder:
         self.topics = list(topics)
         self.typestore = typestore
         self.label = ""
+        self._labels: list[tuple[float, str]] = []  # (sent, label) of the labels sent after the last frame
+        self._label_before = ""  # the label in effect for the last frame (before those)
         self.progress: RecordingProgress | None = None
         self._journal: Path | None = None
         self._csv: IO[str] | None = None
@@ -317,21 +319,52 @@ class DemonstrationRecorder:
         self.progress = RecordingProgress(participant, name)
         return self.progress
 
-    def set_label(self, label: str) -> None:
-        """The action being demonstrated from now on (``""`` = none); kept across demonstrations."""
+    def set_label(self, label: str, sent: float | None = None) -> None:
+        """The action being demonstrated from now on (``""`` = none); kept across demonstrations.
+
+        Args:
+            label: the action.
+            sent: when the label was sent (seconds, the clock of the frames' ``sent``: DDS's source
+                timestamp). Frames sent before it keep the label before it, whatever order the two topics
+                arrive in (see :meth:`add_frame`). None: from the next frame on.
+        """
         self.label = label.strip()
+        if sent is None:
+            self._labels, self._label_before = [], self.label
+        else:
+            self._labels.append((sent, self.label))
+            self._labels.sort(key=lambda entry: entry[0])
+
+    def _label_at(self, sent: float | None) -> str:
+        """The label in effect when a frame was sent: the latest label sent before it (the current label for a
+        frame without a send time). The labels before the one in effect are dropped (frames come in order)."""
+        if sent is None:
+            return self.label
+        passed = [i for i, (at, _) in enumerate(self._labels) if at <= sent]
+        if passed:
+            self._label_before = self._labels[passed[-1]][1]
+            del self._labels[:passed[-1] + 1]
+        return self._label_before
 
     def write_raw(self, topic: str, timestamp_ns: int, data: bytes | memoryview) -> None:
         """Append a raw (CDR) message of ``topic`` to the bag, when recording with a bag."""
         if self._bag is not None:
             self._bag.write(topic, timestamp_ns, data)
 
-    def add_frame(self, stamp: float, names: Sequence[str], values: Sequence[float]) -> bool:
-        """Add one feature frame as a CSV row labelled with the current action.
+    def add_frame(self, stamp: float, names: Sequence[str], values: Sequence[float],
+                  sent: float | None = None) -> bool:
+        """Add one feature frame as a CSV row labelled with the action demonstrated when it was sent.
+
+        Labels and frames travel on two topics, and a recorder that falls behind takes a label before the
+        frames queued ahead of it: labelled by arrival, the last samples of a reach were recorded as the
+        grasp's (12 samples on a loaded machine). With send times, each frame gets the label sent last
+        before it.
 
         Args:
             stamp: the frame's header stamp, seconds.
             names, values: the features (metres; NaN = not observed), same length.
+            sent: when the frame was sent (seconds, the clock of :meth:`set_label`'s ``sent``); None: the
+                current label.
 
         Returns:
             False when the frame's feature names differ from the first frame's (it is mapped by
@@ -362,9 +395,10 @@ class DemonstrationRecorder:
             progress.skipped += 1
             return same
         self._last_t = t
-        self._csv_writer.writerow(csv_row(t, self.label, values))
+        label = self._label_at(sent)
+        self._csv_writer.writerow(csv_row(t, label, values))
         progress.n_samples += 1
-        if self.label:
+        if label:
             progress.n_labelled += 1
         return same
 

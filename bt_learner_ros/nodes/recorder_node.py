@@ -49,7 +49,9 @@ class RecorderNode(Node):
     """Records human demonstrations to disk, one at a time, crash-safely.
 
     Each finished demonstration is ``<output_dir>/<participant>/<demo>.csv`` (the dataset contract: ``t``
-    relative to the first frame's header stamp, ``action`` = the latest label, one column per feature)
+    relative to the first frame's header stamp, ``action`` = the label sent last before the frame was sent
+    -- by DDS's source timestamps, so a recorder that falls behind does not give a new label to the frames
+    queued ahead of it --, one column per feature)
     and ``<output_dir>/<participant>/<demo>.mcap/`` (rosbag2 MCAP of the raw ``features`` and
     ``action_label`` messages). See :mod:`bt_learner_ros.data.recording` for the crash-safety protocol.
 
@@ -115,7 +117,7 @@ class RecorderNode(Node):
         self.publish_status()
 
     # -- callbacks ---------------------------------------------------------------------------------------
-    def _on_features(self, data: bytes) -> None:
+    def _on_features(self, data: bytes, info: dict | None = None) -> None:
         if not self.recorder.recording:
             return
         now_ns = self.get_clock().now().nanoseconds
@@ -125,7 +127,7 @@ class RecorderNode(Node):
             stamp = now_ns * 1e-9
         try:
             self.recorder.write_raw(self._features_topic, now_ns, data)
-            same = self.recorder.add_frame(stamp, msg.names, msg.values)
+            same = self.recorder.add_frame(stamp, msg.names, msg.values, _sent(info))
         except (BtLearnerError, OSError) as err:
             self.get_logger().error(f"frame not recorded: {err}")
             return
@@ -134,12 +136,12 @@ class RecorderNode(Node):
             self.get_logger().warning("a feature frame's names differ from the first frame's; mapping by name "
                                       "(missing = NaN, new features dropped)")
 
-    def _on_label(self, data: bytes) -> None:
+    def _on_label(self, data: bytes, info: dict | None = None) -> None:
         msg = deserialize_message(data, String)
         changed = msg.data.strip() != self.recorder.label
         if changed:
             self.get_logger().info(f"action label: {msg.data.strip() or '(none)'}")
-        self.recorder.set_label(msg.data)
+        self.recorder.set_label(msg.data, _sent(info))
         if self.recorder.recording:
             self.recorder.write_raw(self._label_topic, self.get_clock().now().nanoseconds, data)
         if changed:
@@ -219,6 +221,13 @@ class RecorderNode(Node):
                                       "it will be found interrupted (and discarded) on restart")
         self.recorder.close()
         super().destroy_node()
+
+
+def _sent(info: dict | None) -> float | None:
+    """When a message was sent (DDS's source timestamp, seconds; None when the middleware gives none): labels
+    and frames are matched by it (:meth:`~bt_learner_ros.data.recording.DemonstrationRecorder.add_frame`)."""
+    stamp = (info or {}).get("source_timestamp")
+    return stamp * 1e-9 if stamp else None
 
 
 def _serialize_label(label: str) -> bytes:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 import rclpy
 from bt_learner_msgs.action import ExecuteSkill
-from bt_learner_msgs.msg import FeatureFrame
+from bt_learner_msgs.msg import FeatureFrame, RecorderStatus
 from bt_learner_msgs.srv import Replay, StartDemonstration, StopDemonstration
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
@@ -45,6 +45,14 @@ REPLAY_FRAME_TIMEOUT = 1.0
 """Seconds a replay through the camera waits for perception's features of a frame before it counts the frame
 as lost and goes on (perception takes about 10 ms a frame, 30 ms on a loaded machine: a second is a frame that
 will not come)."""
+
+REPLAY_LABEL_TIMEOUT = 1.0
+"""Seconds a replay waits for the recorder to report an action's label (its ``~/status``, published on every
+new label) before it sends that action's first sample. The label and the features travel on two topics, and a
+loaded machine delivered the label up to 12 samples after the features it belongs to (the grasp recorded
+12 samples long under the reach's label), which moved learned ranges by millimetres from one run to the next.
+Waiting makes the recorded segments the demonstrated ones however slow the machine; a second is a recorder
+that will not answer (then the replay goes on, as before)."""
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: The image frame's name (``header.frame_id`` of ``image`` and ``camera_info``).
@@ -171,6 +179,12 @@ class SimWorldNode(Node):
             self.create_service(SetBool, "~/camera_connected", self._on_camera_connected,
                                 callback_group=MutuallyExclusiveCallbackGroup())
         self.label_pub = self.create_publisher(String, "action_label", 10)
+        # the recorder's label, as it reports it: a replay waits for each new label (see _wait_labelled)
+        self._labelled = threading.Condition()
+        self._recorder_label: str | None = None
+        self._status_topic = f"{recorder}/status"
+        self.create_subscription(RecorderStatus, self._status_topic, self._on_recorder_status, LATCHED,
+                                 callback_group=MutuallyExclusiveCallbackGroup())
         self.goal_pub = self.create_publisher(Bool, "~/goal_reached", LATCHED)
         reentrant = ReentrantCallbackGroup()
         self.create_timer(1.0 / self.rate_hz, self._on_step, MutuallyExclusiveCallbackGroup())
@@ -233,6 +247,20 @@ class SimWorldNode(Node):
         key = msg.sec * 1_000_000_000 + msg.nanosec
         with self._perceived:
             return self._perceived.wait_for(lambda: key in self._perceived_stamps, timeout=timeout)
+
+    def _on_recorder_status(self, msg: RecorderStatus) -> None:
+        with self._labelled:
+            self._recorder_label = msg.action_label.strip()
+            self._labelled.notify_all()
+
+    def _wait_labelled(self, label: str, timeout: float = REPLAY_LABEL_TIMEOUT) -> bool:
+        """Block until the recorder reports ``label`` as its action label (:data:`REPLAY_LABEL_TIMEOUT`);
+        without a recorder's status on the graph, a short pause for the label to travel ahead of its samples."""
+        if self.count_publishers(self._status_topic) == 0:
+            time.sleep(0.005)
+            return False
+        with self._labelled:
+            return self._labelled.wait_for(lambda: self._recorder_label == label.strip(), timeout=timeout)
 
     def _on_camera_frame(self) -> None:
         with self._lock:
@@ -395,7 +423,9 @@ class SimWorldNode(Node):
             if action != label:
                 label = action
                 self.label_pub.publish(String(data=str(action)))
-                time.sleep(0.005)  # the label travels on its own topic: let it arrive before its first frame
+                self._wait_labelled(str(action))  # the label travels on its own topic: it goes first
+                if scenes is None:
+                    wall_start = time.monotonic() - (t - demo.t[0]) / speed  # the person waited for it too
             stamp = base + t - demo.t[0]  # the demonstration's own time, whatever the playback speed
             if scenes is None:
                 self.features_pub.publish(feature_frame(demo.feature_names, values, seconds_to_stamp(stamp)))

@@ -33,6 +33,27 @@ def record(recorder: DemonstrationRecorder, participant: str = "alice", name: st
         recorder.add_frame(10.0 + 0.1 * i, ["a", "b"], [float(i), math.nan])
 
 
+def test_frames_take_the_label_sent_before_them_whatever_order_they_arrive_in(tmp_path: Path) -> None:
+    # sent: reach frames at 1.0-1.2 s, the grasp label at 1.25 s, grasp frames at 1.3-1.4 s, the drop label
+    # at 1.45 s. The recorder fell behind: it takes the grasp label before the reach frames queued ahead of
+    # it, and the drop label before the last grasp frame.
+    recorder = DemonstrationRecorder(tmp_path)
+    recorder.set_label("Reach", sent=0.9)
+    recorder.start("alice", "demo1")
+    recorder.add_frame(10.0, ["a"], [0.0], sent=1.0)
+    recorder.set_label("Grasp", sent=1.25)
+    assert recorder.label == "Grasp"  # the latest label received (the status says it)
+    recorder.add_frame(10.1, ["a"], [1.0], sent=1.1)
+    recorder.add_frame(10.2, ["a"], [2.0], sent=1.2)
+    recorder.add_frame(10.3, ["a"], [3.0], sent=1.3)
+    recorder.set_label("Drop", sent=1.45)
+    recorder.add_frame(10.4, ["a"], [4.0], sent=1.4)
+    recorder.add_frame(10.5, ["a"], [5.0], sent=1.5)
+    recorder.add_frame(10.6, ["a"], [6.0])  # no send time: the latest label
+    demo = read_demonstration(recorder.stop().csv_path)
+    assert list(demo.actions) == ["Reach", "Reach", "Reach", "Grasp", "Grasp", "Drop", "Drop"]
+
+
 def test_next_name_continues_numbering(tmp_path: Path) -> None:
     assert next_demonstration_name(tmp_path, "alice") == "demo_001"
     (tmp_path / "alice").mkdir()

@@ -1,5 +1,6 @@
 """sim_world_node over real DDS: its ``skill_style`` parameter is the style of the robot's skills (and of the
-replayed demonstrations); a style it does not know is one line naming the parameter and exit 2."""
+replayed demonstrations); a style it does not know is one line naming the parameter and exit 2; a replay
+recorded by the recorder has the demonstrated action of every sample, however fast it is played."""
 
 from __future__ import annotations
 
@@ -11,7 +12,10 @@ from rclpy.action import ActionClient
 
 from bt_learner_msgs.action import ExecuteSkill
 from bt_learner_msgs.msg import FeatureFrame
-from bt_learner_ros.simulation.tasks import GRASP_HEIGHT, PREGRASP_HEIGHT
+from bt_learner_msgs.srv import Replay
+from bt_learner_ros.data.dataset import read_demonstration
+from bt_learner_ros.simulation.demonstrations import simulate_demonstration
+from bt_learner_ros.simulation.tasks import GRASP_HEIGHT, PREGRASP_HEIGHT, get_task
 from ros_helpers import RosPeer, executable, spawn, wait_until
 
 
@@ -54,3 +58,27 @@ def test_an_unknown_skill_style_is_one_line_naming_the_parameter_and_exit_2(tmp_
     assert run.returncode == 2, run.stdout + run.stderr
     assert run.stdout == ("sim_world_node: error: parameter skill_style: expected one of descend, lift, "
                           "got 'hover'\n"), run.stdout + run.stderr
+
+
+@pytest.mark.timeout(240)
+def test_a_fast_replay_is_recorded_with_the_demonstrated_label_of_every_sample(tmp_path: Path) -> None:
+    # At 8x a demonstration's 300 samples go out in 1.3 s (240 frames/s) while the recorder writes them: the labels
+    # (their own topic) must still mark the samples they belong to. The world waits for the recorder to report
+    # each new label; before, a loaded machine recorded a grasp 12 samples off its demonstrated start.
+    out = tmp_path / "demos"
+    recorder = spawn([executable("recorder_node"), "--ros-args", "-r", "__ns:=/rl", "-r", "__node:=recorder",
+                      "-p", f"output_dir:={out}", "-p", "bag:=false"], tmp_path, "recorder")
+    world = spawn([executable("sim_world_node"), "--ros-args", "-r", "__ns:=/rl", "-p", "task:=trash",
+                   "-p", "recorder:=/rl/recorder"], tmp_path, "world")
+    with recorder, world, RosPeer("test_replay_labels") as peer:
+        client = peer.node.create_client(Replay, "/rl/sim_world/replay")
+        assert client.wait_for_service(timeout_sec=60.0), world.output()
+        future = client.call_async(Replay.Request(participant=2, demonstrations=2, speed=8.0))
+        assert wait_until(future.done, 120.0), world.output() + recorder.output()
+        answer = future.result()
+        assert answer.success, answer.message + world.output() + recorder.output()
+        task = get_task("trash")
+        for index, label in enumerate(answer.recorded):
+            shown = simulate_demonstration(task, 2, index, seed=0)
+            recorded = read_demonstration(out / f"{label}.csv")
+            assert list(recorded.actions) == list(shown.actions), label
