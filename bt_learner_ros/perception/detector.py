@@ -13,6 +13,7 @@ OpenCV's (x right, y down, z forward). Positions in metres, pixel coordinates in
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -50,79 +51,150 @@ def marker_code_bits(dictionary: cv2.aruco.Dictionary, marker_id: int) -> np.nda
                                                     int(dictionary.markerSize))
 
 
+#: Side k of a marker runs from corner k to corner ``_NEXT[k]``; corner k joins sides ``_PREV[k]`` and k.
+_NEXT = np.array([1, 2, 3, 0])
+_PREV = np.array([3, 0, 1, 2])
+#: The 9 positions of a profile across an edge, in units of its reach.
+_PROFILE_STEPS = np.linspace(-1.0, 1.0, 9)[None, :]
+
+# The edge computations below hold x and y in separate arrays, the samples along a side on the last axis:
+# NumPy's inner loops then run along the samples, not along pairs (x, y) -- ten times faster on such
+# small arrays, where the whole refinement is a few dozen array operations per image.
+
+
+@dataclass(frozen=True)
+class _Sides:
+    """The four sides of M quadrilaterals, side k from corner k to corner k+1 (ArUco order), pixels.
+
+    Attributes:
+        x, y: the corners, shape (M, 4) each.
+        dx, dy: each side's vector from its start corner to its end, shape (M, 4) each.
+        nx, ny: each side's inward unit normal, shape (M, 4) each.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    dx: np.ndarray
+    dy: np.ndarray
+    nx: np.ndarray
+    ny: np.ndarray
+
+    @classmethod
+    def of(cls, corners: np.ndarray) -> _Sides:
+        """The sides of corners shape (M, 4, 2), pixels."""
+        x, y = corners[..., 0], corners[..., 1]
+        dx, dy = x[:, _NEXT] - x, y[:, _NEXT] - y
+        length = np.sqrt(dx * dx + dy * dy)
+        # image y points down and ArUco's corners run clockwise in the image, so (-dy, dx) points inward
+        return cls(x, y, dx, dy, -dy / length, dx / length)
+
+    def points(self, along: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The points at fractions ``along`` (shape (S,)) of each side, x and y, shape (M, 4, S) each."""
+        return self.x[..., None] + along * self.dx[..., None], self.y[..., None] + along * self.dy[..., None]
+
+    def normal(self) -> np.ndarray:
+        """The inward unit normals, shape (M, 4, 2)."""
+        return np.stack([self.nx, self.ny], axis=-1)
+
+
 def _profile_offsets(corners: np.ndarray, bits: int) -> np.ndarray:
     """Positions of the profile samples across an edge, shape (M, 9), pixels: half a bit either way
     (1.5 to 4 pixels)."""
-    side = np.linalg.norm(corners - np.roll(corners, -1, axis=1), axis=2).mean(axis=1)  # (M,)
-    reach = np.clip(0.5 * side / bits, 1.5, 4.0)
-    return np.linspace(-1.0, 1.0, 9)[None, :] * reach[:, None]
+    side = corners[:, _NEXT] - corners
+    mean_side = np.add.reduce(np.sqrt(side[..., 0] ** 2 + side[..., 1] ** 2), axis=1) / 4.0  # (M,)
+    reach = np.minimum(np.maximum(0.5 * mean_side / bits, 1.5), 4.0)
+    return _PROFILE_STEPS * reach[:, None]
 
 
-def _edge_profiles(gray: np.ndarray | None, corners: np.ndarray, along: np.ndarray, offsets: np.ndarray | None,
-                   inset: np.ndarray | float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Edge positions across each side of each marker, from gradient centroids of intensity profiles.
+class _EdgeLocator:
+    """Locates edges across the sides of M markers in one image: gradient centroids of intensity profiles.
+
+    The profiles' positions across a side (``offsets``, pixels along the inward normal, shape (M, O),
+    increasing) are fixed for the image, so what depends on them alone is computed once; each call then
+    samples every profile of every marker with one ``cv2.remap`` (one row per side: it takes maps of fewer
+    than 32767 columns) and a few whole-array operations -- no loop over markers, sides or samples.
 
     Args:
-        gray: the image, HxW (None: only the sample points and normals are returned).
-        corners: shape (M, 4, 2), pixels; side k runs from corner k to corner k+1.
-        along: the sample positions along each side, fractions of its length, shape (S,).
-        offsets: profile positions across the side, pixels along the inward normal, shape (M, O), increasing.
-        inset: where the profiles are centred, pixels inward from each side, shape (M, 4, S) or a number.
-
-    Returns:
-        ``base`` (M, 4, S, 2) the sample points on the sides (pixels), ``normal`` (M, 4, 2) the inward unit
-        normals, ``shift`` (M, 4, S) each edge's position along the normal from ``base`` (pixels; NaN when
-        the profile is flat; zeros without ``gray``).
+        gray: the image, uint8 or float32, HxW.
+        offsets: shape (M, O), pixels.
     """
-    n_markers = corners.shape[0]
-    start, end = corners, np.roll(corners, -1, axis=1)
-    direction = (end - start) / np.linalg.norm(end - start, axis=2, keepdims=True)
-    # image y points down and ArUco's corners run clockwise in the image, so (-dy, dx) points inward
-    normal = np.stack([-direction[..., 1], direction[..., 0]], axis=-1)
-    base = start[:, :, None, :] + along[None, None, :, None] * (end - start)[:, :, None, :]
-    if gray is None or offsets is None:
-        return base, normal, np.zeros(base.shape[:3])
-    inset = np.broadcast_to(np.asarray(inset, dtype=np.float64), (n_markers, 4, along.size))
-    centre = (base + inset[..., None] * normal[:, :, None, :]).astype(np.float32)  # (M, 4, S, 2)
-    across = offsets.astype(np.float32)[:, None, None, :]  # (M, 1, 1, O)
-    step = normal.astype(np.float32)
-    map_x = centre[..., 0, None] + across * step[:, :, None, None, 0]  # (M, 4, S, O)
-    map_y = centre[..., 1, None] + across * step[:, :, None, None, 1]
-    # one row per side: cv2.remap takes maps of fewer than 32767 columns
-    rows = n_markers * 4
-    profile = cv2.remap(gray, map_x.reshape(rows, -1), map_y.reshape(rows, -1), cv2.INTER_LINEAR,
-                        borderMode=cv2.BORDER_REPLICATE)
-    profile = profile.reshape(map_x.shape).astype(np.float32)
-    gradient = np.abs(profile[..., 1:] - profile[..., :-1])  # (M, 4, S, O-1)
-    midpoints = (0.5 * (offsets[:, 1:] + offsets[:, :-1])).astype(np.float32)  # (M, O-1)
-    shift = np.einsum("mksj,mj->mks", gradient, midpoints) / gradient.sum(axis=3)
-    return base, normal, shift + inset
+
+    def __init__(self, gray: np.ndarray, offsets: np.ndarray) -> None:
+        self.gray = gray
+        self._across = offsets.astype(np.float32)[:, None, :, None]  # (M, 1, O, 1)
+        midpoints = 0.5 * (offsets[:, 1:] + offsets[:, :-1])  # where each gradient sample lies, (M, O-1)
+        # one matrix product gives both sums of the centroid: of gradient x position, and of gradient
+        self._weights = np.stack([midpoints, np.ones_like(midpoints)], axis=1).astype(np.float32)[:, None]
+
+    def shifts(self, sides: _Sides, base: tuple[np.ndarray, np.ndarray], inset: np.ndarray | None = None
+               ) -> np.ndarray:
+        """Each edge's position along its side's inward normal from ``base``, shape (M, 4, S), pixels (NaN
+        where the profile is flat).
+
+        Args:
+            sides: the markers' sides (their inward normals).
+            base: the sample points on the sides, x and y, shape (M, 4, S) each, pixels.
+            inset: where the profiles are centred, pixels inward from ``base``, shape (M, 4, S) (None: on it).
+        """
+        maps = []
+        for b, n in zip(base, (sides.nx, sides.ny)):
+            centre = b if inset is None else b + inset * n[..., None]
+            maps.append(centre.astype(np.float32)[:, :, None, :] + self._across * n.astype(np.float32)[..., None, None])
+        n_markers, _, across, samples = maps[0].shape  # (M, 4, O, S)
+        profile = cv2.remap(self.gray, maps[0].reshape(n_markers * 4, -1), maps[1].reshape(n_markers * 4, -1),
+                            cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).astype(np.float32)  # (M * 4, O * S)
+        gradient = np.abs(profile[:, samples:] - profile[:, :-samples]).reshape(n_markers, 4, across - 1, samples)
+        sums = self._weights @ gradient  # (M, 4, 2, S)
+        shift = sums[:, :, 0] / sums[:, :, 1]
+        return shift if inset is None else shift + inset
 
 
-def _stroke_widths(corners: np.ndarray, along: np.ndarray, bits: int, normal: np.ndarray) -> np.ndarray:
+def _stroke_widths(corners: np.ndarray, along: np.ndarray, bits: int, sides: _Sides) -> np.ndarray:
     """How far one bit inward from each sample point on each side is, along the side's inward normal.
 
     Args:
         corners: shape (M, 4, 2), pixels.
         along: sample positions along each side, fractions of its length, shape (S,).
         bits: the marker's side in bits.
-        normal: the sides' inward unit normals, shape (M, 4, 2).
+        sides: the corners' sides (their inward normals).
 
     Returns:
-        shape (M, 4, S), pixels: through the homography of the marker's square (perspective included).
+        shape (M, 4, S), pixels: through the homography of the marker's square (perspective included),
+        every marker's at once (what ``cv2.getPerspectiveTransform`` solves, batched).
     """
     square = np.array([[0.0, 0.0], [bits, 0.0], [bits, bits], [0.0, bits]])
-    start, end = square, np.roll(square, -1, axis=0)
     inward = np.array([[0.0, 1.0], [-1.0, 0.0], [0.0, -1.0], [1.0, 0.0]])  # one bit towards the centre
-    outer = start[:, None, :] + along[None, :, None] * (end - start)[:, None, :]  # (4, S, 2)
-    inner = outer + inward[:, None, :]
-    points = np.concatenate([outer, inner]).reshape(-1, 1, 2)
-    out = np.empty((corners.shape[0], 4, along.size))
-    for m, quad in enumerate(corners):
-        homography = cv2.getPerspectiveTransform(square.astype(np.float32), quad.astype(np.float32))
-        mapped = cv2.perspectiveTransform(points, homography).reshape(2, 4, along.size, 2)
-        out[m] = np.einsum("ksi,ki->ks", mapped[1] - mapped[0], normal[m])
-    return out
+    outer = square[:, None, :] + along[None, :, None] * (square[_NEXT] - square)[:, None, :]  # (4, S, 2)
+    points = np.concatenate([outer, outer + inward[:, None, :]]).reshape(-1, 2)  # (2 * 4 * S, 2)
+    homography = _square_homographies(square, corners)  # (M, 3, 3)
+    mapped = homography[:, :, :2] @ points.T + homography[:, :, 2:]  # (M, 3, P)
+    xy = (mapped[:, :2] / mapped[:, 2:]).reshape(corners.shape[0], 2, 2, 4, along.size)  # (M, xy, outer/inner, 4, S)
+    step = xy[:, :, 1] - xy[:, :, 0]  # (M, 2, 4, S)
+    return step[:, 0] * sides.nx[..., None] + step[:, 1] * sides.ny[..., None]
+
+
+def _square_homographies(square: np.ndarray, quads: np.ndarray) -> np.ndarray:
+    """The homographies taking the 4 points ``square`` (shape (4, 2)) to each quadrilateral of ``quads``
+    (shape (M, 4, 2)), shape (M, 3, 3) with h33 = 1: the 8x8 system of ``cv2.getPerspectiveTransform``."""
+    n_quads = quads.shape[0]
+    x, y = square[:, 0], square[:, 1]
+    u, v = quads[..., 0], quads[..., 1]  # (M, 4)
+    system = np.zeros((n_quads, 8, 8))
+    system[:, :4, 0], system[:, :4, 1], system[:, :4, 2] = x, y, 1.0
+    system[:, 4:, 3], system[:, 4:, 4], system[:, 4:, 5] = x, y, 1.0
+    system[:, :4, 6], system[:, :4, 7] = -x * u, -y * u
+    system[:, 4:, 6], system[:, 4:, 7] = -x * v, -y * v
+    solution = np.linalg.solve(system, np.concatenate([u, v], axis=1)[..., None])[..., 0]  # (M, 8)
+    return np.concatenate([solution, np.ones((n_quads, 1))], axis=1).reshape(n_quads, 3, 3)
+
+
+def _intersections(px: np.ndarray, py: np.ndarray, dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    """Corner k where line k-1 meets line k, shape (M, 4, 2), each side's line through (px, py) along
+    (dx, dy) (shape (M, 4) each)."""
+    p1x, p1y, d1x, d1y = px[:, _PREV], py[:, _PREV], dx[:, _PREV], dy[:, _PREV]  # p1 + t d1 = p + u d
+    cross = d1x * dy - d1y * dx
+    t = ((px - p1x) * dy - (py - p1y) * dx) / cross
+    return np.stack([p1x + t * d1x, p1y + t * d1y], axis=-1)
 
 
 def _fit_corners(points: np.ndarray) -> np.ndarray:
@@ -134,22 +206,26 @@ def _fit_corners(points: np.ndarray) -> np.ndarray:
     Returns:
         shape (M, 4, 2), pixels: corner k is the intersection of the lines of sides k-1 and k.
     """
-    return _fit_lines(points)[0]
+    return _fit_lines(points[..., 0], points[..., 1])[0]
 
 
-def _fit_lines(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_fit_corners` and each side's RMS distance of its points from its line, shape (M, 4), pixels."""
-    centre = points.mean(axis=2)  # (M, 4, 2)
-    spread = points - centre[:, :, None, :]
-    values, vectors = np.linalg.eigh(np.einsum("mksi,mksj->mkij", spread, spread))
-    # the smaller eigenvalue of the scatter is the sum of squared distances from the fitted line
-    residual = np.sqrt(np.maximum(values[..., 0], 0.0) / points.shape[2])
-    line = vectors[..., :, 1]  # principal direction of each side's points
-    p1, d1 = np.roll(centre, 1, axis=1), np.roll(line, 1, axis=1)  # p1 + t d1 = centre + u line
-    w = centre - p1
-    cross = d1[..., 0] * line[..., 1] - d1[..., 1] * line[..., 0]
-    t = (w[..., 0] * line[..., 1] - w[..., 1] * line[..., 0]) / cross
-    return p1 + t[..., None] * d1, residual
+def _fit_lines(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_fit_corners` of the points (x, y), shape (M, 4, S) each, and each side's RMS distance of its
+    points from its line, shape (M, 4), pixels.
+
+    Each side's line goes through its points' centroid along the principal axis of their 2x2 scatter
+    matrix [[a, b], [b, c]], in closed form: at the angle atan2(2b, a - c) / 2, the smaller eigenvalue
+    (a + c) / 2 - sqrt(((a - c) / 2)^2 + b^2) being the sum of squared distances from the line.
+    """
+    n_points = x.shape[2]
+    mx, my = np.add.reduce(x, axis=2) / n_points, np.add.reduce(y, axis=2) / n_points  # (M, 4)
+    x, y = x - mx[..., None], y - my[..., None]
+    a, b, c = np.add.reduce(x * x, axis=2), np.add.reduce(x * y, axis=2), np.add.reduce(y * y, axis=2)
+    half_gap = 0.5 * (a - c)
+    smaller = 0.5 * (a + c) - np.sqrt(half_gap * half_gap + b * b)
+    residual = np.sqrt(np.maximum(smaller, 0.0) / n_points)
+    angle = 0.5 * np.arctan2(b, half_gap)
+    return _intersections(mx, my, np.cos(angle), np.sin(angle)), residual
 
 
 def refine_corners_lines(gray: np.ndarray, corners: np.ndarray, bits: int, samples: int = 24,
@@ -196,16 +272,19 @@ def fit_marker_lines(gray: np.ndarray, corners: np.ndarray, bits: int, samples: 
         return initial.copy(), np.zeros(0)
     along = np.linspace(0.12, 0.88, samples)
     offsets = _profile_offsets(initial, bits)
+    locator = _EdgeLocator(gray, offsets)
     c = initial
     residual = np.full((initial.shape[0], 4), np.nan)
     with np.errstate(invalid="ignore", divide="ignore"):
         for _ in range(iterations):
-            base, normal, shift = _edge_profiles(gray, c, along, offsets)
-            c, residual = _fit_lines(base + shift[..., None] * normal[:, :, None, :])
-    moved = np.linalg.norm(c - initial, axis=2).max(axis=1)
+            sides = _Sides.of(c)
+            bx, by = sides.points(along)
+            shift = locator.shifts(sides, (bx, by))
+            c, residual = _fit_lines(bx + shift * sides.nx[..., None], by + shift * sides.ny[..., None])
+    moved = np.sqrt(np.max(np.add.reduce((c - initial) ** 2, axis=2), axis=1))
     bad = ~np.isfinite(moved) | (moved > 2.0 * offsets[:, -1])
     c[bad] = initial[bad]
-    straightness = residual.max(axis=1)
+    straightness = np.max(residual, axis=1)
     straightness[bad] = np.nan
     return c, straightness
 
@@ -244,19 +323,21 @@ def measure_edge_bias(gray: np.ndarray, corners: np.ndarray, codes: np.ndarray,
     per_bit = samples_per_bit or max(2, -(-16 // inner))
     within = np.linspace(-0.25, 0.25, per_bit)  # fractions of a bit, clear of the bit's neighbours
     along = ((1.5 + np.arange(inner)[:, None] + within[None, :]) / bits).reshape(-1)  # (S,), bit-major
-    offsets = _profile_offsets(c, bits)
+    locator = _EdgeLocator(gray, _profile_offsets(c, bits))
     with np.errstate(invalid="ignore", divide="ignore"):
-        _, normal, _ = _edge_profiles(gray, c, along, np.zeros((n_markers, 1)))
-        expected = _stroke_widths(c, along, bits, normal)  # (M, 4, S), pixels
+        sides = _Sides.of(c)
+        base = sides.points(along)
+        expected = _stroke_widths(c, along, bits, sides)  # (M, 4, S), pixels
         inner_edge = expected
         for _ in range(iterations):  # each profile centred on the previous estimate
             centre = np.where(np.isfinite(inner_edge), inner_edge, expected)
-            _, _, inner_edge = _edge_profiles(gray, c, along, offsets, inset=centre)
-        white = np.stack([np.repeat(marker_side_bits(code), per_bit, axis=1) for code in codes])  # (M, 4, S)
+            inner_edge = locator.shifts(sides, base, inset=centre)
+        side_bits = np.stack([codes[:, 0, :], codes[:, :, -1], codes[:, -1, ::-1], codes[:, ::-1, 0]], axis=1)
+        white = np.repeat(side_bits.astype(bool), per_bit, axis=2)  # (M, 4, S): marker_side_bits of each code
         shortfall = expected - inner_edge  # the outer line is the fit: the stroke's width is inner_edge
         usable = white & np.isfinite(shortfall)
-        weight = usable.sum(axis=(1, 2)).astype(float)
-        bias = np.where(usable, shortfall, 0.0).sum(axis=(1, 2)) / (2.0 * weight)
+        weight = np.add.reduce(usable.reshape(n_markers, -1), axis=1).astype(float)
+        bias = np.add.reduce(np.where(usable, shortfall, 0.0).reshape(n_markers, -1), axis=1) / (2.0 * weight)
     return np.where(weight > 0, bias, np.nan), weight
 
 
@@ -270,11 +351,9 @@ def move_edges_out(corners: np.ndarray, distance: np.ndarray | float) -> np.ndar
     Returns:
         shape (M, 4, 2), pixels.
     """
-    c = np.asarray(corners, dtype=np.float64).reshape(-1, 4, 2)
-    along = np.array([0.0, 1.0])
-    base, normal, _ = _edge_profiles(None, c, along, None)
-    shift = -np.broadcast_to(np.asarray(distance, dtype=np.float64).reshape(-1), (c.shape[0],))
-    return _fit_corners(base + shift[:, None, None, None] * normal[:, :, None, :])
+    sides = _Sides.of(np.asarray(corners, dtype=np.float64).reshape(-1, 4, 2))
+    shift = np.broadcast_to(np.asarray(distance, dtype=np.float64).reshape(-1), (sides.x.shape[0],))[:, None]
+    return _intersections(sides.x - shift * sides.nx, sides.y - shift * sides.ny, sides.dx, sides.dy)
 
 
 #: Smallest edge bias corrected, pixels. In rendered images, whose true bias is zero, the pooled
@@ -439,14 +518,15 @@ class MarkerDetector:
             ok, rvec, tvec = cv2.solvePnP(object_points, image_points, camera.matrix, camera.distortion,
                                           flags=cv2.SOLVEPNP_IPPE_SQUARE)
             count, rvecs, tvecs, errors = int(ok), [rvec], [tvec], [np.nan]
-        if not count or not np.all(np.isfinite(tvecs[0])):
+        if not count or not np.isfinite(tvecs[0]).all():
             return None
         rvec, tvec = rvecs[0], tvecs[0]
         projected, _ = cv2.projectPoints(object_points, rvec, tvec, camera.matrix, camera.distortion)
-        error = float(np.sqrt(np.mean(np.sum((projected.reshape(4, 2) - corners) ** 2, axis=1))))
+        residual = projected.reshape(8) - image_points.reshape(8)
+        error = math.sqrt(float(residual @ residual) / 4.0)  # RMS over the 4 corners
         ambiguity, other_rotation, other_translation = float("nan"), None, None
         errors = np.asarray(errors, dtype=float).reshape(-1)
-        if count > 1 and np.all(np.isfinite(tvecs[1])):
+        if count > 1 and np.isfinite(tvecs[1]).all():
             ambiguity = float(errors[0] / errors[1]) if errors[1] > 0 else 1.0
             other_rotation = cv2.Rodrigues(rvecs[1])[0]
             other_translation = tvecs[1].reshape(3).astype(float)
