@@ -9,6 +9,7 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import rclpy
@@ -16,7 +17,7 @@ from bt_learner_msgs.msg import FeatureFrame
 from builtin_interfaces.msg import Time
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from sensor_msgs.msg import CameraInfo, Image
 
@@ -37,6 +38,13 @@ from bt_learner_ros.perception.video import VideoSource
 NODE_NAME = "perception_node"
 #: Seconds between two repetitions of the same runtime error in the log.
 ERROR_THROTTLE = 5.0
+#: The camera's topics (``image``, ``camera_info``): best effort (matching every camera driver) and only the
+#: newest message kept. A node slower than its camera then processes the newest image and never the ones
+#: that came while it was busy, so an image's features are out one frame's cost after it; the sensor-data
+#: profile's queue of 5 made that up to 5 frames' cost once perception fell behind (image -> features
+#: p50 187-208 ms in ``make demo`` on a loaded 2-core machine, each frame 40 ms there).
+CAMERA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
+                        durability=DurabilityPolicy.VOLATILE)
 
 
 def _default_markers_file() -> str:
@@ -75,7 +83,8 @@ class PerceptionNode(Node):
         video_loop (bool): start the video again at its end (otherwise the node exits at the end).
         publish_debug_image (bool): publish ``~/debug_image`` with the markers and their axes drawn.
 
-    Subscriptions (sensor-data QoS; relative names, remap them):
+    Subscriptions (best effort, depth 1: the newest image is processed, see :data:`CAMERA_QOS`; relative
+    names, remap them):
         image (sensor_msgs/Image): mono8, bgr8, rgb8, bgra8 or rgba8.
         camera_info (sensor_msgs/CameraInfo): the intrinsics, unless ``camera_file`` is given.
 
@@ -89,8 +98,9 @@ class PerceptionNode(Node):
     (throttled) and skipped.
     """
 
-    def __init__(self) -> None:
-        super().__init__(NODE_NAME)
+    def __init__(self, **node_options: Any) -> None:
+        """``node_options``: :class:`rclpy.node.Node`'s keyword arguments (e.g. ``context``)."""
+        super().__init__(NODE_NAME, **node_options)
         try:
             self.config = declare(self, PerceptionNodeConfig)
             self._set_up()
@@ -105,6 +115,7 @@ class PerceptionNode(Node):
         self.pipeline = PerceptionPipeline(markers, camera)
         self.finished = Future()  # done at the end of a video that does not loop
         self._frames = 0
+        self._camera_info_key: tuple | None = None  # the last usable camera_info's contents
         self._features_pub = self.create_publisher(FeatureFrame, "features", 10)
         # reliable (matches reliable and best-effort viewers), keeping only the latest image
         self._debug_pub = (self.create_publisher(Image, "~/debug_image", 1)
@@ -121,18 +132,23 @@ class PerceptionNode(Node):
             self.get_logger().info(f"reading {config.video} at {rate:g} frames/s; tracking {tracked}; "
                                    f"features in {frame}")
         else:
-            self.create_subscription(Image, "image", self._on_image, qos_profile_sensor_data)
+            self.create_subscription(Image, "image", self._on_image, CAMERA_QOS)
             if camera is None:
-                self.create_subscription(CameraInfo, "camera_info", self._on_camera_info, qos_profile_sensor_data)
+                self.create_subscription(CameraInfo, "camera_info", self._on_camera_info, CAMERA_QOS)
             self.get_logger().info(f"tracking {tracked}; features in {frame}; listening on "
                                    f"{self.resolve_topic_name('image')}")
 
     def _on_camera_info(self, msg: CameraInfo) -> None:
+        # a camera sends the same calibration with every image: only a new one is read
+        key = (msg.width, msg.height, msg.distortion_model, tuple(msg.k), tuple(msg.d))
+        if key == self._camera_info_key:
+            return
         try:
             camera = camera_info_to_camera(msg)
         except BtLearnerError as err:
             self.get_logger().error(f"ignoring camera_info: {err}", throttle_duration_sec=ERROR_THROTTLE)
             return
+        self._camera_info_key = key
         if not camera.same_as(self.pipeline.camera):
             self.pipeline.set_camera(camera)
             self.get_logger().info(f"camera intrinsics from camera_info: {camera.width}x{camera.height}, "

@@ -7,16 +7,20 @@ import json
 import math
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from bt_learner_msgs.msg import FeatureFrame
+from builtin_interfaces.msg import Time
 from bt_learner_ros.data.features import FeatureLayout
+from bt_learner_ros.nodes.conversions import array_to_image
 from bt_learner_ros.perception.config import CameraModel
 from bt_learner_ros.perception.detector import to_reference
 from bt_learner_ros.perception.render import MarkerRenderer, facing_pose, write_video
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_helpers import RosPeer, executable, spawn, wait_until
 from sensor_msgs.msg import Image
 
@@ -120,6 +124,55 @@ def test_bad_images_and_camera_info_are_logged_and_skipped(tmp_path: Path) -> No
     assert log.count("unsupported image encoding") < 10  # throttled
     assert all(f.header.stamp.sec % 2 == 1 for f in frames)  # only the bgr8 frames
     assert_right_features(frames[-1])
+
+
+def test_a_busy_node_processes_the_newest_image_only(tmp_path: Path) -> None:
+    """Images that come while the node is busy wait in its subscription's queue, which keeps one: the node then
+    processes the newest and none of the others, so no backlog builds up behind a slow frame. The node here runs
+    in the test process over real DDS and is busy in the plain sense: it does not spin while the images come."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from bt_learner_ros.nodes.perception_node import PerceptionNode
+
+    _, markers = write_inputs(tmp_path)
+    camera_file = tmp_path / "camera.yaml"
+    camera_file.write_text(CAMERA_YAML)
+    poses = [facing_pose(m["id"], m["position"], m["length"], m.get("tilt_x", 0.0), m.get("tilt_y", 0.0),
+                         m.get("spin", 0.0)) for m in SCENE]
+    scene = MarkerRenderer(CameraModel.pinhole(640, 480, 615.0)).render(poses, 0.6, 2.0, np.random.default_rng(0))
+    blank = np.full((480, 640), 128, np.uint8)
+    images = [array_to_image(blank, "mono8", Time(sec=2000 + i), "camera") for i in range(5)]
+    images.append(array_to_image(scene[:, :, 0], "mono8", Time(sec=2005), "camera"))  # the newest
+    ns = "/perception_test_busy"
+    context = rclpy.context.Context()
+    rclpy.init(args=["--ros-args", "-r", f"__ns:={ns}", "-p", f"markers_file:={markers}",
+                     "-p", f"camera_file:={camera_file}"], context=context)
+    try:
+        with RosPeer("perception_test_busy") as peer:
+            node = PerceptionNode(context=context)
+            frames: list[FeatureFrame] = []
+            peer.node.create_subscription(FeatureFrame, f"{ns}/features", frames.append, 10)
+            # reliable, with room for every image: all of them leave; what the node keeps is its subscription's
+            publisher = peer.node.create_publisher(Image, f"{ns}/image", QoSProfile(
+                depth=len(images), reliability=ReliabilityPolicy.RELIABLE))
+            assert wait_until(lambda: publisher.get_subscription_count() == 1
+                              and node.count_publishers(f"{ns}/image") == 1
+                              and peer.node.count_publishers(f"{ns}/features") == 1, 30)
+            for msg in images:
+                publisher.publish(msg)
+            time.sleep(1.0)  # every image has arrived at the node's subscription
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(node)
+            for _ in range(10):
+                executor.spin_once(timeout_sec=0.1)
+            assert peer.wait_for(lambda: bool(frames), 10)
+            time.sleep(0.5)
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+    assert [f.header.stamp.sec for f in frames] == [2005]
+    assert_right_features(frames[0])
 
 
 def test_node_reads_a_video_file_and_exits_at_its_end(tmp_path: Path) -> None:
