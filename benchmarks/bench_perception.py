@@ -230,6 +230,29 @@ def bench_rendered(frames: int, seed: int, setup: RenderedSetup = RenderedSetup(
     return ok
 
 
+#: ``detector_parameters`` of the ArUco detector with two adaptive-threshold passes (windows 3 and 23 pixels)
+#: instead of its default three (3, 13, 23): the same markers on the real photos (68 of 68, the same
+#: distances) and nearly so on the simulated webcam's frames (every 5th of participants 1 and 3's first
+#: demonstration): trash 996 of 996 in 129 frames, stacking 1722 of 1723 in 245, tidy 2110 in 214 with one
+#: missed and one more found -- for a third less detection. Shown beside the default, not made the default
+#: (docs/perception.md).
+TWO_PASSES = {"adaptiveThreshWinSizeStep": 20}
+
+
+def detection_seconds(photos: BoardPhotos, seconds: float = 1.5) -> float:
+    """Median CPU time (this process's) of ``ArucoDetector.detectMarkers`` alone on the photos' grey images,
+    seconds: the floor under every refinement's time per frame."""
+    detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, photos.dictionary)))
+    grays = [cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) for image in photos.photos.values()]
+    times: list[float] = []
+    deadline = time.process_time() + seconds
+    while time.process_time() < deadline or not times:
+        start = time.process_time()
+        detector.detectMarkers(grays[len(times) % len(grays)])
+        times.append(time.process_time() - start)
+    return float(np.median(times))
+
+
 def bench_photos(directory: Path) -> bool:
     """The real board photos: every method; True when the targets are met (False when the photos are absent)."""
     if not (directory / "board.json").is_file():
@@ -241,16 +264,16 @@ def bench_photos(directory: Path) -> bool:
     print(f"Real photos: {len(photos.photos)} photos {size[1]}x{size[0]} of a {photos.squares[0]}x{photos.squares[1]} "
           f"ChArUco board, {len(photos.ids)} {photos.dictionary} markers of {photos.marker_length * 1000:.2f} mm, "
           f"{len(photos.true_distances())} pairs per photo, the published calibration")
-    variants = [(m, {}) for m in CORNER_REFINEMENTS if m != "lines"]
-    variants += [("lines", {"edge_bias_correction": False}), ("lines", {})]
+    variants = [(m, m, {}) for m in CORNER_REFINEMENTS if m != "lines"]
+    variants += [("lines (no edge-bias correction)", "lines", {"edge_bias_correction": False}),
+                 (f"lines{' [default]' if DEFAULT_CORNER_REFINEMENT == 'lines' else ''}", "lines", {}),
+                 ("lines, 2 threshold passes", "lines", {"detector_parameters": TWO_PASSES})]
     header = (f"{'refinement':<34}{'median mm':>10}{'p95 mm':>8}{'markers':>10}{'frames/s':>10}"
               f"{'scale':>8}{'median*':>9}{'p95*':>7}")
     print(header)
     print("-" * len(header))
     default = None
-    for method, extra in variants:
-        label = method + (" (no edge-bias correction)" if extra else "")
-        label += " [default]" if method == DEFAULT_CORNER_REFINEMENT and not extra else ""
+    for label, method, extra in variants:
         result = measure_distances(photos, photos.markers(method, **extra), timing_seconds=1.5)
         errors, scaled = result.errors * 1000.0, result.scaled_errors * 1000.0
         found = f"{result.found.sum()}/{result.n_markers * len(result.found)}"
@@ -261,6 +284,9 @@ def bench_photos(directory: Path) -> bool:
             default = result
     print("(* after the best single scale factor)")
     assert default is not None
+    detection = detection_seconds(photos)
+    print(f"ArucoDetector.detectMarkers alone (3 threshold passes, every refinement above runs it): "
+          f"{1000 * detection:.1f} ms per photo, so at most {1.0 / detection:.0f} frames/s on this core")
     median, p95 = np.median(default.errors) * 1000.0, np.percentile(default.errors, 95) * 1000.0
     all_found = bool(np.all(default.found == default.n_markers))
     fps = 1.0 / default.seconds_per_frame
