@@ -135,9 +135,12 @@ class MarkerRenderer:
         18 pixels wide 1.1 m away then looks up to 3 % too large or too small, its position centimetres
         off along the viewing ray. A source about as fine as the canvas turns each edge into a ramp one
         canvas pixel wide whose samples keep its position (``benchmarks/bench_occlusion.py``)."""
-        side = float(np.mean(np.linalg.norm(dst - np.roll(dst, -1, axis=0), axis=1)))
+        # the mean side length, with NumPy's operations in NumPy's order (so the same number), on 4 corners
+        x, y = dst[:, 0].tolist(), dst[:, 1].tolist()
+        sides = [math.sqrt((x[k] - x[k - 3]) ** 2 + (y[k] - y[k - 3]) ** 2) for k in range(4)]
+        side = (((sides[0] + sides[1]) + sides[2]) + sides[3]) / 4.0
         per_bit = side / (self._bits + 2 * self.quiet_zone_bits)
-        return self.marker_image(marker_id, int(np.clip(math.ceil(per_bit), 1, self._pixels_per_bit)))
+        return self.marker_image(marker_id, min(max(math.ceil(per_bit), 1), self._pixels_per_bit))
 
     def _outer_side(self, pose: MarkerPose) -> float:
         """Side of the marker plus its quiet zone, metres."""
