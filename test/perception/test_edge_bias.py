@@ -11,6 +11,9 @@ from bt_learner_ros.perception.config import CameraModel
 from bt_learner_ros.perception.detector import (
     EdgeBiasEstimate,
     MarkerDetector,
+    _fit_corners,
+    _fit_lines,
+    _square_homographies,
     marker_code_bits,
     marker_side_bits,
     measure_edge_bias,
@@ -36,6 +39,36 @@ def test_code_bits_are_the_printed_pattern() -> None:
     dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)
     printed = cv2.aruco.generateImageMarker(dictionary, 7, 6)  # one pixel per bit, with the border
     assert marker_code_bits(dictionary, 7).tolist() == (printed[1:-1, 1:-1] > 127).astype(int).tolist()
+
+
+def test_line_fits_meet_at_the_corners_and_measure_the_scatter() -> None:
+    """Edge points scattered 0.1 px either side of a square's sides, in pairs: each fitted line is the side, the
+    corners are the square's, and the side's RMS distance from its line is 0.1 px."""
+    square = np.array([[10.0, 10.0], [40.0, 10.0], [40.0, 40.0], [10.0, 40.0]])
+    along = np.repeat(np.linspace(0.2, 0.8, 5), 2)  # (10,): each position twice
+    offset = np.tile([0.1, -0.1], 5)
+    start, end = square, np.roll(square, -1, axis=0)
+    direction = (end - start) / 30.0
+    normal = np.stack([-direction[:, 1], direction[:, 0]], axis=-1)
+    points = start[:, None] + along[None, :, None] * (end - start)[:, None] + offset[None, :, None] * normal[:, None]
+    corners, residual = _fit_lines(points[None, ..., 0], points[None, ..., 1])
+    np.testing.assert_allclose(corners[0], square, atol=1e-9)
+    np.testing.assert_allclose(residual[0], [0.1] * 4, atol=1e-12)
+    np.testing.assert_allclose(_fit_corners(points[None]), corners, atol=1e-12)
+
+
+def test_homographies_of_many_markers_at_once_take_the_square_to_each_marker() -> None:
+    rng = np.random.default_rng(3)
+    square = np.array([[0.0, 0.0], [6.0, 0.0], [6.0, 6.0], [0.0, 6.0]])
+    quads = square[None] * rng.uniform(4, 12, (20, 1, 1)) + rng.uniform(0, 400, (20, 1, 2)) \
+        + rng.normal(0, 3, (20, 4, 2))
+    homographies = _square_homographies(square, quads)
+    for quad, homography in zip(quads, homographies):
+        np.testing.assert_allclose(cv2.perspectiveTransform(square[None], homography)[0], quad, atol=1e-9)
+        opencv = cv2.getPerspectiveTransform(square.astype(np.float32), quad.astype(np.float32))
+        inside = np.array([[[1.5, 4.5], [3.0, 3.0]]])  # OpenCV's solve (float32 corners in) maps them alike
+        np.testing.assert_allclose(cv2.perspectiveTransform(inside, homography),
+                                   cv2.perspectiveTransform(inside, opencv), atol=1e-3)
 
 
 def test_move_edges_out_of_a_square() -> None:
