@@ -66,23 +66,27 @@ def cost_per_frame() -> None:
     pipeline = PerceptionPipeline(markers, camera)
     scenes = replayed_scenes(task, 3, 0)
     times: dict[str, list[float]] = {"render": [], "image message + (de)serialise": [], "perception": []}
+    cpu: dict[str, list[float]] = {key: [] for key in times}  # this process's CPU time: what others running do not add
     for index in range(len(scenes.t)):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         image = np.ascontiguousarray(webcam.render(scenes.positions[index], float(scenes.t[index]))[:, :, 0])
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         msg = deserialize_message(serialize_message(array_to_image(image, "mono8", seconds_to_stamp(1.0))), Image)
         pixels = image_to_array(msg)
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
         pipeline.process(pixels, "mono8", float(scenes.t[index]))
-        t3 = time.perf_counter()
-        for key, dt in zip(times, (t1 - t0, t2 - t1, t3 - t2)):
+        t3, c3 = time.perf_counter(), time.process_time()
+        for key, dt, dc in zip(times, (t1 - t0, t2 - t1, t3 - t2), (c1 - c0, c2 - c1, c3 - c2)):
             times[key].append(dt)
+            cpu[key].append(dc)
     total = [sum(parts) for parts in zip(*times.values())]
-    print(f"1. cost per 640x480 frame, one core, {len(total)} frames of a replayed demonstration:")
+    total_cpu = [sum(parts) for parts in zip(*cpu.values())]
+    print(f"1. cost per 640x480 frame, one core, {len(total)} frames of a replayed demonstration (wall clock; CPU):")
     for key, values in times.items():
-        print(f"   {key:32s} {percentiles(values)}")
+        print(f"   {key:32s} {percentiles(values)}; CPU p50 {1000 * np.median(cpu[key]):6.2f} ms")
     print(f"   {'all (one process would manage)':32s} {percentiles(total)} "
-          f"-> {1.0 / np.median(total):.0f} frames/s")
+          f"-> {1.0 / np.median(total):.0f} frames/s; CPU p50 {1000 * np.median(total_cpu):6.2f} ms "
+          f"-> {1.0 / np.median(total_cpu):.0f} frames/s")
 
 
 def publish_images(encoding: str, seconds: float, topic: str) -> None:
