@@ -61,6 +61,7 @@ class _Goal:
     cancelled: bool = False
     message: str = ""
     result_stamp: float = float("nan")  # ROS clock seconds when the result arrived
+    answered: bool = False  # the server's accept/reject has arrived
 
 
 class ActionSkillRunner:
@@ -99,6 +100,7 @@ class ActionSkillRunner:
 
     def _on_response(self, goal: _Goal, future: rclpy.task.Future) -> None:
         handle = future.result()
+        goal.answered = True
         if handle is None or not handle.accepted:
             goal.state, goal.message = SkillState.FAILED, "goal rejected by the skill server"
             self.on_change()
@@ -147,8 +149,17 @@ class ActionSkillRunner:
                 self._cancel(goal)
 
     def cancelling(self) -> bool:
-        """True while a cancelled goal has not been answered by the server yet."""
-        return any(g.cancelled and g.handle is not None and g.handle.status not in _FINAL for g in self._goals.values())
+        """True while a cancelled goal has not been answered by the server yet: its cancel, or (cancelled
+        before the server accepted it) its acceptance, which the cancel then follows."""
+        return any(g.cancelled and (not g.answered or (g.handle is not None and g.handle.status not in _FINAL))
+                   for g in self._goals.values())
+
+
+STOP_TIMEOUT_S = 10.0
+"""Seconds the executor waits at exit for the skill server to answer its cancels. An answer comes in
+milliseconds on an idle machine; 1 s was too short on a loaded one (test/nodes: the cancel of the running
+skill never reached the server, which went on running it). Waiting longer costs nothing when the answer
+comes; the bound only keeps a dead server from holding the exit."""
 
 
 class ExecutorNode(Node):
@@ -306,14 +317,18 @@ class ExecutorNode(Node):
             self.get_logger().warning(f"{blocked} ({reason})")
         self._blocked_logged = key
 
-    def stop_skills(self, timeout_s: float = 1.0) -> None:
-        """Halt the tree and cancel every running skill; give the cancel requests time to go out."""
+    def stop_skills(self, timeout_s: float = STOP_TIMEOUT_S) -> None:
+        """Halt the tree and cancel every running skill; wait (at most ``timeout_s``) until the skill server
+        has answered every cancel, so that the robot is not left moving when the executor exits."""
         self.tree_executor.halt()
         self.skills.cancel_all()
         if self.context.ok():
             deadline = time.monotonic() + timeout_s
             while time.monotonic() < deadline and self.skills.cancelling():
                 rclpy.spin_once(self, timeout_sec=0.05)
+            if self.skills.cancelling():
+                self.get_logger().warning(f"exiting with a skill's cancel unanswered after {timeout_s:g} s: "
+                                          "the skill server may still be running it")
 
 
 def main(args: list[str] | None = None) -> None:
