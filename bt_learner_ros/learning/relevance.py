@@ -17,6 +17,15 @@ The rule, on the feature names of the perception contract (``d_<a>_<b>``, ``dx_<
 2. it **interacts** when it moves and, during the same action in every demonstration, the distance
    comes within ``contact_radius`` (a hand-sized 10 cm between the markers: the hand at a grasp, an
    object in a container or on another);
+
+   an action's **contacts** (:attr:`contacts_`, the objects it interacts with, which keep its conditions:
+   ``scope_conditions``) are the moving pairs within the contact radius during it in every demonstration
+   *of which one object moves during that action* (:meth:`_moving_objects`): a cube resting on the cube
+   under it all through the reach for a third one is no contact of that reach, whose conditions then
+   leave the stack's objects out (seed 21, stacking: the reach for cube3 kept "the hand near cube2",
+   which failed once cube3 was knocked out of the hand mid-carry). An action during which no pair of its
+   contacts moves by that rule (a grasp that closes the hand with little motion) keeps its contacts at
+   rest, so that it is never left without objects;
 3. the **task objects** are the objects of the interacting pairs; an object whose distance to some
    other object is tracked but that takes part in no interaction is **scenery**, and F-hat is every
    feature that involves no scenery (a feature whose name does not follow the contract, or whose
@@ -112,6 +121,7 @@ class TaskRelevancePreselector:
         self.contacts_: dict[str, list[tuple[str, str]]] = {}
         self.moving_pairs_: list[tuple[str, str]] = []
         judged: set[str] = set()
+        series: dict[tuple[str, str], list[tuple[np.ndarray, np.ndarray]]] = {}
         for (a, b) in pairs:
             distances = []
             for values, labels in demos:
@@ -120,17 +130,24 @@ class TaskRelevancePreselector:
                     raise LearningError(f"task relevance: expected values of shape (T, {len(names)}) and T labels, "
                                         f"got {values.shape} and {len(labels)} labels")
                 distances.append((self._distance(values, index, a, b), np.asarray(labels, dtype=object)))
-            if any(d is None for d, _ in distances):
-                continue
+            if not any(d is None for d, _ in distances):
+                series[(a, b)] = distances
+        moving = self._moving_objects(demos, index, list(series))
+        still: dict[str, list[tuple[str, str]]] = {}
+        for (a, b), distances in series.items():
             judged |= {a, b}
             if not all(self._moves(d) for d, _ in distances):
                 continue
             self.moving_pairs_.append((a, b))
-            for action in self._contacts(distances):
+            for action in self._contacts(distances, moving, (a, b)):
                 self.contacts_.setdefault(action, []).append((a, b))
+            for action in self._contacts(distances, None, (a, b)):
+                still.setdefault(action, []).append((a, b))
             contact = self._contact(distances)
             if contact is not None:
                 self.interactions_.append(Interaction(a, b, *contact))
+        for action, pairs_at_rest in still.items():  # an action with no moving contact: its contacts at rest
+            self.contacts_.setdefault(action, pairs_at_rest)
         order = {}
         for name in names:
             for obj in feature_objects(name) or ():
@@ -225,16 +242,50 @@ class TaskRelevancePreselector:
         low, high = np.percentile(seen, [5, 95])
         return bool(high - low > self.min_motion)
 
-    def _contacts(self, distances: list[tuple[np.ndarray, np.ndarray]]) -> list[str]:
-        """Every action during which the pair comes within the contact radius in every demonstration that
+    def _contacts(self, distances: list[tuple[np.ndarray, np.ndarray]], moving: list[dict[str, set[str]]] | None,
+                  pair: tuple[str, str]) -> list[str]:
+        """Every action during which the pair comes within the contact radius, and one of its objects moves
+        (:meth:`_moving_objects`; ``moving`` None: whether or not one moves), in every demonstration that
         shows the action."""
         found = []
         actions = dict.fromkeys(label for _, labels in distances for label in labels.tolist() if label)
         for action in actions:
-            closest = [float(d[(labels == action) & np.isfinite(d)].min()) for d, labels in distances
-                       if np.any((labels == action) & np.isfinite(d))]
-            if closest and max(closest) <= self.contact_radius:
+            shown = [(d, labels, set(pair) if moving is None else moving[k].get(action, set()))
+                     for k, (d, labels) in enumerate(distances) if np.any((labels == action) & np.isfinite(d))]
+            if shown and all(float(d[(labels == action) & np.isfinite(d)].min()) <= self.contact_radius
+                             and set(pair) & moved for d, labels, moved in shown):
                 found.append(action)
+        return found
+
+    def _moving_objects(self, demos: Sequence[tuple[np.ndarray, np.ndarray]], index: dict[str, int],
+                        pairs: list[tuple[str, str]]) -> list[dict[str, set[str]]]:
+        """Per demonstration, action -> the objects that move during it: relative to more than half of the
+        objects it is tracked against, an offset (``dx``, ``dy``, ``dz``; the distance when no component is
+        tracked) changes by more than ``min_motion / 2`` (5th to 95th percentile over the action's samples:
+        the stillness of :meth:`_supports`). The hand moves in every action, and so does an object a grasp
+        lifts a few centimetres (its heights to everything else change); a cube that rests on another
+        while the hand reaches for a third does not (only its offsets to the hand change)."""
+        still = 0.5 * self.min_motion
+        found: list[dict[str, set[str]]] = []
+        for values, labels in demos:
+            values, labels = np.asarray(values, dtype=float), np.asarray(labels, dtype=object)
+            changed: dict[str, dict[str, list[bool]]] = {}
+            for a, b in pairs:
+                columns = [index[n] for n in (feature_name(c, a, b) for c in ("dx", "dy", "dz")) if n in index]
+                block = (values[:, columns] if columns
+                         else self._distance(values, index, a, b)[:, None])  # type: ignore[index]
+                for action in dict.fromkeys(label for label in labels.tolist() if label):
+                    rows = block[labels == action]
+                    moved = False
+                    for column in rows.T:
+                        seen = column[np.isfinite(column)]
+                        if seen.size >= 2 and float(np.ptp(np.percentile(seen, [5, 95]))) > still:
+                            moved = True
+                            break
+                    for obj in (a, b):
+                        changed.setdefault(action, {}).setdefault(obj, []).append(moved)
+            found.append({action: {o for o, flags in objects.items() if 2 * sum(flags) > len(flags)}
+                          for action, objects in changed.items()})
         return found
 
     def action_objects(self, action: str, following: str | None = None) -> set[str] | None:

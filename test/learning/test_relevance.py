@@ -87,6 +87,29 @@ def test_each_action_has_the_objects_it_touches() -> None:
     assert TaskRelevancePreselector(contact_radius=0.001).fit([_demo(0.0)], NAMES).action_objects("Reach") is None
 
 
+STACK_NAMES = ["d_hand_c1", "d_hand_c2", "d_hand_c3", "d_c1_c2", "d_c1_c3", "d_c2_c3"]
+
+
+def _stack_demo(shift: float) -> tuple[np.ndarray, np.ndarray]:
+    """On a line: the hand carries cube c2 from x 0.3 onto c1 (x 0, 5 cm apart at the end), then, from where it
+    retreated to (x 0.2), reaches for c3 (x 0.6 + shift) while c2 rests on c1."""
+    hand = np.concatenate([np.linspace(0.3, 0.05, 20), np.linspace(0.2, 0.6 + shift, 20)])
+    c1, c3 = np.zeros(40), np.full(40, 0.6 + shift)
+    c2 = np.concatenate([hand[:20], np.full(20, 0.05)])
+    values = np.stack([abs(hand - c1), abs(hand - c2) + 0.02, abs(hand - c3), abs(c2 - c1), abs(c3 - c1),
+                       abs(c3 - c2)], axis=1)
+    return values, np.array(["Carry2"] * 20 + ["Reach3"] * 20, dtype=object)
+
+
+def test_a_pair_at_rest_during_an_action_is_no_contact_of_it() -> None:
+    # c2 lies on c1 (5 cm apart) all through the reach for c3, but neither moves during it: the reach
+    # interacts with the hand's target only, so its conditions are not kept to the stack's objects
+    fitted = TaskRelevancePreselector().fit([_stack_demo(0.0), _stack_demo(0.05), _stack_demo(-0.03)], STACK_NAMES)
+    assert ("c1", "c2") in fitted.contacts_["Carry2"]  # the carry brings c2 onto c1: c2 moves
+    assert fitted.contacts_["Reach3"] == [("hand", "c3")]
+    assert fitted.action_objects("Reach3") == {"hand", "c3"}
+
+
 def test_the_default_keeps_an_actions_conditions_to_the_objects_it_touches() -> None:
     from bt_learner_ros.data.dataset import Demonstration
     from bt_learner_ros.learning.config import LearnConfig
@@ -158,3 +181,18 @@ def test_an_object_that_moves_before_the_task_object_is_picked_up_is_no_support(
     names = [names[i] for i in keep]
     assert TaskRelevancePreselector().fit(still, names).supports_ == {"cup": ["lamp"]}
     assert TaskRelevancePreselector().fit(moved, names).supports_ == {}
+
+
+def test_an_action_without_a_moving_contact_keeps_its_contacts_at_rest() -> None:
+    # after the reach the hand stays 4 cm from c3 while it closes ("Close"): nothing moves, but the action is
+    # about c3 -- not about nothing. Its contacts are those at rest: the hand at c3, and c2 on c1
+    demos = []
+    for shift in (0.0, 0.05, -0.03):
+        values, labels = _stack_demo(shift)
+        values = np.concatenate([values, np.repeat(values[-1:], 10, axis=0)])
+        values[-10:, 2] = 0.04
+        demos.append((values, np.concatenate([labels, np.array(["Close"] * 10, dtype=object)])))
+    fitted = TaskRelevancePreselector().fit(demos, STACK_NAMES)
+    assert fitted.contacts_["Reach3"] == [("hand", "c3")]
+    assert fitted.contacts_["Close"] == [("hand", "c3"), ("c1", "c2")]
+    assert fitted.action_objects("Close") == {"hand", "c1", "c2", "c3"}
