@@ -51,7 +51,8 @@ def in_range_since(series: np.ndarray, index: int, low: np.ndarray, high: np.nda
 
 def action_models(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
                   n_p: int = DEFAULT_N_P, invariant_share: float | None = DEFAULT_INVARIANT_SHARE,
-                  actor: str = DEFAULT_ACTOR) -> list[ActionModel]:
+                  actor: str = DEFAULT_ACTOR, model_side_effects: bool = False,
+                  margin: float = DEFAULT_MARGIN) -> list[ActionModel]:
     """Backchaining's view of each action: ordered, stable/transient pre-conditions, effects, starts.
 
     A pre-condition is *stable* (re-checked every tick while the action runs) when its feature stays in
@@ -74,6 +75,9 @@ def action_models(aligned: AlignedDemonstrations, conditions: dict[str, ActionCo
             :class:`~bt_learner_ros.learning.config.LearnConfig`'s.
         actor: the hand (its relations are never judged order-dependent); "" = judge every relation.
             Default: :class:`~bt_learner_ros.learning.config.LearnConfig`'s.
+        model_side_effects: also give each model the features it brings to one place without selecting
+            them (:func:`side_effects`, ``ActionModel.side_effects``); default off, as the paper's model.
+        margin: the noise margin of :func:`side_effects`, metres.
 
     Returns:
         One model per action, in :attr:`~.preprocessing.AlignedDemonstrations.actions` order.
@@ -112,8 +116,56 @@ def action_models(aligned: AlignedDemonstrations, conditions: dict[str, ActionCo
         start = {f: float(block.values[:, 0, index[f]].mean()) for f in used}
         end = {f: float(block.values[:, phase, index[f]].mean()) for f in used}
         models.append(ActionModel(action, pres, dict(learned.post), effects, start, end,
-                                  [c.feature for c in dependent] if names else []))
+                                  [c.feature for c in dependent] if names else [],
+                                  side_effects(block.values, [f for f in used if f not in learned.post], index, n_p,
+                                               margin) if model_side_effects else {}))
     return models
+
+
+def side_effects(values: np.ndarray, features: Sequence[str], index: dict[str, int], n_p: int,
+                 margin: float) -> dict[str, float]:
+    """The features outside an action's post-conditions that it brings to one place: feature -> the mean
+    value it leaves them at (``model_side_effects``; not in the paper, whose STRIPS model keeps every
+    feature but the post-conditions as it was).
+
+    Derivation. The model predicts where a feature is after the action; the frame rule (it keeps its value)
+    is right for what the action does not move, and wrong for what it moves without selecting it: the
+    lift-style reach for the third cube ends at its grasp pose on the table, lower than the second cube's
+    marker on the stack, but its post-conditions are about the hand and cube3 only, so the model kept the
+    hand where placing cube2 left it, high over cube2. The carry's "hand above cube2" then held in the
+    model, stayed a bare leaf of the tree, and failed once the robot's reach had ended (lift-style
+    stacking, seed 21, with the per-action contacts of :mod:`.relevance`: 32 of 100 undisturbed runs
+    failed, every run of three participants' trees). A feature is such a side effect when the action
+    brings it to one place from wherever it was: every instance changes it the same way by more than the
+    noise ``margin`` (start: the median of the first ``n_p`` samples; end: the mean of the post-condition
+    phase), and the end values of the instances spread less
+    than the smallest of those changes and by at most twice the margin -- the end is better known than the
+    start, and known to the resolution of the ranges it is checked against (the margin on either side of
+    the mean), so the mean end value is a prediction (the hand's height to a cube on the stack after a
+    reach to the table); a feature whose end depends on the scene (the hand's distance to the trashcan
+    after the reach to the trash) is left to the frame rule. Without the bound on the spread, two
+    demonstrations that happened to end alike made the model take the hand's distance to the trashcan as
+    known after the reach, and the trees learned leaving one of three out failed at the grasp's start
+    (lift-style trash, seed 21: 3 -> 6 skipped actions).
+
+    Args:
+        values: the action's instances on its stretched axis, shape (n_instances, L, F), metres.
+        features: the candidates (the learned features that are not the action's post-conditions).
+        index: feature name -> column.
+        n_p: phase length N_p, stretched samples.
+        margin: the noise margin, metres.
+    """
+    if not features or values.shape[0] < 2:
+        return {}
+    columns = [index[f] for f in features]
+    start = np.median(values[:, :max(1, n_p)][:, :, columns], axis=1)
+    end = values[:, postcondition_phase(values.shape[1], n_p)][:, :, columns].mean(axis=1)
+    delta = end - start  # (n_instances, m)
+    same_way = np.all(np.sign(delta) == np.sign(delta.mean(axis=0)), axis=0)
+    smallest = np.abs(delta).min(axis=0)
+    spread = end.max(axis=0) - end.min(axis=0)
+    keep = same_way & (smallest > margin) & (spread < smallest) & (spread <= 2.0 * margin)
+    return {f: float(end[:, k].mean()) for k, f in enumerate(features) if keep[k]}
 
 
 def _last_action_goal(aligned: AlignedDemonstrations, action: str, learned: ActionConditions,
@@ -257,8 +309,9 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
 def goal_at_rest(aligned: AlignedDemonstrations, goal: list[GoalCondition], actor: str = DEFAULT_ACTOR,
                  n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN,
                  tolerance_interval: bool = DEFAULT_TOLERANCE_INTERVAL) -> list[GoalCondition]:
-    """The goal with each bounded height (``dz``) between two objects (neither the ``actor``) narrowed to the
-    range the demonstrations' end states support (:func:`~bt_learner_ros.learning.ranges.end_state_ranges`).
+    """The goal with each bounded height (``dz``) and distance (``d``, its maximum only) between two objects
+    (neither the ``actor``) narrowed to the range the demonstrations' end states support
+    (:func:`~bt_learner_ros.learning.ranges.end_state_ranges`).
 
     In the end state nothing is held or moves: an object's height over another resting object is set by
     contact (the cube on the cube under it, the trash on the bottom of its can), not by where a skill
@@ -267,11 +320,20 @@ def goal_at_rest(aligned: AlignedDemonstrations, goal: list[GoalCondition], acto
     Measured on ``bt-learn simulate --seed 21``, both styles: narrowing every relation between objects
     also left the lift-style trash beside the person's one-sided drops (``dy`` all below 0, the robot's
     at 0) and cost it 3 livelocks; narrowing the heights only keeps trash and tidy as they were.
+
+    A distance (``d``) between the two is narrowed from above only: its maximum becomes the end states'.
+    Released elsewhere, an object may rest nearer the other's marker than the person's did (a container's
+    marker sits at the centre of its bottom, a support face is convex: the argument of
+    :func:`goal_centred`), never farther than they show. Widened by the relative margin, "cube2 on cube1"
+    (``d_cube1_cube2`` 0.05 m at rest) reached 0.080 m, the distance at which the carry holds cube2 over
+    cube1 before the place: the tree took the carry as achieving the goal's distance, and where a carry
+    ended 0.095 m above, the goal failed at the place's start, halted it and redid the pick (seed 21,
+    stacking: 9 of the 10 actions the tree skipped on demonstrations it had not seen, leaving one out).
     The new range is the intersection with the learned one: never wider, and the end values stay inside
     it (the goal holds at every demonstration's end). The actor's conditions and the open-ended "hand
     away" conditions are kept as they are."""
     narrowed = [g for g in goal if math.isfinite(g.condition.max) and math.isfinite(g.condition.min)
-                and feature_kind(g.condition.feature) == "dz"
+                and feature_kind(g.condition.feature) in ("dz", "d") and g.condition.feature in aligned.feature_names
                 and actor not in (feature_objects(g.condition.feature) or ())]
     ends = end_state_ranges(aligned, [g.condition.feature for g in narrowed], n_p, margin, tolerance_interval)
     result = []
@@ -279,6 +341,8 @@ def goal_at_rest(aligned: AlignedDemonstrations, goal: list[GoalCondition], acto
         if g.condition.feature in ends:
             low, high = ends[g.condition.feature]
             c = g.condition
+            if feature_kind(c.feature) == "d":  # nearer than at rest is in (above): only the far side
+                low = c.min
             g = replace(g, condition=replace(c, min=max(c.min, low), max=min(c.max, high)))
         result.append(g)
     return result

@@ -135,7 +135,8 @@ MIN_DEMONSTRATIONS = 2
 PAPER_STEPS: dict[str, object] = {"relative_margin": 0.0, "tolerance_interval": False, "discriminate": False,
                                   "check_effects": False, "rest_goal": False, "centred_goal": False, "actor": "",
                                   "invariant_share": None, "recovery_budget": 1.0,
-                                  "scope_conditions": False, "check_undone_preconditions": False}
+                                  "scope_conditions": False, "check_undone_preconditions": False,
+                                  "drop_incidental_preconditions": False, "model_side_effects": False}
 """The :class:`LearnConfig` values that turn our additions off, for the paper's methods."""
 
 
@@ -206,6 +207,13 @@ class LearnConfig:
             restores it (off by default and in the paper's columns: on, stacking descend exec/exec+p fell
             0.93/0.90 -> 0.83/0.76, seed 0; docs/method.md), see
             :mod:`bt_learner_ros.learning.backchain`, "Undone pre-conditions".
+        drop_incidental_preconditions: with the ``task`` pre-selection, leave out a pre-condition on the
+            ``actor``'s relation to an object that an action not touching that object brought about and that
+            the action itself moves out of range -- where the hand happened to start from (default; the
+            paper's columns: off), see :mod:`bt_learner_ros.learning.incidental`.
+        model_side_effects: in backchaining's model, an action also sets the features outside its
+            post-conditions that it brings to one place from wherever they were (default; the paper's
+            columns: off, the STRIPS frame rule), see :func:`bt_learner_ros.learning.action_models.side_effects`.
     """
 
     selector: str = "vad"
@@ -234,6 +242,8 @@ class LearnConfig:
     check_scene_conditions: bool = False
     recovery_budget: float = DEFAULT_RECOVERY_BUDGET
     check_undone_preconditions: bool = False
+    drop_incidental_preconditions: bool = True
+    model_side_effects: bool = True
 
     @classmethod
     def from_options(cls, *, task: TaskSpec | None = None, **options: object) -> LearnConfig:

@@ -44,6 +44,7 @@ from bt_learner_ros.learning.action_models import action_models, goal_conditions
 from bt_learner_ros.learning.backchain import BackchainResult, backchain
 from bt_learner_ros.learning.config import MIN_DEMONSTRATIONS, LearnConfig
 from bt_learner_ros.learning.effects import check_goal, ensure_effects, ensure_goal_effect
+from bt_learner_ros.learning.incidental import drop_incidental_preconditions
 from bt_learner_ros.learning.preprocessing import (
     AlignedDemonstrations,
     align_actions,
@@ -106,6 +107,8 @@ class LearnResult:
             already held at its start (:func:`~bt_learner_ros.learning.effects.ensure_effects`).
         effects_unseparated: action -> the demonstrations at whose start its post-conditions still hold (its
             start there lies within the noise margin of where other demonstrations of it end).
+        incidental: action -> its pre-condition features removed as incidental: where the hand happened to
+            be when it started (:mod:`.incidental`).
     """
 
     built: bool
@@ -145,6 +148,7 @@ class LearnResult:
     scores: dict[tuple[str, str], dict[str, float]] = field(default_factory=dict)
     effects_added: dict[str, list[str]] = field(default_factory=dict)
     effects_unseparated: dict[str, list[str]] = field(default_factory=dict)
+    incidental: dict[str, list[str]] = field(default_factory=dict)
 
     def conditions_json(self) -> dict:
         """``conditions.json``: ``{action: {"pre": {feature: [min, max]}, "post": {...}}}``."""
@@ -188,6 +192,7 @@ class LearnResult:
             "order_dependent_preconditions": {a: list(f) for a, f in self.order_dependent.items() if f},
             "effects_added": {a: list(f) for a, f in self.effects_added.items()},
             "effects_unseparated": {a: list(d) for a, d in self.effects_unseparated.items()},
+            "incidental_preconditions": {a: list(f) for a, f in self.incidental.items()},
             "config": asdict(self.config),
             "demonstrations": list(self.sources),
             "replay": self.replay_json(),
@@ -464,6 +469,8 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None, *,
                                                    config.margin, config.relative_margin, config.tolerance_interval,
                                                    config.discriminate, config.actor).items():
             effects.setdefault(action, []).extend(f for f in features if f not in effects.get(action, []))
+    incidental = (drop_incidental_preconditions(selection.recorded, conditions, selection.relevance, config.actor)
+                  if selection.relevance is not None and config.drop_incidental_preconditions else {})
     selector = selection.selector
     task_objects = list(selection.relevance.task_objects_) if selection.relevance is not None else []
     result = build_from_conditions(selection.recorded, conditions, config, candidates=selection.candidates,
@@ -474,6 +481,7 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None, *,
                                    task_objects=task_objects, effects_added=effects,
                                    effects_unseparated=unseparated, replay=replay)
     result.scores = selection.scores
+    result.incidental = incidental
     return result
 
 
@@ -508,7 +516,8 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
             demonstration (:func:`~bt_learner_ros.learning.effects.check_goal`).
     """
     started = time.perf_counter() if started is None else started
-    models = action_models(aligned, conditions, config.n_p, config.invariant_share, config.actor)
+    models = action_models(aligned, conditions, config.n_p, config.invariant_share, config.actor,
+                           config.model_side_effects, config.margin)
     goal = goal_conditions(aligned, conditions, config.actor, config.rest_goal, config.n_p, config.margin,
                            config.tolerance_interval, config.centred_goal)
     if config.check_effects:

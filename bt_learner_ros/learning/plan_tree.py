@@ -124,7 +124,7 @@ def tick_ppa(ppa: PPA, run: ModelRun) -> bool:
     """Tick a PPA: its pre-condition slots in order, then the action sets its effects; True = it ran."""
     if not tick_slots(ppa.slots, run):
         return False
-    for feature, value in ppa.model.effects.items():
+    for feature, value in (*ppa.model.side_effects.items(), *ppa.model.effects.items()):
         run.state[feature] = value
         run.setter[feature] = ppa.model.action
         run.set_at[feature] = tuple(run.trail)

@@ -3,7 +3,8 @@
 An action is known by its pre-conditions, its post-conditions and the values it leaves its
 post-condition features at (:class:`ActionModel`); the goal is a list of :class:`GoalCondition`. A
 state is a mapping feature -> value (metres); running an action sets each of its post-condition
-features to its effect value, every other feature keeps its value, and the action completes in one
+features to its effect value (and each of its side effects, when the learner modelled them), every other
+feature keeps its value, and the action completes in one
 tick (Colledanchise & Oegren, "Behavior Trees in Robotics and AI", section 3.5).
 """
 
@@ -56,6 +57,8 @@ class ActionModel:
             post-condition phase), for every learned feature, post-condition or not.
         order_dependent: features of learned pre-conditions left out of ``pre``: different actions made
             them true in demonstrations of different orders (not needed by the action).
+        side_effects: feature -> the value the action leaves it at, for features outside ``post`` that it
+            brings to one place (:func:`~.action_models.side_effects`); running the action sets them too.
     """
 
     action: str
@@ -65,6 +68,7 @@ class ActionModel:
     start: dict[str, float] = field(default_factory=dict)
     end: dict[str, float] = field(default_factory=dict)
     order_dependent: list[str] = field(default_factory=list)
+    side_effects: dict[str, float] = field(default_factory=dict)
 
 
 def holds(condition: Condition, state: Mapping[str, float]) -> bool:

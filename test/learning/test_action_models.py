@@ -141,10 +141,25 @@ def test_the_goal_at_rest_takes_the_end_states_range_not_the_distance_margin() -
     # the actor's relations and the open-ended "hand away" conditions are not touched
     away = Condition("d_hand_cube", 0.1, math.inf)
     assert goal_at_rest(aligned, [GoalCondition(away)], "hand", n_p=5)[0].condition == away
-    # nor a horizontal offset or a distance (where the object was released, not set by contact)
-    for feature in ("dx_base_cube", "d_base_cube"):
-        offset = Condition(feature, -0.03, 0.03)
-        assert goal_at_rest(aligned, [GoalCondition(offset)], "hand", n_p=5)[0].condition == offset
+    # nor a horizontal offset (where the object was released, not set by contact)
+    offset = Condition("dx_base_cube", -0.03, 0.03)
+    assert goal_at_rest(aligned, [GoalCondition(offset)], "hand", n_p=5)[0].condition == offset
+
+
+def test_the_goal_at_rest_bounds_a_distance_from_above_only() -> None:
+    # the same place with the distance recorded too (the cube straight above its base: d = dz). Widened by half
+    # the 5 cm, "placed" accepted the cube held 2.5 cm above the stack; at rest it ends 6 mm above the end states,
+    # and nearer than the person's cube rested stays "placed" (released nearer the centre of the base)
+    demos = [Demonstration(d.participant, d.name, d.t, d.actions, ["dz_base_cube", "d_base_cube", "d_hand_cube"],
+                           np.stack([d.values[:, 0], d.values[:, 0], d.values[:, 1]], axis=1)) for d in _place_demos()]
+    aligned = align_actions(demos)
+    conditions = condition_ranges(aligned, {}, {"Place": ["dz_base_cube", "d_base_cube"]}, n_p=5)
+    learned = conditions["Place"].post["d_base_cube"]
+    assert learned[1] >= 0.075
+    goal = goal_at_rest(aligned, goal_conditions(aligned, conditions, actor="hand"), "hand", n_p=5)
+    (distance,) = [g.condition for g in goal if g.condition.feature == "d_base_cube"]
+    assert distance.max == pytest.approx(0.051 + 0.005, abs=1e-3) and not distance.holds(0.07)
+    assert distance.min == learned[0] and distance.holds(0.03)
 
 
 def _drop_demos(start_dy: float) -> list[Demonstration]:
@@ -180,3 +195,26 @@ def test_the_goal_offset_reaches_the_centre_of_what_the_object_rests_in() -> Non
     assert goal_centred(aligned, [around, rest], ["Drop"], actor="hand", n_p=3)[0] == around
     hand = GoalCondition(Condition("dy_hand_can", -0.045, -0.015))
     assert goal_centred(aligned, [hand], ["Drop"], actor="hand", n_p=3) == [hand]
+
+
+def test_a_feature_an_action_brings_to_one_place_is_a_side_effect_of_its_model() -> None:
+    from bt_learner_ros.learning.action_models import side_effects
+    from bt_learner_ros.learning.plan_tree import ModelRun, PPA, tick_ppa
+    from bt_learner_ros.learning.strips import ActionModel
+
+    # three instances of 20 samples: "height" goes from 0.30 / 0.20 / 0.25 to 0.10 (+-2 mm): the end is known;
+    # "offset" goes from 0 to 0.1 / 0.3 / 0.5: where it ends depends on the scene; "still" barely moves
+    t = np.clip(np.linspace(0.0, 1.5, 20), 0.0, 1.0)[None, :]  # each motion done at two thirds of the action
+    height = np.array([[0.30], [0.20], [0.25]]) + (np.array([[0.101], [0.099], [0.100]]) - [[0.30], [0.20], [0.25]]) * t
+    offset = np.array([[0.1], [0.3], [0.5]]) * t
+    still = np.full((3, 20), 0.05) + 0.002 * t
+    # "scene" goes from 0.6 / 0.5 / 0.55 to 0.10 / 0.13 / 0.115: alike, but 3 cm apart -- not known to the margin
+    scene = np.array([[0.6], [0.5], [0.55]]) + (np.array([[0.10], [0.13], [0.115]]) - [[0.6], [0.5], [0.55]]) * t
+    values = np.stack([height, offset, still, scene], axis=2)
+    found = side_effects(values, ["height", "offset", "still", "scene"],
+                         {"height": 0, "offset": 1, "still": 2, "scene": 3}, 5, 0.005)
+    assert list(found) == ["height"] and found["height"] == pytest.approx(0.0999, abs=1e-3)
+    # running the action in backchaining's model sets it (the STRIPS frame rule would keep 0.3)
+    run = ModelRun({"height": 0.3})
+    assert tick_ppa(PPA(ActionModel("Reach", side_effects=found), []), run)
+    assert run.state["height"] == pytest.approx(0.0999, abs=1e-3)

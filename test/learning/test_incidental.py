@@ -1,0 +1,60 @@
+"""learning/incidental.py: where the hand happened to start from is no pre-condition (hand-made demonstrations)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bt_learner_ros.data.dataset import Demonstration
+from bt_learner_ros.learning.incidental import drop_incidental_preconditions
+from bt_learner_ros.learning.preprocessing import align_actions
+from bt_learner_ros.learning.ranges import ActionConditions
+from bt_learner_ros.learning.relevance import TaskRelevancePreselector
+
+NAMES = ["d_hand_a", "d_hand_b", "d_a_b"]
+
+
+def _demo(k: int, shift: float) -> Demonstration:
+    """On a line: the hand (from x 0.3) touches a (x 0), then reaches b (x 0.6 + shift); a and b never move.
+    During ``Touch-A`` the hand's distance to b grows from 0.3 to 0.6: "far from b" holds when ``Reach-B``
+    starts only because touching a took the hand there."""
+    b = 0.6 + shift
+    hand = np.concatenate([np.linspace(0.3, 0.02, 30), np.linspace(0.02, b - 0.02, 30)])
+    values = np.stack([np.abs(hand), np.abs(b - hand), np.full(60, b)], axis=1)
+    labels = np.array(["Touch-A"] * 30 + ["Reach-B"] * 30, dtype=object)
+    return Demonstration("p", f"d{k}", np.arange(60) / 30.0, labels, NAMES, values)
+
+
+def _setup() -> tuple:
+    demos = [_demo(k, s) for k, s in enumerate((0.0, 0.03, -0.02))]
+    recorded = align_actions(demos)
+    relevance = TaskRelevancePreselector().fit([(d.values, d.actions) for d in demos], NAMES)
+    return recorded, relevance
+
+
+def test_a_start_that_an_action_on_another_object_left_is_dropped_and_one_it_relies_on_is_kept() -> None:
+    recorded, relevance = _setup()
+    assert relevance.action_objects("Touch-A") == {"hand", "a"}  # touching a never comes near b
+    conditions = {
+        "Touch-A": ActionConditions("Touch-A", pre={}, post={"d_hand_a": (0.0, 0.05)}),
+        # far from b (made true by Touch-A, which never touches b; Reach-B ends near b: rule 2 holds) and at a
+        # (made true by Touch-A, which touches a)
+        "Reach-B": ActionConditions("Reach-B", pre={"d_hand_b": (0.45, 0.75), "d_hand_a": (0.0, 0.06)},
+                                    post={"d_hand_b": (0.0, 0.06)}),
+    }
+    removed = drop_incidental_preconditions(recorded, conditions, relevance, "hand")
+    assert removed == {"Reach-B": ["d_hand_b"]}
+    assert list(conditions["Reach-B"].pre) == ["d_hand_a"]
+
+
+def test_a_start_the_action_keeps_in_range_is_kept_and_without_an_actor_nothing_goes() -> None:
+    recorded, relevance = _setup()
+
+    def conditions(post: tuple[float, float]) -> dict[str, ActionConditions]:
+        return {"Touch-A": ActionConditions("Touch-A"),
+                "Reach-B": ActionConditions("Reach-B", pre={"d_hand_b": (0.45, 0.75)}, post={"d_hand_b": post})}
+
+    # rule 2: the action's own post-condition on the feature overlaps the start range -- it relies on it
+    kept = conditions((0.0, 0.5))
+    assert drop_incidental_preconditions(recorded, kept, relevance, "hand") == {}
+    assert "d_hand_b" in kept["Reach-B"].pre
+    assert drop_incidental_preconditions(recorded, conditions((0.0, 0.06)), relevance, "") == {}
