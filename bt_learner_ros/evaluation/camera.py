@@ -39,7 +39,8 @@ from bt_learner_ros.data.dataset import Demonstration, DemonstrationSet
 from bt_learner_ros.errors import ConfigError, DatasetError, LearningError
 from bt_learner_ros.evaluation.methods import default_method
 from bt_learner_ros.evaluation.runner import (Evaluation, MethodResult, ParticipantResult, _common_config,
-                                              _participant_seed, _progress, _settings, run_in_new_scenes)
+                                              _participant_seed, _progress, _settings, run_in_new_scenes,
+                                              run_jobs)
 from bt_learner_ros.perception.config import CameraModel, MarkerConfig, load_camera, load_markers, package_config_file
 from bt_learner_ros.perception.pipeline import FeatureFrameResult, PerceptionPipeline
 from bt_learner_ros.perception.webcam import ImageQuality, SimulatedCamera
@@ -277,29 +278,13 @@ def evaluate_through_camera(dataset: DemonstrationSet, setup: CameraSetup | None
 def _run(state: dict, jobs: list[tuple[str, str]], workers: int | None, bar
          ) -> tuple[dict[tuple[str, str], ParticipantResult], dict[str, float]]:
     """Every job, in this process or in a pool of up to ``workers``; the results and the seconds per sensing."""
-    import multiprocessing
-    import os
-
-    workers = min(2, os.cpu_count() or 1) if workers is None else max(1, int(workers))
     results: dict[tuple[str, str], ParticipantResult] = {}
     seconds: dict[str, float] = {"exact": 0.0, "camera": 0.0}
 
-    def collect(participant: str, sensing: str, result: ParticipantResult, took: float) -> None:
+    def collect(outcome: tuple[str, str, ParticipantResult, float]) -> None:
+        participant, sensing, result, took = outcome
         results[(participant, sensing)] = result
         seconds[sensing] += took
-        bar.update(1)
 
-    try:
-        if workers == 1:
-            _init(state)
-            for job in jobs:
-                collect(*_job(job))
-        else:
-            context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods()
-                                                  else None)
-            with context.Pool(workers, initializer=_init, initargs=(state,)) as pool:
-                for outcome in pool.imap_unordered(_job, jobs):
-                    collect(*outcome)
-    finally:
-        bar.close()
+    run_jobs(_job, jobs, _init, state, workers, bar, collect)
     return results, seconds

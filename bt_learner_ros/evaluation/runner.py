@@ -526,24 +526,38 @@ def _settings(config: LearnConfig, execute: bool, tick_hz: float, n_scenes: int 
 def _run_jobs(state: dict, jobs: list[tuple[int, str]], workers: int | None,
               bar: "_NoBar") -> dict[tuple[int, str], ParticipantResult]:
     """Every (method index, participant) job, in this process or in a pool of up to ``workers``."""
-    workers = min(2, os.cpu_count() or 1) if workers is None else max(1, int(workers))
     results: dict[tuple[int, str], ParticipantResult] = {}
+
+    def collect(outcome: tuple[int, ParticipantResult]) -> None:
+        index, result = outcome
+        results[(index, result.participant)] = result
+
+    run_jobs(_job, jobs, _init_worker, state, workers, bar, collect, min_pool_jobs=4)
+    return results
+
+
+def run_jobs(job: Callable, jobs: Sequence, init: Callable[[dict], None], state: dict, workers: int | None,
+             bar: "_NoBar", collect: Callable, min_pool_jobs: int = 1) -> None:
+    """``collect(job(j))`` for every ``j`` of ``jobs``, in any order: in this process (after ``init(state)``)
+    with one worker or fewer than ``min_pool_jobs`` jobs, else in a pool of up to ``workers`` processes
+    (default ``min(2, cpus)``), each started with ``init(state)``; ``bar`` advances by one per job and is
+    closed at the end. ``job`` and ``init`` are module-level functions (a pool pickles them)."""
+    workers = min(2, os.cpu_count() or 1) if workers is None else max(1, int(workers))
     try:
-        if workers == 1 or len(jobs) < 4:
-            _init_worker(state)
-            for index, participant in jobs:
-                results[(index, participant)] = _run_one(state["methods"][index], participant)
+        if workers == 1 or len(jobs) < min_pool_jobs:
+            init(state)
+            for args in jobs:
+                collect(job(args))
                 bar.update(1)
         else:
             context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods()
                                                   else None)
-            with context.Pool(workers, initializer=_init_worker, initargs=(state,)) as pool:
-                for index, result in pool.imap_unordered(_job, jobs, chunksize=max(1, len(jobs) // (8 * workers))):
-                    results[(index, result.participant)] = result
+            with context.Pool(workers, initializer=init, initargs=(state,)) as pool:
+                for outcome in pool.imap_unordered(job, jobs, chunksize=max(1, len(jobs) // (8 * workers))):
+                    collect(outcome)
                     bar.update(1)
     finally:
         bar.close()
-    return results
 
 
 class _NoBar:

@@ -595,19 +595,35 @@ def _vector(value: Any, key: str, source: str, n: int, what: str) -> np.ndarray:
     return np.asarray(value, dtype=float)
 
 
+def _entries_by_marker(value: Any, name: str, expected: str, source: str, size: int, dictionary: str,
+                       allowed: set[int], not_allowed: str) -> list[tuple[int, str, Any]]:
+    """The entries ``(marker id, key, value)`` of the mapping ``id: value`` under key ``name`` (none when
+    absent), each id checked to be one of ``dictionary`` (of ``size`` ids) and in ``allowed``.
+
+    Raises:
+        ConfigError: ``value`` is no mapping (``expected a <expected>``), an id is no marker id of the
+            dictionary, or not allowed (``marker <id> <not_allowed>``).
+    """
+    if value is None:
+        return []
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{source}: key {name!r}: expected {expected}, got {value!r}")
+    entries = []
+    for raw_id, entry in value.items():
+        key = f"{name}.{raw_id}"
+        marker_id = _marker_id(raw_id, key, source, size, dictionary)
+        if marker_id not in allowed:
+            raise ConfigError(f"{source}: key {key!r}: marker {marker_id} {not_allowed}")
+        entries.append((marker_id, key, entry))
+    return entries
+
+
 def _object_frames(value: Any, source: str, size: int, dictionary: str, wanted: set[int]) -> dict[int, ObjectFrame]:
     """The ``object_frames`` mapping ``id: {translation: [x, y, z], rotation: [qx, qy, qz, qw] | rpy: [r, p, y]}``."""
-    if value is None:
-        return {}
-    if not isinstance(value, Mapping):
-        raise ConfigError(f"{source}: key 'object_frames': expected a mapping id: {{translation: [x, y, z]}}, "
-                          f"got {value!r}")
     frames: dict[int, ObjectFrame] = {}
-    for raw_id, entry in value.items():
-        key = f"object_frames.{raw_id}"
-        marker_id = _marker_id(raw_id, key, source, size, dictionary)
-        if marker_id not in wanted:
-            raise ConfigError(f"{source}: key {key!r}: marker {marker_id} is neither in 'markers' nor the 'reference'")
+    for marker_id, key, entry in _entries_by_marker(
+            value, "object_frames", "a mapping id: {translation: [x, y, z]}", source, size, dictionary, wanted,
+            "is neither in 'markers' nor the 'reference'"):
         if not isinstance(entry, Mapping):
             raise ConfigError(f"{source}: key {key!r}: expected {{translation: [x, y, z]}} (metres, in the marker's "
                               f"frame), got {entry!r}")
@@ -688,16 +704,9 @@ def _permanence_rule(value: Any, source: str, markers: Mapping[int, str],
 
 def _resting_heights(value: Any, source: str, size: int, dictionary: str, objects: set[int]) -> dict[int, float]:
     """``resting_heights``: ``id: metres`` for object markers (absent: none)."""
-    if value is None:
-        return {}
-    if not isinstance(value, Mapping):
-        raise ConfigError(f"{source}: key 'resting_heights': expected a mapping id: metres, got {value!r}")
     heights: dict[int, float] = {}
-    for raw_id, height in value.items():
-        key = f"resting_heights.{raw_id}"
-        marker_id = _marker_id(raw_id, key, source, size, dictionary)
-        if marker_id not in objects:
-            raise ConfigError(f"{source}: key {key!r}: marker {marker_id} is no object of 'markers'")
+    for marker_id, key, height in _entries_by_marker(value, "resting_heights", "a mapping id: metres", source, size,
+                                                     dictionary, objects, "is no object of 'markers'"):
         if isinstance(height, bool) or not isinstance(height, (int, float)) or not math.isfinite(height):
             raise ConfigError(f"{source}: key {key!r}: expected a height in metres, got {height!r}")
         heights[marker_id] = float(height)
