@@ -2,13 +2,18 @@
 could have moved it.
 
 The occlusion hold (``hold_time``) keeps an unseen object's last position for a short while, then gives
-up. Two occlusions last longer though the object does not move:
+up. Two occlusions last longer though the object does not move, and in a third the object moves with
+the hand, where its last position is wrong at once:
 
 - **covered**: a marker on an object's top is covered once something is put on the object (a cube
   stacked on another); nothing can take the object away without first taking away what rests on it;
 - **untouched**: the hand carrying one object over another (the cup carried past the paper lying in
   the trashcan) hides the other's marker for longer than the hold, but only the hand moves objects, and
-  it never came near that one.
+  it never came near that one;
+- **carried**: the hand holding an object hides its marker at some poses (the hand over a carried cube,
+  seen from the camera's side); the object moves with the hand, and the hold's last position lags
+  behind by as far as the hand went (4 cm a tick at 10 Hz: the tree's conditions on the object fail,
+  and once the hold has run out, a robot that stops with the object in its hand never sees it again).
 
 The markers file's ``object_permanence`` (:class:`~bt_learner_ros.perception.config.PermanenceRule`)
 names the ``movers`` (the hand) and when an unseen object counts as covered: another object's point
@@ -20,7 +25,11 @@ its z axis is up). A mover is never a cover. An unseen object is kept
   be in its grasp, being put down or taken away), otherwise at its offset from the cover, which it
   moves with (a stack pushed as a whole);
 - while untouched: if it was at rest when last seen (its last two sightings within
-  :data:`REST_MOTION`) and every mover is known and farther than :data:`MOVER_REACH` from it.
+  :data:`REST_MOTION`) and every mover is known and farther than :data:`MOVER_REACH` from it;
+- while carried: if it moved with a mover when last seen (between two sightings it moved by more than
+  :data:`REST_MOTION` while its offset from the mover, within :data:`MOVER_REACH`, changed by at most
+  :data:`REST_MOTION`; it stays carried until that offset changes), at that offset from the mover
+  while the mover is known -- also within ``hold_time``, in place of the hold's last position.
 
 Once its marker is seen again, its measurement replaces the kept value; otherwise, when neither holds
 any more, the kept value is dropped (unknown, beyond the ordinary hold). Positions in the reference
@@ -44,8 +53,10 @@ MOVER_REACH = 0.10
 #: frame-to-frame scatter of a resting object's measured point (p99 9 mm for the farthest, most tilted
 #: marker of the rendered sequences, ``trust.JUMP_TOLERANCE``); an object falling or carried at the
 #: simulated hand's 0.5 m/s moves 1.7 cm between two images at 30 frames/s, 5 cm at the 10 Hz ticks.
+#: The same bound tells an object that moves with a mover (carried): its offset from the mover's point
+#: stays within it between two sightings while the object itself moves farther.
 REST_MOTION = 0.01
-COVERED, UNTOUCHED, NOT_KEPT = 1, 2, 0
+COVERED, UNTOUCHED, CARRIED, NOT_KEPT = 1, 2, 3, 0
 
 
 class ObjectPermanence:
@@ -69,6 +80,8 @@ class ObjectPermanence:
         self._sightings = np.full((2, n, 3), np.nan)  # each row's last two measured points, latest first
         self._lost = np.zeros(n, bool)  # unseen and not kept at some image since its last sighting
         self._jumped = False  # objects moved in no time before the next image
+        self._grips = np.full((2, n, len(self._movers), 3), np.nan)  # mover's point minus the row's, at its sightings
+        self._carrier = np.full(n, -1)  # the row of the mover each row moved with at its last sightings, -1: none
 
     def reset(self) -> None:
         """Forget every kept object and every sighting."""
@@ -79,11 +92,13 @@ class ObjectPermanence:
         self._sightings[:] = np.nan
         self._lost[:] = False
         self._jumped = False
+        self._grips[:] = np.nan
+        self._carrier[:] = -1
 
     def moved_in_no_time(self) -> None:
         """Objects were moved without the camera seeing them move (a disturbance of a simulated world): in the
         next image a covered object follows its cover wherever it went, even with a mover near it, and an
-        object kept as untouched is unknown (it may have been moved)."""
+        object kept as untouched or carried is unknown (it may have been moved, or taken from the mover)."""
         self._jumped = True
 
     @property
@@ -95,6 +110,29 @@ class ObjectPermanence:
     def untouched(self) -> list[int]:
         """The rows kept as untouched in the latest :meth:`update`."""
         return [int(k) for k in np.flatnonzero(self._why == UNTOUCHED)]
+
+    @property
+    def carried(self) -> dict[int, int]:
+        """The rows kept as carried in the latest :meth:`update`, each with its mover's row."""
+        return {int(k): int(self._cover[k]) for k in np.flatnonzero(self._why == CARRIED)}
+
+    def _sighted(self, row: int, positions: np.ndarray, seen: np.ndarray) -> None:
+        """Record a measurement of ``row`` (its point and its offsets from the movers measured in the same
+        image) and whether it moves with a mover (:attr:`_carrier`)."""
+        self._sightings[1, row], self._sightings[0, row] = self._sightings[0, row], positions[row]
+        self._grips[1, row] = self._grips[0, row]
+        for j, mover in enumerate(self._movers):
+            self._grips[0, row, j] = positions[mover] - positions[row] if seen[mover] else np.nan
+        moved = bool(np.linalg.norm(self._sightings[0, row] - self._sightings[1, row]) > REST_MOTION)
+        for j, mover in enumerate(self._movers):
+            grip, before = self._grips[0, row, j], self._grips[1, row, j]
+            if np.isnan(grip).any() or np.isnan(before).any():
+                continue  # not measured together twice: nothing new about it
+            if np.linalg.norm(grip - before) > REST_MOTION or np.linalg.norm(grip) > MOVER_REACH:
+                if self._carrier[row] == mover:
+                    self._carrier[row] = -1  # the mover went its own way
+            elif moved:
+                self._carrier[row] = mover  # moved by more than a resting object's scatter, as the mover did
 
     def _cover_of(self, row: int, point: np.ndarray, positions: np.ndarray) -> int:
         """The row of the object resting over ``point`` (the previous cover if it still is), else -1."""
@@ -122,6 +160,17 @@ class ObjectPermanence:
         latest, before = self._sightings[0, row], self._sightings[1, row]
         return bool(np.linalg.norm(latest - before) <= REST_MOTION)  # NaN (fewer than two) compares False
 
+    def _carried_on(self, row: int, out: np.ndarray) -> bool:
+        """Keep the unseen ``row`` at its offset from the mover it moved with, if any and that mover is known
+        (``out`` updated in place); False: not carried (the other rules decide)."""
+        carrier = self._carrier[row]
+        if carrier < 0 or self._why[row] not in (NOT_KEPT, CARRIED) or self._jumped or np.isnan(out[carrier]).any():
+            return False
+        grip = self._grips[0, row, self._movers.index(carrier)]
+        self._why[row], self._cover[row], self._offset[row] = CARRIED, carrier, grip
+        out[row] = self._place[row] = out[carrier] - grip
+        return True
+
     def update(self, positions: np.ndarray, seen: np.ndarray) -> np.ndarray:
         """``positions`` (after the occlusion hold; shape (n, 3), metres, NaN = unknown) with the kept
         objects filled in; ``seen`` (shape (n,)): which rows were measured in this image."""
@@ -129,13 +178,18 @@ class ObjectPermanence:
             return positions
         out = np.array(positions, dtype=float)
         for k in np.flatnonzero(seen):
-            self._sightings[1, k], self._sightings[0, k] = self._sightings[0, k], out[k]
+            if k in self._candidates:
+                self._sighted(k, out, seen)
+            else:
+                self._sightings[1, k], self._sightings[0, k] = self._sightings[0, k], out[k]
         unseen = [k for k in self._candidates if not seen[k] and not self._lost[k]]
         self._why[seen] = NOT_KEPT
         self._lost[seen] = False
         # the highest first, so that an object under a covered one finds its cover's kept point
         last = {k: self._place[k] if self._why[k] != NOT_KEPT else
                 self._sightings[0, k] if np.isnan(out[k]).any() else out[k] for k in unseen}  # out: the hold's
+        carried = [k for k in unseen if self._carried_on(k, out)]
+        unseen = [k for k in unseen if k not in carried]
         for row in sorted((k for k in unseen if not np.isnan(last[k]).any()), key=lambda k: -last[k][2]):
             point, previous = last[row], (self._cover[row] if self._why[row] == COVERED else -1)
             if previous >= 0 and not np.isnan(out[previous]).any() \

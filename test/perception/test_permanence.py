@@ -134,3 +134,50 @@ def test_after_a_move_in_no_time_a_covered_object_follows_its_cover_and_an_untou
     # the next image as usual: the hand near cube2, cube1 stays put
     out = hold.update(np.array([hand + [0.06, 0, 0], NAN, cube2 + [0.07, 0, 0], NAN]), hidden)
     np.testing.assert_allclose(out[1], cube1 + [0.06, 0, 0])
+
+
+def test_a_carried_object_hidden_by_the_hand_moves_with_it_until_the_hand_goes_its_own_way() -> None:
+    # rows: hand, table (the reference), cube2; the hand carries cube2 (its grip point 1 cm over cube2's centre)
+    # 4 cm per image along x; cube2's marker then hidden: the hold's value (its last place) is replaced at once
+    hold = ObjectPermanence(("hand", "table", "cube2"), RULE, reference_row=1)
+    grip = np.array([0.0, 0.0, 0.01])
+    cube2 = np.array([0.10, 0.05, 0.10])
+    every = np.ones(3, bool)
+    for step in range(2):
+        hold.update(np.array([cube2 + grip + [0.04 * step, 0, 0], [0, 0, 0], cube2 + [0.04 * step, 0, 0]]), every)
+    hidden = np.array([True, True, False])
+    held = cube2 + [0.04, 0, 0]  # what the occlusion hold gives: the last place, 4 cm behind
+    out = hold.update(np.array([cube2 + grip + [0.08, 0, 0], [0, 0, 0], held]), hidden)
+    np.testing.assert_allclose(out[2], [0.18, 0.05, 0.10])
+    assert hold.carried == {2: 0}
+    # the hand stops (the tree halted it) and the hold runs out: still in the hand
+    out = hold.update(np.array([cube2 + grip + [0.08, 0, 0], [0, 0, 0], NAN]), hidden)
+    np.testing.assert_allclose(out[2], [0.18, 0.05, 0.10])
+    # the hand puts cube2 down and is seen moving away while cube2 is seen: no longer carried; hidden again
+    # with the hand 20 cm above it, cube2 stays where it was put (untouched), not at the hand
+    put = np.array([0.18, 0.05, 0.025])
+    for up in (0.0, 0.05):
+        hold.update(np.array([put + grip + [0, 0, up], [0, 0, 0], put]), every)
+    assert hold.carried == {}
+    out = hold.update(np.array([put + [0, 0, 0.2], [0, 0, 0], NAN]), hidden)
+    np.testing.assert_allclose(out[2], put)
+    assert hold.carried == {} and hold.untouched == [2]
+
+
+def test_an_object_beside_a_resting_hand_is_not_carried_and_a_move_in_no_time_takes_one_from_the_hand() -> None:
+    hold = ObjectPermanence(("hand", "table", "cube2"), RULE, reference_row=1)
+    cube2, grip = np.array([0.10, 0.05, 0.025]), np.array([0.0, 0.0, 0.01])
+    every, hidden = np.ones(3, bool), np.array([True, True, False])
+    # both at rest, 1 cm apart (the hand about to grasp): hidden, then the hand moves 6 cm -- cube2 stays behind
+    # (the hand within MOVER_REACH: not untouched either, so unknown once the hold has run out)
+    for _ in range(2):
+        hold.update(np.array([cube2 + grip, [0, 0, 0], cube2]), every)
+    out = hold.update(np.array([cube2 + grip + [0.06, 0, 0], [0, 0, 0], NAN]), hidden)
+    assert hold.carried == {} and np.isnan(out[2]).all()
+    # carried (moved 3 cm with the hand), then a disturbance: unknown, not at the hand
+    hold.reset()
+    for step in range(2):
+        hold.update(np.array([cube2 + grip + [0.03 * step, 0, 0], [0, 0, 0], cube2 + [0.03 * step, 0, 0]]), every)
+    hold.moved_in_no_time()
+    out = hold.update(np.array([cube2 + grip + [0.06, 0, 0], [0, 0, 0], NAN]), hidden)
+    assert hold.carried == {} and np.isnan(out[2]).all()
