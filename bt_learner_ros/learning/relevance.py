@@ -269,19 +269,16 @@ class TaskRelevancePreselector:
         found: list[dict[str, set[str]]] = []
         for values, labels in demos:
             values, labels = np.asarray(values, dtype=float), np.asarray(labels, dtype=object)
+            actions = list(dict.fromkeys(label for label in labels.tolist() if label))
+            spans = {action: _spans(values[labels == action]) for action in actions}  # every column at once
             changed: dict[str, dict[str, list[bool]]] = {}
             for a, b in pairs:
                 columns = [index[n] for n in (feature_name(c, a, b) for c in ("dx", "dy", "dz")) if n in index]
-                block = (values[:, columns] if columns
-                         else self._distance(values, index, a, b)[:, None])  # type: ignore[index]
-                for action in dict.fromkeys(label for label in labels.tolist() if label):
-                    rows = block[labels == action]
-                    moved = False
-                    for column in rows.T:
-                        seen = column[np.isfinite(column)]
-                        if seen.size >= 2 and float(np.ptp(np.percentile(seen, [5, 95]))) > still:
-                            moved = True
-                            break
+                distance = None if columns else self._distance(values, index, a, b)
+                for action in actions:
+                    span = (spans[action][columns] if distance is None
+                            else _spans(distance[labels == action][:, None]))
+                    moved = bool(np.any(span > still))
                     for obj in (a, b):
                         changed.setdefault(action, {}).setdefault(obj, []).append(moved)
             found.append({action: {o for o, flags in objects.items() if 2 * sum(flags) > len(flags)}
@@ -309,3 +306,22 @@ class TaskRelevancePreselector:
             if max(closest) <= self.contact_radius:
                 return action, max(closest)
         return None
+
+
+def _spans(rows: np.ndarray) -> np.ndarray:
+    """Per column of ``rows`` (samples x columns), the 5th-to-95th percentile span of its finite values (as
+    ``np.percentile``'s linear interpolation gives it); 0 where fewer than two are finite (a column that says
+    nothing about motion). One sort for every column: most columns have a sample or two unseen, and
+    ``np.percentile`` column by column (or ``np.nanpercentile``) cost most of learning."""
+    ordered = np.sort(np.where(np.isfinite(rows), rows, np.nan), axis=0)  # NaN last
+    count = np.isfinite(ordered).sum(axis=0)
+    columns = np.arange(rows.shape[1])
+
+    def quantile(q: float) -> np.ndarray:
+        position = q * np.maximum(count - 1, 0)
+        below = np.floor(position).astype(int)
+        above = np.minimum(below + 1, np.maximum(count - 1, 0))
+        low, high = ordered[below, columns], ordered[above, columns]
+        return low + (position - below) * (high - low)
+
+    return np.where(count >= 2, quantile(0.95) - quantile(0.05), 0.0)

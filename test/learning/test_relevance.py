@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 from bt_learner_ros.errors import LearningError
-from bt_learner_ros.learning.relevance import TaskRelevancePreselector, feature_objects
+from bt_learner_ros.learning.relevance import TaskRelevancePreselector, _spans, feature_objects
 
 # hand, cup (picked up), tray (where the cup goes), lamp (scenery), on a line: x positions over time
 NAMES = ["d_hand_cup", "dx_hand_cup", "d_hand_tray", "d_cup_tray", "d_hand_lamp", "d_cup_lamp", "d_tray_lamp",
@@ -196,3 +199,13 @@ def test_an_action_without_a_moving_contact_keeps_its_contacts_at_rest() -> None
     assert fitted.contacts_["Reach3"] == [("hand", "c3")]
     assert fitted.contacts_["Close"] == [("hand", "c3"), ("c1", "c2")]
     assert fitted.action_objects("Close") == {"hand", "c1", "c2", "c3"}
+
+
+@settings(max_examples=200, deadline=None)
+@given(arrays(np.float64, st.tuples(st.integers(1, 40), st.integers(1, 6)),
+              elements=st.one_of(st.floats(-1.0, 1.0), st.just(np.nan), st.just(np.inf))))
+def test_spans_are_numpys_percentiles_of_the_finite_values_of_each_column(rows: np.ndarray) -> None:
+    # the one-sort spans of the motion test against np.percentile column by column (the definition)
+    expected = [float(np.ptp(np.percentile(c[np.isfinite(c)], [5, 95]))) if np.isfinite(c).sum() >= 2 else 0.0
+                for c in rows.T]
+    assert _spans(rows) == pytest.approx(expected, abs=1e-12)
