@@ -29,7 +29,11 @@ its z axis is up). A mover is never a cover. An unseen object is kept
 - while carried: if it moved with a mover when last seen (between two sightings it moved by more than
   :data:`REST_MOTION` while its offset from the mover, within :data:`MOVER_REACH`, changed by at most
   :data:`REST_MOTION`; it stays carried until that offset changes), at that offset from the mover
-  while the mover is known -- also within ``hold_time``, in place of the hold's last position.
+  while the mover is known -- also within ``hold_time``, in place of the hold's last position -- and
+  until the mover rises by more than :data:`REST_MOTION` over its lowest point since the object was
+  hidden (a put-down: the hand leaves the object where it was released; without this, the hand rising
+  from a cube it had just put down, hidden under it, took the cube 8 cm up in one of stacking p03's
+  perceived demonstrations, and the place's post-conditions lost the cube-on-cube relation).
 
 Once its marker is seen again, its measurement replaces the kept value; otherwise, when neither holds
 any more, the kept value is dropped (unknown, beyond the ordinary hold). Positions in the reference
@@ -82,6 +86,7 @@ class ObjectPermanence:
         self._jumped = False  # objects moved in no time before the next image
         self._grips = np.full((2, n, len(self._movers), 3), np.nan)  # mover's point minus the row's, at its sightings
         self._carrier = np.full(n, -1)  # the row of the mover each row moved with at its last sightings, -1: none
+        self._heights: dict[int, tuple[float, float]] = {}  # carried rows: the mover's height at hiding, lowest since
 
     def reset(self) -> None:
         """Forget every kept object and every sighting."""
@@ -94,6 +99,7 @@ class ObjectPermanence:
         self._jumped = False
         self._grips[:] = np.nan
         self._carrier[:] = -1
+        self._heights.clear()
 
     def moved_in_no_time(self) -> None:
         """Objects were moved without the camera seeing them move (a disturbance of a simulated world): in the
@@ -162,10 +168,22 @@ class ObjectPermanence:
 
     def _carried_on(self, row: int, out: np.ndarray) -> bool:
         """Keep the unseen ``row`` at its offset from the mover it moved with, if any and that mover is known
-        (``out`` updated in place); False: not carried (the other rules decide)."""
+        (``out`` updated in place); False: not carried (the other rules decide). Once the mover has risen by
+        more than :data:`REST_MOTION` over its lowest point since the object was hidden, the object may have
+        been put down and left: from then on it is not kept (True, the hold's value left as it is)."""
         carrier = self._carrier[row]
         if carrier < 0 or self._why[row] not in (NOT_KEPT, CARRIED) or self._jumped or np.isnan(out[carrier]).any():
             return False
+        height = float(out[carrier, 2])
+        if self._why[row] != CARRIED:
+            self._heights[row] = (height, height)  # the mover's height where the object was hidden, its lowest since
+        start, lowest = self._heights[row]
+        lowest = min(lowest, height)
+        self._heights[row] = (start, lowest)
+        if height - lowest > REST_MOTION:
+            # the mover rises while the object is hidden: it may have put the object down and be leaving it
+            self._carrier[row], self._why[row], self._lost[row] = -1, NOT_KEPT, True
+            return True  # not kept any further (the hold's value stays)
         grip = self._grips[0, row, self._movers.index(carrier)]
         self._why[row], self._cover[row], self._offset[row] = CARRIED, carrier, grip
         out[row] = self._place[row] = out[carrier] - grip

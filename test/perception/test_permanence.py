@@ -153,6 +153,12 @@ def test_a_carried_object_hidden_by_the_hand_moves_with_it_until_the_hand_goes_i
     # the hand stops (the tree halted it) and the hold runs out: still in the hand
     out = hold.update(np.array([cube2 + grip + [0.08, 0, 0], [0, 0, 0], NAN]), hidden)
     np.testing.assert_allclose(out[2], [0.18, 0.05, 0.10])
+    # carried down 5 cm, then the hand rises 2 cm (over REST_MOTION above its lowest): it may have put cube2
+    # down and be leaving it -- no longer kept at the hand (the hold's value stays; here none: unknown)
+    out = hold.update(np.array([cube2 + grip + [0.08, 0, -0.05], [0, 0, 0], NAN]), hidden)
+    np.testing.assert_allclose(out[2], [0.18, 0.05, 0.05])
+    out = hold.update(np.array([cube2 + grip + [0.08, 0, -0.03], [0, 0, 0], NAN]), hidden)
+    assert hold.carried == {} and np.isnan(out[2]).all()
     # the hand puts cube2 down and is seen moving away while cube2 is seen: no longer carried; hidden again
     # with the hand 20 cm above it, cube2 stays where it was put (untouched), not at the hand
     put = np.array([0.18, 0.05, 0.025])
