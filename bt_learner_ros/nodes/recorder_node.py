@@ -117,7 +117,9 @@ class RecorderNode(Node):
         self.publish_status()
 
     # -- callbacks ---------------------------------------------------------------------------------------
-    def _on_features(self, data: bytes, info: dict | None = None) -> None:
+    # Both callbacks take the message info (rclpy passes it only to a callback with two parameters, none of
+    # them optional): its DDS source timestamp matches each frame with the label sent before it.
+    def _on_features(self, data: bytes, info: dict) -> None:
         if not self.recorder.recording:
             return
         now_ns = self.get_clock().now().nanoseconds
@@ -136,7 +138,7 @@ class RecorderNode(Node):
             self.get_logger().warning("a feature frame's names differ from the first frame's; mapping by name "
                                       "(missing = NaN, new features dropped)")
 
-    def _on_label(self, data: bytes, info: dict | None = None) -> None:
+    def _on_label(self, data: bytes, info: dict) -> None:
         msg = deserialize_message(data, String)
         changed = msg.data.strip() != self.recorder.label
         if changed:
