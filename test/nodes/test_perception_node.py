@@ -126,6 +126,17 @@ def test_bad_images_and_camera_info_are_logged_and_skipped(tmp_path: Path) -> No
     assert_right_features(frames[-1])
 
 
+def scene_inputs(tmp_path: Path) -> tuple[Path, Path, np.ndarray]:
+    """The markers file, the camera file and the rendered image of :data:`SCENE` (640x480, the test camera)."""
+    _, markers = write_inputs(tmp_path)
+    camera_file = tmp_path / "camera.yaml"
+    camera_file.write_text(CAMERA_YAML)
+    poses = [facing_pose(m["id"], m["position"], m["length"], m.get("tilt_x", 0.0), m.get("tilt_y", 0.0),
+                         m.get("spin", 0.0)) for m in SCENE]
+    image = MarkerRenderer(CameraModel.pinhole(640, 480, 615.0)).render(poses, 0.6, 2.0, np.random.default_rng(0))
+    return markers, camera_file, image
+
+
 def test_a_busy_node_processes_the_newest_image_only(tmp_path: Path) -> None:
     """Images that come while the node is busy wait in its subscription's queue, which keeps one: the node then
     processes the newest and none of the others, so no backlog builds up behind a slow frame. The node here runs
@@ -135,12 +146,7 @@ def test_a_busy_node_processes_the_newest_image_only(tmp_path: Path) -> None:
 
     from bt_learner_ros.nodes.perception_node import PerceptionNode
 
-    _, markers = write_inputs(tmp_path)
-    camera_file = tmp_path / "camera.yaml"
-    camera_file.write_text(CAMERA_YAML)
-    poses = [facing_pose(m["id"], m["position"], m["length"], m.get("tilt_x", 0.0), m.get("tilt_y", 0.0),
-                         m.get("spin", 0.0)) for m in SCENE]
-    scene = MarkerRenderer(CameraModel.pinhole(640, 480, 615.0)).render(poses, 0.6, 2.0, np.random.default_rng(0))
+    markers, camera_file, scene = scene_inputs(tmp_path)
     blank = np.full((480, 640), 128, np.uint8)
     images = [array_to_image(blank, "mono8", Time(sec=2000 + i), "camera") for i in range(5)]
     images.append(array_to_image(scene[:, :, 0], "mono8", Time(sec=2005), "camera"))  # the newest
@@ -176,12 +182,7 @@ def test_a_busy_node_processes_the_newest_image_only(tmp_path: Path) -> None:
 
 
 def test_node_reads_a_video_file_and_exits_at_its_end(tmp_path: Path) -> None:
-    _, markers = write_inputs(tmp_path)
-    camera_file = tmp_path / "camera.yaml"
-    camera_file.write_text(CAMERA_YAML)
-    poses = [facing_pose(m["id"], m["position"], m["length"], m.get("tilt_x", 0.0), m.get("tilt_y", 0.0),
-                         m.get("spin", 0.0)) for m in SCENE]
-    image = MarkerRenderer(CameraModel.pinhole(640, 480, 615.0)).render(poses, 0.6, 2.0, np.random.default_rng(0))
+    markers, camera_file, image = scene_inputs(tmp_path)
     video = write_video(tmp_path / "scene.avi", [image] * 40, fps=20.0, fourcc="FFV1")
     ns = "/perception_test_video"
     with RosPeer("perception_test_video") as peer:
