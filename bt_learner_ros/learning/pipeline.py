@@ -469,7 +469,8 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None, *,
                                                    config.margin, config.relative_margin, config.tolerance_interval,
                                                    config.discriminate, config.actor).items():
             effects.setdefault(action, []).extend(f for f in features if f not in effects.get(action, []))
-    incidental = (drop_incidental_preconditions(selection.recorded, conditions, selection.relevance, config.actor)
+    incidental = (drop_incidental_preconditions(selection.recorded, conditions, selection.relevance, config.actor,
+                                                config.n_p)
                   if selection.relevance is not None and config.drop_incidental_preconditions else {})
     selector = selection.selector
     task_objects = list(selection.relevance.task_objects_) if selection.relevance is not None else []

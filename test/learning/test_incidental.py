@@ -13,19 +13,19 @@ from bt_learner_ros.learning.relevance import TaskRelevancePreselector
 NAMES = ["d_hand_a", "d_hand_b", "d_a_b"]
 
 
-def _demo(k: int, shift: float) -> Demonstration:
-    """On a line: the hand (from x 0.3) touches a (x 0), then reaches b (x 0.6 + shift); a and b never move.
-    During ``Touch-A`` the hand's distance to b grows from 0.3 to 0.6: "far from b" holds when ``Reach-B``
-    starts only because touching a took the hand there."""
+def _demo(k: int, shift: float, start: float = 0.3, stop: float = 0.02) -> Demonstration:
+    """On a line: the hand (from x ``start``) touches a (x 0), then reaches to ``stop`` from b (x 0.6 + shift);
+    a and b never move. During ``Touch-A`` the hand's distance to b grows from 0.3 to 0.6: "far from b" holds
+    when ``Reach-B`` starts only because touching a took the hand there."""
     b = 0.6 + shift
-    hand = np.concatenate([np.linspace(0.3, 0.02, 30), np.linspace(0.02, b - 0.02, 30)])
+    hand = np.concatenate([np.linspace(start, 0.02, 30), np.linspace(0.02, b - stop, 30)])
     values = np.stack([np.abs(hand), np.abs(b - hand), np.full(60, b)], axis=1)
     labels = np.array(["Touch-A"] * 30 + ["Reach-B"] * 30, dtype=object)
     return Demonstration("p", f"d{k}", np.arange(60) / 30.0, labels, NAMES, values)
 
 
-def _setup() -> tuple:
-    demos = [_demo(k, s) for k, s in enumerate((0.0, 0.03, -0.02))]
+def _setup(starts: tuple[float, ...] = (0.3, 0.3, 0.3), stop: float = 0.02) -> tuple:
+    demos = [_demo(k, s, x, stop) for k, (s, x) in enumerate(zip((0.0, 0.03, -0.02), starts))]
     recorded = align_actions(demos)
     relevance = TaskRelevancePreselector().fit([(d.values, d.actions) for d in demos], NAMES)
     return recorded, relevance
@@ -47,14 +47,28 @@ def test_a_start_that_an_action_on_another_object_left_is_dropped_and_one_it_rel
 
 
 def test_a_start_the_action_keeps_in_range_is_kept_and_without_an_actor_nothing_goes() -> None:
-    recorded, relevance = _setup()
-
-    def conditions(post: tuple[float, float]) -> dict[str, ActionConditions]:
+    def conditions() -> dict[str, ActionConditions]:
         return {"Touch-A": ActionConditions("Touch-A"),
-                "Reach-B": ActionConditions("Reach-B", pre={"d_hand_b": (0.45, 0.75)}, post={"d_hand_b": post})}
+                "Reach-B": ActionConditions("Reach-B", pre={"d_hand_b": (0.45, 0.75)}, post={"d_hand_b": (0.0, 0.06)})}
 
-    # rule 2: the action's own post-condition on the feature overlaps the start range -- it relies on it
-    kept = conditions((0.0, 0.5))
+    # rule 2: every demonstration ends Reach-B 0.5 from b, inside the start range -- it relies on it (its
+    # post-condition range says otherwise: the demonstrated end values decide)
+    recorded, relevance = _setup(stop=0.5)
+    kept = conditions()
     assert drop_incidental_preconditions(recorded, kept, relevance, "hand") == {}
     assert "d_hand_b" in kept["Reach-B"].pre
-    assert drop_incidental_preconditions(recorded, conditions((0.0, 0.06)), relevance, "") == {}
+    recorded, relevance = _setup()
+    assert drop_incidental_preconditions(recorded, conditions(), relevance, "") == {}
+
+
+def test_a_start_held_from_the_beginning_in_some_demonstrations_is_incidental_in_all_it_is_the_scenes() -> None:
+    def conditions() -> dict[str, ActionConditions]:
+        return {"Touch-A": ActionConditions("Touch-A", post={"d_hand_a": (0.0, 0.05)}),
+                "Reach-B": ActionConditions("Reach-B", pre={"d_hand_b": (0.45, 0.75)}, post={"d_hand_b": (0.0, 0.06)})}
+
+    # the hand starts 0.5 from b in the first demonstration (far from b from the start), 0.3 in the others
+    recorded, relevance = _setup(starts=(0.1, 0.3, 0.3))
+    assert drop_incidental_preconditions(recorded, conditions(), relevance, "hand") == {"Reach-B": ["d_hand_b"]}
+    # far from b from the start in every demonstration: left to the scene-condition rule
+    recorded, relevance = _setup(starts=(0.1, 0.12, 0.08))
+    assert drop_incidental_preconditions(recorded, conditions(), relevance, "hand") == {}
