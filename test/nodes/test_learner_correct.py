@@ -20,8 +20,8 @@ from ros_helpers import RosPeer, executable, spawn, wait_until, warm_up
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-# A learn or a correction answers after the learner drew its pictures (write_plots): about 30 s of CPU
-# for the nine pictures of this task; under two busy processes on two cores, several times that in
+# A learn or a correction answers after the learner drew its pictures (write_plots): about 10 s of CPU
+# for the twelve pictures of this task; under two busy processes on two cores, several times that in
 # wall-clock time. The bound only catches a hang.
 ANSWER_TIMEOUT_S = 300.0
 
@@ -46,8 +46,11 @@ def test_correct_rebuilds_publishes_and_records_the_edit(tmp_path: Path) -> None
         write_demonstration(demo, demos / demo.participant / f"{demo.name}.csv")
     learner = spawn([executable("learner_node"), "--ros-args", "-r", "__ns:=/lc", "-p", f"demonstrations_dir:={demos}",
                      "-p", f"output_dir:={learned}", "-p", "write_plots:=true",
-                     # without the task pre-selection the learner takes the lamp for a condition: a wrong one to drop
-                     "-p", "preselect:=none", "-p", "threshold:=0.001"], tmp_path, "learner")
+                     # without the task pre-selection the learner takes the lamp for a condition: a wrong one to drop.
+                     # M = 5e-6 m^2 (VAD, a spread of ~2 mm over the three demonstrations) keeps it in the tree
+                     # (dy_hand_lamp; at 2e-6 no lamp condition is left) with 56 conditions to draw; at 1e-3
+                     # there were 373, and drawing them was most of this test's two minutes
+                     "-p", "preselect:=none", "-p", "threshold:=0.000005"], tmp_path, "learner")
     with learner, RosPeer("learner_correct_test") as peer:
         learn = peer.node.create_client(Learn, "/lc/learner/learn")
         correct = peer.node.create_client(Correct, "/lc/learner/correct")
@@ -67,7 +70,7 @@ def test_correct_rebuilds_publishes_and_records_the_edit(tmp_path: Path) -> None
         assert response.success, response.message
         learned_xml = response.tree.xml
         assert peer.wait_for(lambda: bool(trees) and trees[-1].xml == learned_xml, 20), learner.output()
-        assert "d_hand_lamp" in features(learned_xml)
+        assert "dy_hand_lamp" in features(learned_xml)
         assert (learned / "tree.png").is_file() and (learned / "conditions_Drop-Trash.png").is_file()
 
         # the lamp is a distractor: forbid it; the new tree is published, latched, and on disk
