@@ -18,8 +18,10 @@ from bt_learner_ros.simulation.demonstrations import simulate_dataset
 def test_evaluate_command_defaults_print_tables_and_write_files(stacking: Path, tmp_path: Path,
                                                                  capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "ev"
+    # the default table, with 2 new scenes per participant instead of 10: what is checked here does not
+    # depend on the count (test_evaluate_command_runs_with_no_options runs the default 10)
     assert main(["evaluate", str(stacking), "--out", str(out), "--no-progress", "--selector", "vad",
-                 "--selector", "baseline"]) == 0
+                 "--selector", "baseline", "--scenes", "2"]) == 0
     printed = capsys.readouterr().out
     assert "Table 2: stacking" in printed and "exec+p" in printed
     assert (out / "evaluation.json").is_file() and (out / "evaluation.md").is_file()
