@@ -35,6 +35,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
+from matplotlib.ticker import NullLocator  # noqa: E402
 
 from bt_learner_ros.bt.pictures import DrawnNode, plot_tree  # noqa: E402
 from bt_learner_ros.bt.tree import from_xml  # noqa: E402
@@ -128,12 +129,14 @@ def plot_conditions(aligned: AlignedDemonstrations, conditions: ActionConditions
     columns = 4 if len(panels) > 4 else max(1, len(panels))
     rows = max(1, math.ceil(len(panels) / columns))
     height = 1.9 * rows + 1.6
-    fig, axes = plt.subplots(rows, columns, figsize=(3.6 * columns, height), squeeze=False, sharex=True)
+    fig, axes = plt.subplots(rows, columns, figsize=(3.6 * columns, height), squeeze=False)
     x = np.arange(block.length)
     pre, post = precondition_phase(block.length, n_p), postcondition_phase(block.length, n_p)
     colours = plt.get_cmap("tab10")
     handles: list = []
-    for ax, panel in zip(axes.flat, panels):
+    for k_ax, (ax, panel) in enumerate(zip(axes.flat, panels)):
+        if k_ax < (rows - 1) * columns:
+            ax.tick_params(labelbottom=False)
         ax.axvspan(pre.start - 0.5, pre.stop - 0.5, color=_PHASE_COLOUR["pre"], alpha=0.10, lw=0)
         ax.axvspan(post.start - 0.5, post.stop - 0.5, color=_PHASE_COLOUR["post"], alpha=0.10, lw=0)
         ax.axhspan(*panel.range_mm, color=_PHASE_COLOUR[panel.phase], alpha=0.30, lw=0)
@@ -232,6 +235,12 @@ def criterion_values(selection: Selection, action: str, phase: str) -> Criterion
                            features, values, passes)
 
 
+def _decades(values: np.ndarray, threshold: float) -> float:
+    """How many decades the positive ``values`` and ``threshold`` span (0 for fewer than two)."""
+    shown = np.log10([v for v in (*values.tolist(), threshold) if v > 0])
+    return float(shown.max() - shown.min()) if shown.size > 1 else 0.0
+
+
 def plot_criteria(pre: CriterionValues, post: CriterionValues, path: Path | str) -> tuple[CriterionValues, ...]:
     """A PNG of the criterion of every candidate in the pre- and post-condition phase of one action,
     in mm^2, with the threshold as a line and the features that are conditions marked."""
@@ -247,6 +256,10 @@ def plot_criteria(pre: CriterionValues, post: CriterionValues, path: Path | str)
         else:
             ax.set_yscale("log")
             values = np.maximum(values, 1e-6)
+            if _decades(values, threshold) > 1.0:
+                # over more than a decade matplotlib labels no minor tick (LogFormatter's minor_thresholds):
+                # they would be unlabelled marks, and making them was half the time of the picture
+                ax.yaxis.set_minor_locator(NullLocator())
         ax.scatter(x[~chosen], values[~chosen], s=14, color="#969696", label="not a condition", zorder=2)
         ax.scatter(x[chosen], values[chosen], s=30, color=_PHASE_COLOUR[data.phase], marker="D",
                    label=f"{data.phase}-condition (in conditions.json)", zorder=3)
@@ -314,6 +327,12 @@ def replay_series(replay: DemonstrationReplay, actions: Sequence[str]) -> Replay
                         replay.skipped())
 
 
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """The runs of True in ``mask``: (first, last) sample of each, in order."""
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(int), [0]))))
+    return [(int(a), int(b) - 1) for a, b in zip(edges[0::2], edges[1::2])]
+
+
 def plot_replay(replay: DemonstrationReplay, actions: Sequence[str], path: Path | str,
                 title: str = "") -> ReplaySeries:
     """A PNG of one demonstration replayed: the person's action and the tree's choice over time, s.
@@ -330,11 +349,10 @@ def plot_replay(replay: DemonstrationReplay, actions: Sequence[str], path: Path 
     step = float(np.median(np.diff(data.t))) if data.t.size > 1 else 1.0
     for mask, colour, label in ((wrong, "#d7191c", "the tree runs another action"),
                                 (data.success, "#1a9641", "root returns SUCCESS")):
-        first = True
-        for k in np.flatnonzero(mask):
-            ax.axvspan(data.t[k] - step / 2, data.t[k] + step / 2, color=colour, alpha=0.18, lw=0,
-                       label=label if first else None)
-            first = False
+        # one span per run of marked samples (not one per sample: hundreds of patches to draw)
+        for k, (first, last) in enumerate(_runs(mask)):
+            ax.axvspan(data.t[first] - step / 2, data.t[last] + step / 2, color=colour, alpha=0.18, lw=0,
+                       label=label if k == 0 else None)
     ax.step(data.t, np.where(labelled, data.person, np.nan), where="mid", color="#404040", lw=5.0, alpha=0.45,
             label="the person's action (label)")
     ax.step(data.t, data.tree, where="mid", color="#2c7bb6", lw=1.6, label="the tree's choice")
