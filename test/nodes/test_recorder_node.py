@@ -180,9 +180,13 @@ def test_kill_9_mid_demonstration_loses_nothing_finished(tmp_path: Path) -> None
             recorder.kill9()
         finally:
             recorder.stop()
-        assert not (out / "alice" / "demo_002.csv").exists()
+    assert not (out / "alice" / "demo_002.csv").exists()
 
-        client.statuses.clear()
+    # A peer of its own for the restarted recorder: the first one still counts the killed recorder's
+    # subscriptions as matched until DDS lets their lease expire (Fast DDS: 20 s), so ready() waited that
+    # long for one subscription each -- as long as its own bound. A new participant never meets the dead one.
+    with RosPeer("rec3_test_restarted") as peer:
+        client = RecorderClient(peer, "/rec3")
         restarted = start_recorder(tmp_path, "/rec3", out, "recorder_restarted")
         with restarted:
             # its start-up status (before the warm-up calls of ready() change its message)
