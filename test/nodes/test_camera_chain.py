@@ -87,7 +87,9 @@ def test_unplugged_camera_stops_the_skill_and_the_tree_resumes_when_frames_come_
         assert wait_until(lambda: not statuses[-1].features_stale, 10), logs()
     finally:
         peer.close()
-        for process in processes:
+        # the executor first: it cancels the running skill at its exit and waits for the skill server's answer
+        # (stopped before it, the server left the executor waiting out its 10 s bound, and itself its own)
+        for process in reversed(processes):
             process.stop()
 
 
