@@ -92,6 +92,7 @@ class RecordingProgress:
         n_labelled: rows carrying an action label.
         skipped: frames kept in the bag but not in the CSV (their ``t`` did not increase).
         remapped: frames whose feature names differed from the first frame's (mapped by name).
+        before_start: frames sent before the start (:meth:`DemonstrationRecorder.sent_before_start`), not recorded.
         started: wall time of the start, seconds since the epoch.
     """
 
@@ -101,6 +102,7 @@ class RecordingProgress:
     n_labelled: int = 0
     skipped: int = 0
     remapped: int = 0
+    before_start: int = 0
     started: float = field(default_factory=time.time)
 
     @property
@@ -351,6 +353,15 @@ class DemonstrationRecorder:
         if self._bag is not None:
             self._bag.write(topic, timestamp_ns, data)
 
+    def sent_before_start(self, sent: float | None) -> bool:
+        """Whether a message sent at ``sent`` (seconds since the epoch: DDS's source timestamp, the sender's
+        clock) was sent before the demonstration being recorded started. A recorder that falls behind still
+        has the frames queued ahead of its start, which belong to no demonstration: a fast replay, whose
+        world stops its own frames when it asks for the start, was recorded with 3 frames of the world
+        before its first sample. False when not recording or without a send time."""
+        progress = self.progress
+        return progress is not None and sent is not None and sent < progress.started
+
     def add_frame(self, stamp: float, names: Sequence[str], values: Sequence[float],
                   sent: float | None = None) -> bool:
         """Add one feature frame as a CSV row labelled with the action demonstrated when it was sent.
@@ -364,7 +375,7 @@ class DemonstrationRecorder:
             stamp: the frame's header stamp, seconds.
             names, values: the features (metres; NaN = not observed), same length.
             sent: when the frame was sent (seconds, the clock of :meth:`set_label`'s ``sent``); None: the
-                current label.
+                current label. A frame sent before the start is not recorded (:meth:`sent_before_start`).
 
         Returns:
             False when the frame's feature names differ from the first frame's (it is mapped by
@@ -372,6 +383,9 @@ class DemonstrationRecorder:
         """
         progress = self.progress
         if progress is None or self._csv_writer is None:
+            return True
+        if self.sent_before_start(sent):
+            progress.before_start += 1
             return True
         if len(names) != len(values):
             raise RecordingError(f"frame has {len(names)} names but {len(values)} values")

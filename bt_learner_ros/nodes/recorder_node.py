@@ -123,6 +123,8 @@ class RecorderNode(Node):
         if not self.recorder.recording:
             return
         now_ns = self.get_clock().now().nanoseconds
+        if self.recorder.sent_before_start(_sent(info)):  # queued ahead of the start: no demonstration's
+            return
         msg = deserialize_message(data, FeatureFrame)
         stamp = stamp_to_seconds(msg.header.stamp)
         if stamp == 0.0:  # an unstamped frame: use the arrival time

@@ -34,24 +34,42 @@ def record(recorder: DemonstrationRecorder, participant: str = "alice", name: st
 
 
 def test_frames_take_the_label_sent_before_them_whatever_order_they_arrive_in(tmp_path: Path) -> None:
-    # sent: reach frames at 1.0-1.2 s, the grasp label at 1.25 s, grasp frames at 1.3-1.4 s, the drop label
-    # at 1.45 s. The recorder fell behind: it takes the grasp label before the reach frames queued ahead of
-    # it, and the drop label before the last grasp frame.
+    # sent (after the start): reach frames at 1.0-1.2 s, the grasp label at 1.25 s, grasp frames at 1.3-1.4 s,
+    # the drop label at 1.45 s. The recorder fell behind: it takes the grasp label before the reach frames
+    # queued ahead of it, and the drop label before the last grasp frame.
     recorder = DemonstrationRecorder(tmp_path)
-    recorder.set_label("Reach", sent=0.9)
-    recorder.start("alice", "demo1")
-    recorder.add_frame(10.0, ["a"], [0.0], sent=1.0)
-    recorder.set_label("Grasp", sent=1.25)
+    recorder.set_label("Reach")
+    t0 = recorder.start("alice", "demo1").started
+    recorder.add_frame(10.0, ["a"], [0.0], sent=t0 + 1.0)
+    recorder.set_label("Grasp", sent=t0 + 1.25)
     assert recorder.label == "Grasp"  # the latest label received (the status says it)
-    recorder.add_frame(10.1, ["a"], [1.0], sent=1.1)
-    recorder.add_frame(10.2, ["a"], [2.0], sent=1.2)
-    recorder.add_frame(10.3, ["a"], [3.0], sent=1.3)
-    recorder.set_label("Drop", sent=1.45)
-    recorder.add_frame(10.4, ["a"], [4.0], sent=1.4)
-    recorder.add_frame(10.5, ["a"], [5.0], sent=1.5)
+    recorder.add_frame(10.1, ["a"], [1.0], sent=t0 + 1.1)
+    recorder.add_frame(10.2, ["a"], [2.0], sent=t0 + 1.2)
+    recorder.add_frame(10.3, ["a"], [3.0], sent=t0 + 1.3)
+    recorder.set_label("Drop", sent=t0 + 1.45)
+    recorder.add_frame(10.4, ["a"], [4.0], sent=t0 + 1.4)
+    recorder.add_frame(10.5, ["a"], [5.0], sent=t0 + 1.5)
     recorder.add_frame(10.6, ["a"], [6.0])  # no send time: the latest label
     demo = read_demonstration(recorder.stop().csv_path)
     assert list(demo.actions) == ["Reach", "Reach", "Reach", "Grasp", "Grasp", "Drop", "Drop"]
+
+
+def test_frames_sent_before_the_start_are_not_part_of_the_demonstration(tmp_path: Path) -> None:
+    # a recorder that fell behind gets, after the start, three frames the world sent before it asked for it
+    recorder = DemonstrationRecorder(tmp_path)
+    recorder.set_label("Reach")
+    progress = recorder.start("alice", "demo1")
+    t0 = progress.started
+    assert recorder.sent_before_start(t0 - 0.01) and not recorder.sent_before_start(t0 + 0.01)
+    assert not recorder.sent_before_start(None)  # no send time: recorded as it comes
+    for k in range(3):
+        recorder.add_frame(9.7 + 0.1 * k, ["a"], [-1.0], sent=t0 - 0.3 + 0.1 * k)
+    for k in range(4):
+        recorder.add_frame(10.0 + 0.1 * k, ["a"], [float(k)], sent=t0 + 0.1 * k)
+    assert progress.before_start == 3 and progress.n_samples == 4
+    demo = read_demonstration(recorder.stop().csv_path)
+    assert demo.values[:, 0].tolist() == [0.0, 1.0, 2.0, 3.0]
+    assert demo.t.tolist() == pytest.approx([0.0, 0.1, 0.2, 0.3])
 
 
 def test_next_name_continues_numbering(tmp_path: Path) -> None:
