@@ -173,8 +173,10 @@ class LearnConfig:
             see :mod:`bt_learner_ros.learning.ranges`.
         check_effects: every action's post-conditions, as a set, fail at its start in every demonstration
             (where selection left only conditions that already held, the feature the action changes most
-            consistently is added), and the goal fails at the start of every demonstration; otherwise a
-            :class:`LearningError` (default), see :mod:`bt_learner_ros.learning.effects`.
+            consistently is added), the goal fails at the start of every demonstration (otherwise a
+            :class:`LearningError`), and an action's pre-conditions, as a set, fail where the action always
+            before it starts (else its effect is added: ``ensure_needs``) (default), see
+            :mod:`bt_learner_ros.learning.effects`.
         rest_goal: the goal's heights (``dz``) between two objects (not the actor) get the range the
             demonstrations' end states support, without the relative margin (default), see
             :func:`bt_learner_ros.learning.ranges.end_state_ranges`.

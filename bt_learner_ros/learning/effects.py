@@ -13,6 +13,18 @@ doing nothing.
   is added with a discriminating range (:mod:`~bt_learner_ros.learning.ranges`), one at a time, until
   every start fails the set. An action that changes no feature consistently has no observable effect: a
   :class:`~bt_learner_ros.errors.LearningError` naming the demonstration and the action.
+- :func:`ensure_needs`: the mirror image for pre-conditions. Where an action always comes right after
+  the same action in the demonstrations (its *enabler*: the grasp before the carry), its pre-conditions,
+  as a set, must fail at the enabler's start -- otherwise backchaining runs the action without the
+  enabler, and the tree skips it. The lift-style reach ends at the grasp pose, so the carry's
+  pre-conditions on the hand's offset to the object already hold when the grasp starts; what the carry
+  needs and the reach does not give is the grasp's effect, the object off the table. Where the set holds
+  at an enabler's start, the enabler's most consistent effects (:func:`effect_scores`; those on relations
+  between objects before the hand's: where the enabler left the hand is the incidental kind of
+  pre-condition, :mod:`.incidental`) are added to the action's pre-conditions with the discriminating
+  ranges of its own pre-condition phase, one at a time, until every such start fails the set (at most
+  :data:`MAX_ADDED_EFFECTS`). An action whose predecessor
+  varies (the tidy-up's reach for the paper, after the cup or first) has no enabler: the order is free.
 - :func:`check_goal`: a goal that holds at the start of a demonstration is a
   :class:`~bt_learner_ros.errors.LearningError` naming the demonstration and the last action.
 
@@ -160,6 +172,87 @@ def ensure_effects(aligned: AlignedDemonstrations, conditions: dict[str, ActionC
             unseparated[action] = [aligned.demos[d].demo.label
                                    for (d, _), still in zip(aligned.aligned[action].instances, accepted) if still]
     return added, unseparated
+
+
+def consistent_enablers(aligned: AlignedDemonstrations) -> dict[str, str]:
+    """Action -> the action right before every one of its instances in the demonstrations (module doc,
+    :func:`ensure_needs`); an action that comes first somewhere, or after different actions, has none."""
+    before: dict[str, set[str | None]] = {}
+    for demo in aligned.demos:
+        for k, segment in enumerate(demo.segments):
+            before.setdefault(segment.action, set()).add(demo.segments[k - 1].action if k else None)
+    return {a: next(iter(b)) for a, b in before.items()
+            if len(b) == 1 and None not in b and next(iter(b)) != a and a in aligned.aligned}
+
+
+def enabler_starts(aligned: AlignedDemonstrations, action: str, columns: list[int], n_p: int) -> np.ndarray:
+    """Per instance of ``action``: the state at the start of the segment right before it (the median of its
+    first ``n_p`` samples), shape (n, m), metres."""
+    rows = []
+    for d, segment in aligned.aligned[action].instances:
+        segments = aligned.demos[d].segments
+        k = next(i for i, s in enumerate(segments) if s.start == segment.start)
+        previous = segments[k - 1]
+        values = aligned.demos[d].values[previous.start:previous.start + max(1, min(n_p, previous.length)), columns]
+        rows.append(np.median(values, axis=0))
+    return np.array(rows, dtype=float).reshape(len(rows), len(columns))
+
+
+def _held_at_enabler_start(aligned: AlignedDemonstrations, action: str, pre: dict[str, tuple[float, float]],
+                           n_p: int) -> np.ndarray:
+    """Per instance of ``action``: whether ``pre`` all hold at its enabler's start, shape (n,)."""
+    if not pre:
+        return np.ones(len(aligned.aligned[action].instances), dtype=bool)
+    index = {n: i for i, n in enumerate(aligned.feature_names)}
+    names = list(pre)
+    start = enabler_starts(aligned, action, [index[f] for f in names], n_p)
+    low, high = np.array([pre[f][0] for f in names]), np.array([pre[f][1] for f in names])
+    return np.all((start >= low) & (start <= high), axis=1)
+
+
+def ensure_needs(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
+                 candidates: Sequence[str], n_p: int, margin: float, relative_margin: float,
+                 tolerance_interval: bool, discriminate: bool = True, actor: str = "") -> dict[str, list[str]]:
+    """Make every action's pre-conditions, as a set, fail at its enabler's start in every demonstration
+    (module doc). ``conditions`` is changed in place; the added features get the pre-condition range
+    :func:`~bt_learner_ros.learning.ranges.condition_ranges` gives them (the same widening).
+
+    Args:
+        aligned: the recorded demonstrations on the per-action stretched axis.
+        conditions: action -> its learned conditions (ranges in metres).
+        candidates: features to take an enabler's effect from after its post-conditions' (F-hat).
+        n_p: phase length N_p, stretched samples.
+        actor: the object that acts (the hand): the enabler's effects on relations without it are tried
+            first, best first, then those on its relations.
+
+    Returns:
+        Action -> the features added to its pre-conditions (only actions that got one).
+    """
+    added: dict[str, list[str]] = {}
+    for action, enabler in consistent_enablers(aligned).items():
+        learned = conditions[action]
+        accepted = _held_at_enabler_start(aligned, action, learned.pre, n_p)
+        if not accepted.any():
+            continue
+        features = [f for f in dict.fromkeys([*conditions[enabler].post, *candidates]) if f not in learned.pre]
+        scores = effect_scores(aligned, enabler, features, n_p, margin)
+        # what the enabler did to the objects first (the object off the table, the cube down on its support):
+        # where it left the hand is the incidental kind of pre-condition (:mod:`.incidental`)
+        for feature in sorted(scores, key=lambda f: actor in (feature_objects(f) or ())):
+            if len(added.get(action, [])) >= MAX_ADDED_EFFECTS:
+                break
+            ranges = condition_ranges(aligned, {action: [feature]}, {}, n_p, margin, relative_margin,
+                                      tolerance_interval, discriminate)
+            trial = {**learned.pre, feature: ranges[action].pre[feature]}
+            now = _held_at_enabler_start(aligned, action, trial, n_p)
+            if now.sum() == accepted.sum():
+                continue  # it does not separate one more start
+            learned.pre[feature] = trial[feature]
+            added.setdefault(action, []).append(feature)
+            accepted = now
+            if not accepted.any():
+                break
+    return added
 
 
 def check_goal(aligned: AlignedDemonstrations, goal: Sequence[Condition]) -> None:

@@ -43,7 +43,7 @@ from bt_learner_ros.errors import LearningError
 from bt_learner_ros.learning.action_models import action_models, goal_conditions
 from bt_learner_ros.learning.backchain import BackchainResult, backchain
 from bt_learner_ros.learning.config import MIN_DEMONSTRATIONS, LearnConfig
-from bt_learner_ros.learning.effects import check_goal, ensure_effects, ensure_goal_effect
+from bt_learner_ros.learning.effects import check_goal, ensure_effects, ensure_goal_effect, ensure_needs
 from bt_learner_ros.learning.incidental import drop_incidental_preconditions
 from bt_learner_ros.learning.preprocessing import (
     AlignedDemonstrations,
@@ -109,6 +109,8 @@ class LearnResult:
             start there lies within the noise margin of where other demonstrations of it end).
         incidental: action -> its pre-condition features removed as incidental: where the hand happened to
             be when it started (:mod:`.incidental`).
+        needs_added: action -> the features added to its pre-conditions because the learned ones already held
+            where the action always before it starts (:func:`~bt_learner_ros.learning.effects.ensure_needs`).
     """
 
     built: bool
@@ -149,6 +151,7 @@ class LearnResult:
     effects_added: dict[str, list[str]] = field(default_factory=dict)
     effects_unseparated: dict[str, list[str]] = field(default_factory=dict)
     incidental: dict[str, list[str]] = field(default_factory=dict)
+    needs_added: dict[str, list[str]] = field(default_factory=dict)
 
     def conditions_json(self) -> dict:
         """``conditions.json``: ``{action: {"pre": {feature: [min, max]}, "post": {...}}}``."""
@@ -193,6 +196,7 @@ class LearnResult:
             "effects_added": {a: list(f) for a, f in self.effects_added.items()},
             "effects_unseparated": {a: list(d) for a, d in self.effects_unseparated.items()},
             "incidental_preconditions": {a: list(f) for a, f in self.incidental.items()},
+            "preconditions_added": {a: list(f) for a, f in self.needs_added.items()},
             "config": asdict(self.config),
             "demonstrations": list(self.sources),
             "replay": self.replay_json(),
@@ -472,6 +476,10 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None, *,
     incidental = (drop_incidental_preconditions(selection.recorded, conditions, selection.relevance, config.actor,
                                                 config.n_p)
                   if selection.relevance is not None and config.drop_incidental_preconditions else {})
+    # every action's pre-conditions must fail where the action always before it starts (else the tree skips that one)
+    needs = (ensure_needs(selection.recorded, conditions, selection.candidates, config.n_p, config.margin,
+                          config.relative_margin, config.tolerance_interval, config.discriminate, config.actor)
+             if config.check_effects and config.selector != "baseline" else {})
     selector = selection.selector
     task_objects = list(selection.relevance.task_objects_) if selection.relevance is not None else []
     result = build_from_conditions(selection.recorded, conditions, config, candidates=selection.candidates,
@@ -483,6 +491,7 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None, *,
                                    effects_unseparated=unseparated, replay=replay)
     result.scores = selection.scores
     result.incidental = incidental
+    result.needs_added = needs
     return result
 
 

@@ -10,9 +10,11 @@ from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.errors import LearningError
 from bt_learner_ros.learning.effects import (
     check_goal,
+    consistent_enablers,
     effect_scores,
     ensure_effects,
     ensure_goal_effect,
+    ensure_needs,
     starts_accepted,
 )
 from bt_learner_ros.learning.preprocessing import align_actions
@@ -114,3 +116,43 @@ def test_the_goal_without_the_hand_gets_the_effect_that_fails_it_where_each_demo
     assert low > 0.03 + 0.005  # above the cup lying on the table, where every demonstration starts
     # the hand's relations are never what is added (they are not part of the goal)
     assert "d_hand_lamp" not in conditions["Grasp"].post
+
+
+def _carry_demos() -> list[Demonstration]:
+    """:func:`_lift_demos`, then Carry: the cup, held 0.04 m from the hand, rises from its lifted height to
+    0.20 m over the table."""
+    demos = []
+    for demo, lift in zip(_lift_demos(), (0.030, 0.032, 0.028)):
+        s = np.linspace(0.0, 1.0, 20)
+        carry = np.stack([np.full(20, 0.04), 0.03 + lift + (0.17 - lift) * s, np.full(20, demo.values[-1, 2])], axis=1)
+        labels = np.concatenate([demo.actions, np.array(["Carry"] * 20, dtype=object)])
+        demos.append(Demonstration("p", demo.name, np.arange(60) * 0.1, labels, NAMES,
+                                   np.concatenate([demo.values, carry])))
+    return demos
+
+
+def test_a_precondition_set_that_holds_where_its_enabler_starts_gets_the_enablers_effect():
+    # the lift-style carry needs the cup held 4 cm from the hand -- which the reach already gave, so the
+    # grasp could be skipped; the grasp's effect, the cup off the table, is what the carry needs
+    aligned = align_actions(_carry_demos())
+    assert consistent_enablers(aligned) == {"Grasp": "Reach", "Carry": "Grasp"}
+    conditions = condition_ranges(aligned, {"Grasp": ["d_hand_cup"], "Carry": ["d_hand_cup"]},
+                                  {"Reach": ["d_hand_cup"], "Grasp": ["d_hand_cup", "dz_table_cup"]}, 5, 0.005)
+    added = ensure_needs(aligned, conditions, NAMES, 5, 0.005, 0.5, True, actor="hand")
+    assert added == {"Carry": ["dz_table_cup"]}
+    low, high = conditions["Carry"].pre["dz_table_cup"]
+    # the lifted cup in (the carry starts at 0.058-0.062 m and rises), the cup on the table (0.03 m, where the grasp
+    # starts) out: the range ends half-way between the two
+    assert high > 0.06 and 0.04 < low < 0.05
+    assert list(conditions["Carry"].pre) == ["d_hand_cup", "dz_table_cup"]
+    # already failing where the grasp starts (the cup on the table): nothing to add
+    assert ensure_needs(aligned, conditions, NAMES, 5, 0.005, 0.5, True, actor="hand") == {}
+
+
+def test_an_action_that_follows_different_actions_has_no_enabler():
+    demos = _carry_demos()
+    first, second = demos[0], demos[1]
+    # the second demonstration grasps without a reach first: the grasp follows nothing there
+    second = Demonstration("p", second.name, second.t[20:] - second.t[20], second.actions[20:], NAMES,
+                           second.values[20:])
+    assert consistent_enablers(align_actions([first, second, demos[2]])) == {"Carry": "Grasp"}
