@@ -39,7 +39,7 @@ object during a reach from wherever the hand rested scores low.
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -47,7 +47,7 @@ from bt_learner_ros.bt.tree import Condition
 from bt_learner_ros.data.features import feature_objects
 from bt_learner_ros.errors import LearningError
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, where
-from bt_learner_ros.learning.ranges import ActionConditions, action_starts, condition_ranges
+from bt_learner_ros.learning.ranges import ActionConditions, action_starts, condition_ranges, segment_start
 
 MAX_ADDED_EFFECTS = 3
 """At most this many features are added to one action's post-conditions. Measured on ``bt-learn simulate
@@ -88,15 +88,20 @@ def starts_accepted(aligned: AlignedDemonstrations, action: str, post: dict[str,
                     n_p: int) -> np.ndarray:
     """Per instance of ``action``: whether its post-conditions ``post`` all hold at its start, shape (n,)
     (an empty set holds everywhere)."""
-    block = aligned.aligned[action]
-    if not post:
-        return np.ones(len(block.instances), dtype=bool)
+    return _all_hold(aligned, action, post, n_p, action_starts)
+
+
+def _all_hold(aligned: AlignedDemonstrations, action: str, ranges: dict[str, tuple[float, float]], n_p: int,
+              states: Callable[[AlignedDemonstrations, str, list[int], int], np.ndarray]) -> np.ndarray:
+    """Per instance of ``action``: whether ``ranges`` all hold in the state ``states`` gives for it (its start,
+    or its enabler's), shape (n,); an empty set holds everywhere."""
+    if not ranges:
+        return np.ones(len(aligned.aligned[action].instances), dtype=bool)
     index = {n: i for i, n in enumerate(aligned.feature_names)}
-    names = list(post)
-    start = action_starts(aligned, action, [index[f] for f in names], n_p)
-    low = np.array([post[f][0] for f in names])
-    high = np.array([post[f][1] for f in names])
-    return np.all((start >= low) & (start <= high), axis=1)
+    names = list(ranges)
+    state = states(aligned, action, [index[f] for f in names], n_p)
+    low, high = np.array([ranges[f][0] for f in names]), np.array([ranges[f][1] for f in names])
+    return np.all((state >= low) & (state <= high), axis=1)
 
 
 def ensure_effects(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
@@ -193,21 +198,8 @@ def enabler_starts(aligned: AlignedDemonstrations, action: str, columns: list[in
         segments = aligned.demos[d].segments
         k = next(i for i, s in enumerate(segments) if s.start == segment.start)
         previous = segments[k - 1]
-        values = aligned.demos[d].values[previous.start:previous.start + max(1, min(n_p, previous.length)), columns]
-        rows.append(np.median(values, axis=0))
+        rows.append(segment_start(aligned.demos[d].values[:, columns], previous.start, previous.stop, n_p))
     return np.array(rows, dtype=float).reshape(len(rows), len(columns))
-
-
-def _held_at_enabler_start(aligned: AlignedDemonstrations, action: str, pre: dict[str, tuple[float, float]],
-                           n_p: int) -> np.ndarray:
-    """Per instance of ``action``: whether ``pre`` all hold at its enabler's start, shape (n,)."""
-    if not pre:
-        return np.ones(len(aligned.aligned[action].instances), dtype=bool)
-    index = {n: i for i, n in enumerate(aligned.feature_names)}
-    names = list(pre)
-    start = enabler_starts(aligned, action, [index[f] for f in names], n_p)
-    low, high = np.array([pre[f][0] for f in names]), np.array([pre[f][1] for f in names])
-    return np.all((start >= low) & (start <= high), axis=1)
 
 
 def ensure_needs(aligned: AlignedDemonstrations, conditions: dict[str, ActionConditions],
@@ -231,7 +223,7 @@ def ensure_needs(aligned: AlignedDemonstrations, conditions: dict[str, ActionCon
     added: dict[str, list[str]] = {}
     for action, enabler in consistent_enablers(aligned).items():
         learned = conditions[action]
-        accepted = _held_at_enabler_start(aligned, action, learned.pre, n_p)
+        accepted = _all_hold(aligned, action, learned.pre, n_p, enabler_starts)
         if not accepted.any():
             continue
         features = [f for f in dict.fromkeys([*conditions[enabler].post, *candidates]) if f not in learned.pre]
@@ -244,7 +236,7 @@ def ensure_needs(aligned: AlignedDemonstrations, conditions: dict[str, ActionCon
             ranges = condition_ranges(aligned, {action: [feature]}, {}, n_p, margin, relative_margin,
                                       tolerance_interval, discriminate)
             trial = {**learned.pre, feature: ranges[action].pre[feature]}
-            now = _held_at_enabler_start(aligned, action, trial, n_p)
+            now = _all_hold(aligned, action, trial, n_p, enabler_starts)
             if now.sum() == accepted.sum():
                 continue  # it does not separate one more start
             learned.pre[feature] = trial[feature]

@@ -82,7 +82,7 @@ def tolerance_factor(n: int, coverage: float = TOLERANCE_COVERAGE, confidence: f
     return float(np.sqrt((n - 1) * (1.0 + 1.0 / n) * z * z / lower))
 
 
-def _start_value(values: np.ndarray, start: int, stop: int, n_p: int) -> np.ndarray:
+def segment_start(values: np.ndarray, start: int, stop: int, n_p: int) -> np.ndarray:
     """The value of each column at the start of a segment: the median of its first ``n_p`` samples, (m,)."""
     return np.median(values[start:start + max(1, min(n_p, stop - start))], axis=0)
 
@@ -101,7 +101,7 @@ def earlier_starts(aligned: AlignedDemonstrations, action: str, columns: list[in
     rows = []
     for d, segment in aligned.aligned[action].instances:
         prepared = aligned.demos[d]
-        rows.extend(_start_value(prepared.values[:, columns], s.start, s.stop, n_p)
+        rows.extend(segment_start(prepared.values[:, columns], s.start, s.stop, n_p)
                     for s in prepared.segments if s.stop <= segment.start)
     return np.array(rows, dtype=float).reshape(len(rows), len(columns))
 

@@ -122,9 +122,9 @@ class RecorderNode(Node):
     def _on_features(self, data: bytes, info: dict) -> None:
         if not self.recorder.recording:
             return
-        now_ns = self.get_clock().now().nanoseconds
         if self.recorder.sent_before_start(_sent(info)):  # queued ahead of the start: no demonstration's
             return
+        now_ns = self.get_clock().now().nanoseconds
         msg = deserialize_message(data, FeatureFrame)
         stamp = stamp_to_seconds(msg.header.stamp)
         if stamp == 0.0:  # an unstamped frame: use the arrival time

@@ -86,7 +86,7 @@ class ObjectPermanence:
         self._jumped = False  # objects moved in no time before the next image
         self._grips = np.full((2, n, len(self._movers), 3), np.nan)  # mover's point minus the row's, at its sightings
         self._carrier = np.full(n, -1)  # the row of the mover each row moved with at its last sightings, -1: none
-        self._heights: dict[int, tuple[float, float]] = {}  # carried rows: the mover's height at hiding, lowest since
+        self._lowest: dict[int, float] = {}  # carried rows: the mover's lowest height since the object was hidden
 
     def reset(self) -> None:
         """Forget every kept object and every sighting."""
@@ -99,7 +99,7 @@ class ObjectPermanence:
         self._jumped = False
         self._grips[:] = np.nan
         self._carrier[:] = -1
-        self._heights.clear()
+        self._lowest.clear()
 
     def moved_in_no_time(self) -> None:
         """Objects were moved without the camera seeing them move (a disturbance of a simulated world): in the
@@ -175,11 +175,9 @@ class ObjectPermanence:
         if carrier < 0 or self._why[row] not in (NOT_KEPT, CARRIED) or self._jumped or np.isnan(out[carrier]).any():
             return False
         height = float(out[carrier, 2])
-        if self._why[row] != CARRIED:
-            self._heights[row] = (height, height)  # the mover's height where the object was hidden, its lowest since
-        start, lowest = self._heights[row]
-        lowest = min(lowest, height)
-        self._heights[row] = (start, lowest)
+        # the mover's lowest height since the object was hidden (its height then, at the first unseen image)
+        lowest = height if self._why[row] != CARRIED else min(self._lowest[row], height)
+        self._lowest[row] = lowest
         if height - lowest > REST_MOTION:
             # the mover rises while the object is hidden: it may have put the object down and be leaving it
             self._carrier[row], self._why[row], self._lost[row] = -1, NOT_KEPT, True
