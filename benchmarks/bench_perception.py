@@ -64,6 +64,7 @@ from bt_learner_ros.perception.calibration import (  # noqa: E402
     detect_views,
     read_images,
 )
+from bt_learner_ros.perception.detector import MarkerDetector  # noqa: E402
 from bt_learner_ros.perception.pipeline import PerceptionPipeline  # noqa: E402
 from bt_learner_ros.perception.render import MarkerPose, MarkerRenderer, random_pose  # noqa: E402
 
@@ -169,16 +170,21 @@ def compare_on_common_pairs(ours: Result, others: list[Result]) -> tuple[Result,
     return best
 
 
-#: The rendered variants: (label, corner refinement, detector parameters, markers-file options).
+#: Markers-file options that run OpenCV's detector as OpenCV does: every threshold window on every image.
+OPENCV_AS_IS = {"threshold_cascade": False}
+
+#: The rendered variants: (label, corner refinement, detector parameters, markers-file options). OpenCV's
+#: refinements run on OpenCV's own detection (:data:`OPENCV_AS_IS`).
 RENDERED_VARIANTS: list[tuple[str, str, dict, dict]] = [
-    ("none", "none", {}, {}),
-    ("subpix", "subpix", {}, {}),
+    ("none", "none", {}, OPENCV_AS_IS),
+    ("subpix", "subpix", {}, OPENCV_AS_IS),
     ("subpix (win 4, tuned)", "subpix", {"cornerRefinementWinSize": 4, "relativeCornerRefinmentWinSize": 1.0,
                                          "cornerRefinementMinAccuracy": 0.01, "cornerRefinementMaxIterations": 50},
-     {}),
-    ("contour", "contour", {}, {}),
-    ("apriltag", "apriltag", {}, {}),
+     OPENCV_AS_IS),
+    ("contour", "contour", {}, OPENCV_AS_IS),
+    ("apriltag", "apriltag", {}, OPENCV_AS_IS),
     ("lines (no edge-bias corr.)", "lines", {}, {"edge_bias_correction": False}),
+    ("lines, every window", "lines", {}, OPENCV_AS_IS),
     ("lines [default]", "lines", {}, {}),
 ]
 
@@ -230,25 +236,17 @@ def bench_rendered(frames: int, seed: int, setup: RenderedSetup = RenderedSetup(
     return ok
 
 
-#: ``detector_parameters`` of the ArUco detector with two adaptive-threshold passes (windows 3 and 23 pixels)
-#: instead of its default three (3, 13, 23): the same markers on the real photos (68 of 68, the same
-#: distances) and nearly so on the simulated webcam's frames (every 5th of participants 1 and 3's first
-#: demonstration): trash 996 of 996 in 129 frames, stacking 1722 of 1723 in 245, tidy 2110 in 214 with one
-#: missed and one more found -- for a third less detection. Shown beside the default, not made the default
-#: (docs/perception.md).
-TWO_PASSES = {"adaptiveThreshWinSizeStep": 20}
-
-
-def detection_seconds(photos: BoardPhotos, seconds: float = 1.5) -> float:
-    """Median CPU time (this process's) of ``ArucoDetector.detectMarkers`` alone on the photos' grey images,
-    seconds: the floor under every refinement's time per frame."""
-    detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, photos.dictionary)))
+def detection_seconds(photos: BoardPhotos, cascade: bool, seconds: float = 1.5) -> float:
+    """Median CPU time (this process's) of the ArUco detection alone on the photos' grey images, seconds:
+    ``detectMarkers`` with every threshold window, or the threshold cascade (``MarkerDetector``'s, no
+    refinement): the floor under every refinement's time per frame."""
+    detector = MarkerDetector(photos.markers("none", threshold_cascade=cascade))
     grays = [cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) for image in photos.photos.values()]
     times: list[float] = []
     deadline = time.process_time() + seconds
     while time.process_time() < deadline or not times:
         start = time.process_time()
-        detector.detectMarkers(grays[len(times) % len(grays)])
+        detector.detect_corners(grays[len(times) % len(grays)])
         times.append(time.process_time() - start)
     return float(np.median(times))
 
@@ -264,10 +262,10 @@ def bench_photos(directory: Path) -> bool:
     print(f"Real photos: {len(photos.photos)} photos {size[1]}x{size[0]} of a {photos.squares[0]}x{photos.squares[1]} "
           f"ChArUco board, {len(photos.ids)} {photos.dictionary} markers of {photos.marker_length * 1000:.2f} mm, "
           f"{len(photos.true_distances())} pairs per photo, the published calibration")
-    variants = [(m, m, {}) for m in CORNER_REFINEMENTS if m != "lines"]
+    variants = [(m, m, OPENCV_AS_IS) for m in CORNER_REFINEMENTS if m != "lines"]
     variants += [("lines (no edge-bias correction)", "lines", {"edge_bias_correction": False}),
                  (f"lines{' [default]' if DEFAULT_CORNER_REFINEMENT == 'lines' else ''}", "lines", {}),
-                 ("lines, 2 threshold passes", "lines", {"detector_parameters": TWO_PASSES})]
+                 ("lines, every window (no cascade)", "lines", OPENCV_AS_IS)]
     header = (f"{'refinement':<34}{'median mm':>10}{'p95 mm':>8}{'markers':>10}{'frames/s':>10}"
               f"{'scale':>8}{'median*':>9}{'p95*':>7}")
     print(header)
@@ -284,9 +282,10 @@ def bench_photos(directory: Path) -> bool:
             default = result
     print("(* after the best single scale factor)")
     assert default is not None
-    detection = detection_seconds(photos)
-    print(f"ArucoDetector.detectMarkers alone (3 threshold passes, every refinement above runs it): "
-          f"{1000 * detection:.1f} ms per photo, so at most {1.0 / detection:.0f} frames/s on this core")
+    for cascade, what in ((False, "every threshold window (3, 13, 23 px)"), (True, "the threshold cascade")):
+        detection = detection_seconds(photos, cascade)
+        print(f"ArUco detection alone, {what}: {1000 * detection:.1f} ms per photo, so at most "
+              f"{1.0 / detection:.0f} frames/s on this core")
     median, p95 = np.median(default.errors) * 1000.0, np.percentile(default.errors, 95) * 1000.0
     all_found = bool(np.all(default.found == default.n_markers))
     fps = 1.0 / default.seconds_per_frame

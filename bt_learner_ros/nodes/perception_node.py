@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 import rclpy
 from bt_learner_msgs.msg import FeatureFrame
@@ -47,6 +48,15 @@ CAMERA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Re
                         durability=DurabilityPolicy.VOLATILE)
 
 
+#: OpenCV's threads for one image. One: the images come one at a time and each is small, so OpenCV's
+#: worker threads (one per core by default) cost more CPU than they save -- measured on the 2-core machine,
+#: 30 frames/s of the simulated 640x480 webcam: perception's process 61-66 % of a core with its default,
+#: 46-48 % with one, image -> features latency the same (p50 15-16 ms, p99 21-23 ms); in ``make demo``, where
+#: the world's rendering and the executor share the two cores, 0.4-8.2 % of the frames were dropped with
+#: OpenCV's default in every node and 0-0.8 % with one thread.
+OPENCV_THREADS = 1
+
+
 def _default_markers_file() -> str:
     try:
         from ament_index_python.packages import get_package_share_directory
@@ -69,6 +79,8 @@ class PerceptionNodeConfig:
     video_loop: bool = parameter(False, "restart the video at its end instead of exiting", read_only=True)
     publish_debug_image: bool = parameter(False, "publish ~/debug_image with the detected markers and axes drawn",
                                           read_only=True)
+    opencv_threads: int = parameter(OPENCV_THREADS, "threads OpenCV may use for one image (0 = one per core, "
+                                    "OpenCV's default)", low=0, high=256, read_only=True)
 
 
 class PerceptionNode(Node):
@@ -82,6 +94,8 @@ class PerceptionNode(Node):
         video_rate (float): frames per second to play the video at; 0 = the file's own rate.
         video_loop (bool): start the video again at its end (otherwise the node exits at the end).
         publish_debug_image (bool): publish ``~/debug_image`` with the markers and their axes drawn.
+        opencv_threads (int, 1): threads OpenCV may use for one image (``cv2.setNumThreads``; 0 = one per
+            core, OpenCV's default; see :data:`OPENCV_THREADS`).
 
     Subscriptions (best effort, depth 1: the newest image is processed, see :data:`CAMERA_QOS`; relative
     names, remap them):
@@ -110,6 +124,7 @@ class PerceptionNode(Node):
 
     def _set_up(self) -> None:
         config = self.config
+        cv2.setNumThreads(config.opencv_threads if config.opencv_threads > 0 else cv2.getNumberOfCPUs())
         markers = load_markers(config.markers_file)
         camera = load_camera(config.camera_file) if config.camera_file else None
         self.pipeline = PerceptionPipeline(markers, camera)

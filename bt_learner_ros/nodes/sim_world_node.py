@@ -7,6 +7,7 @@ import threading
 import time
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 import rclpy
 from bt_learner_msgs.action import ExecuteSkill
@@ -445,6 +446,10 @@ def main(args: list[str] | None = None) -> None:
         print(f"sim_world_node: error: {err}")
         rclpy.try_shutdown()
         raise SystemExit(2) from err
+    # the webcam renders one small frame at a time: OpenCV's worker threads would cost more CPU than they
+    # save (the world's process with the camera at 30 frames/s: 81 % of a core with one thread per core,
+    # 70 % with one), CPU that perception and the executor then lack on a small machine
+    cv2.setNumThreads(1)
     executor = MultiThreadedExecutor(num_threads=4)
     executor.add_node(node)
     spin_until_shutdown(node, executor.spin)

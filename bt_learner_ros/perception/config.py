@@ -24,6 +24,7 @@ estimated from the raw image with the camera matrix and the distortion coefficie
     reference_hold_time: 5.0         # seconds an occluded reference keeps its last pose
     features: [d_hand_trash, ...]    # optional subset of the feature names
     corner_refinement: lines         # lines | none | subpix | contour | apriltag
+    threshold_cascade: true          # the largest threshold window alone, the others only for a missing marker
     edge_bias_correction: true       # lines only: correct the camera's edge bias (measured on the markers)
     detector_parameters: {}          # optional cv2.aruco.DetectorParameters fields
     object_frames:                   # optional: where each marker sits on its object
@@ -77,7 +78,7 @@ DISTORTION_MODELS: dict[str, tuple[int, ...]] = {
 MARKER_KEYS = (
     "dictionary", "marker_length", "markers", "marker_lengths", "reference", "hold_time",
     "reference_hold_time", "features", "corner_refinement", "edge_bias_correction", "detector_parameters",
-    "object_frames", "pose_checks", "object_permanence", "resting_heights",
+    "object_frames", "pose_checks", "object_permanence", "resting_heights", "threshold_cascade",
 )
 #: Keys of one ``object_frames`` entry.
 OBJECT_FRAME_KEYS = ("translation", "rotation", "rpy")
@@ -415,6 +416,10 @@ class MarkerConfig:
         resting_heights: per marker id, the height of its centre over the reference's plane (the table) when
             its object rests on the table, metres; a marker without one rests at 0 at the lowest
             (``pose_checks.below_rest``).
+        threshold_cascade: run the ArUco detector's adaptive-threshold windows as a cascade: the largest
+            window alone, and the others only when a configured marker is still missing
+            (:class:`bt_learner_ros.perception.detector.MarkerDetector`); False: every window on every image,
+            as OpenCV does.
     """
 
     dictionary: str
@@ -432,6 +437,7 @@ class MarkerConfig:
     pose_checks: PoseChecks = field(default_factory=PoseChecks)
     object_permanence: PermanenceRule | None = None
     resting_heights: dict[int, float] = field(default_factory=dict)
+    threshold_cascade: bool = True
 
     def object_frame(self, marker_id: int) -> ObjectFrame:
         """Where marker ``marker_id`` sits on its object (the marker's centre when the file gives nothing)."""
@@ -572,6 +578,9 @@ def markers_from_dict(data: Mapping, source: str = "markers") -> MarkerConfig:
     correction = data.get("edge_bias_correction", True)
     if not isinstance(correction, bool):
         raise ConfigError(f"{source}: key 'edge_bias_correction': expected true or false, got {correction!r}")
+    cascade = data.get("threshold_cascade", True)
+    if not isinstance(cascade, bool):
+        raise ConfigError(f"{source}: key 'threshold_cascade': expected true or false, got {cascade!r}")
     wanted = set(markers) | ({reference} if reference is not None else set())
     config = MarkerConfig(dictionary, marker_length, markers, marker_lengths, reference, hold_time,
                           reference_hold_time, features, refinement,
@@ -579,7 +588,8 @@ def markers_from_dict(data: Mapping, source: str = "markers") -> MarkerConfig:
                           _object_frames(data.get("object_frames"), source, size, dictionary, wanted),
                           _pose_checks(data.get("pose_checks", True), source),
                           _permanence_rule(data.get("object_permanence"), source, markers, reference),
-                          _resting_heights(data.get("resting_heights"), source, size, dictionary, set(markers)))
+                          _resting_heights(data.get("resting_heights"), source, size, dictionary, set(markers)),
+                          cascade)
     try:
         config.layout()
     except ConfigError as err:

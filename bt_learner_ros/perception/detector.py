@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Sequence
 
 import cv2
 import numpy as np
@@ -426,14 +427,34 @@ class MarkerObservation:
     alternative_translation: np.ndarray | None = None
 
 
-def build_aruco_detector(config: MarkerConfig) -> cv2.aruco.ArucoDetector:
-    """An ``ArucoDetector`` for the configured dictionary, corner refinement and detector parameters."""
+def build_aruco_detector(config: MarkerConfig, windows: Sequence[int] | None = None) -> cv2.aruco.ArucoDetector:
+    """An ``ArucoDetector`` for the configured dictionary, corner refinement and detector parameters.
+
+    ``windows``: run only these adaptive-threshold windows (pixels, evenly spaced, a subset of
+    :func:`threshold_windows`) instead of the configured ones.
+    """
     dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, config.dictionary))
     parameters = cv2.aruco.DetectorParameters()
     parameters.cornerRefinementMethod = CORNER_REFINEMENTS[config.corner_refinement]
     for name, value in config.detector_parameters.items():
         setattr(parameters, name, value)
+    if windows is not None:
+        parameters.adaptiveThreshWinSizeMin = int(windows[0])
+        parameters.adaptiveThreshWinSizeMax = int(windows[-1])
+        if len(windows) > 1:
+            parameters.adaptiveThreshWinSizeStep = int(windows[1] - windows[0])
     return cv2.aruco.ArucoDetector(dictionary, parameters)
+
+
+def threshold_windows(parameters: cv2.aruco.DetectorParameters) -> list[int]:
+    """The adaptive-threshold window sizes (pixels) ``detectMarkers`` runs, in its order: from
+    ``adaptiveThreshWinSizeMin`` up to ``adaptiveThreshWinSizeMax`` in steps of ``adaptiveThreshWinSizeStep``
+    (OpenCV's ``(max - min) / step + 1`` windows; one when the step is 0)."""
+    low, high, step = (int(parameters.adaptiveThreshWinSizeMin), int(parameters.adaptiveThreshWinSizeMax),
+                       int(parameters.adaptiveThreshWinSizeStep))
+    if step <= 0 or high <= low:
+        return [low]
+    return [low + k * step for k in range((high - low) // step + 1)]
 
 
 class MarkerDetector:
@@ -452,6 +473,10 @@ class MarkerDetector:
     def __init__(self, config: MarkerConfig) -> None:
         self.config = config
         self._aruco = build_aruco_detector(config)
+        windows = threshold_windows(self._aruco.getDetectorParameters())
+        # the cascade: the largest window alone, the others only for the images where it missed a marker
+        self._first, self._rest = (None, None) if not config.threshold_cascade or len(windows) < 2 else \
+            (build_aruco_detector(config, windows[-1:]), build_aruco_detector(config, windows[:-1]))
         self._wanted = set(config.ids) | ({config.reference} if config.reference is not None else set())
         self._object_points = {i: marker_object_points(config.length_of(i)) for i in self._wanted}
         self._refine_lines = config.corner_refinement == "lines"
@@ -481,10 +506,7 @@ class MarkerDetector:
 
     def detect_corners_straightness(self, gray: np.ndarray) -> tuple[list[np.ndarray], list[int], list[float]]:
         """:meth:`detect_corners` and each marker's edge straightness (pixels; NaN without ``lines``)."""
-        corners, ids, _rejected = self._aruco.detectMarkers(gray)
-        if ids is None:
-            return [], [], []
-        found = [(c.reshape(4, 2), int(i)) for c, i in zip(corners, ids.reshape(-1)) if int(i) in self._wanted]
+        found = self._detect_markers(gray)
         if not found:
             return [], [], []
         refined = [c.astype(np.float64) for c, _ in found]
@@ -499,6 +521,29 @@ class MarkerDetector:
                     lines = move_edges_out(lines, estimate)
             refined = list(lines)
         return refined, [i for _, i in found], straightness
+
+    def _detect_markers(self, gray: np.ndarray) -> list[tuple[np.ndarray, int]]:
+        """The configured markers ``detectMarkers`` finds in ``gray``: (corners, shape (4, 2), id) each.
+
+        With ``threshold_cascade`` the largest adaptive-threshold window runs alone, and the other windows
+        only when a configured marker is still missing; the markers they find are added to the first's.
+        An image whose markers all show in the largest window costs one threshold pass instead of every
+        window's, and a marker missing there is looked for in all the others, so the cascade finds every
+        marker that all windows at once find. The largest window goes first because where several windows
+        find a marker, ``detectMarkers`` keeps the biggest of their contours (``_filterTooCloseCandidates``),
+        which is the largest window's: the markers get the start corners they get from every window at
+        once. (The smallest window first, OpenCV's order, moved the start corners of 7 of the 68 markers
+        of the real board photos by 1 px and, through the line fits, the p95 of their distance errors from
+        3.02 to 3.04 mm; the largest first leaves every figure as it was.)
+        """
+        if self._first is None:
+            return _wanted_markers(self._aruco.detectMarkers(gray), self._wanted)
+        found = _wanted_markers(self._first.detectMarkers(gray), self._wanted)
+        have = {i for _, i in found}
+        if have >= self._wanted:
+            return found
+        return found + [(c, i) for c, i in _wanted_markers(self._rest.detectMarkers(gray), self._wanted)
+                        if i not in have]
 
     def estimate_pose(self, marker_id: int, corners: np.ndarray, camera: CameraModel,
                       straightness: float = float("nan")) -> MarkerObservation | None:
@@ -546,6 +591,14 @@ class MarkerDetector:
             if previous is None or observation.reprojection_error < previous.reprojection_error:
                 observations[marker_id] = observation
         return observations
+
+
+def _wanted_markers(detection: tuple, wanted: set[int]) -> list[tuple[np.ndarray, int]]:
+    """(corners, shape (4, 2), id) of each marker of ``detectMarkers``' result whose id is in ``wanted``."""
+    corners, ids, _rejected = detection
+    if ids is None:
+        return []
+    return [(c.reshape(4, 2), int(i)) for c, i in zip(corners, ids.reshape(-1)) if int(i) in wanted]
 
 
 def to_reference(points: np.ndarray, rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:

@@ -8,11 +8,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 
 from bt_learner_ros.errors import ConfigError
 from bt_learner_ros.perception.board_photos import load_board_photos, measure_distances
+from bt_learner_ros.perception.detector import MarkerDetector
 
 PHOTOS = Path(__file__).resolve().parents[1] / "data" / "charuco_photos"
 
@@ -79,3 +81,17 @@ def test_default_refinement_beats_opencvs_best_on_real_photos(photos) -> None:
 def test_missing_board_file_is_a_config_error(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="board.json: cannot read"):
         load_board_photos(tmp_path)
+
+
+def test_the_threshold_cascade_finds_every_marker_of_the_board(photos) -> None:
+    """On img_02 the largest adaptive-threshold window alone (23 px) misses marker 0, which the smallest
+    (3 px) finds: the cascade looks for it in the other windows and finds all 17, as every window at once."""
+    gray = cv2.cvtColor(photos.photos["img_02.jpg"], cv2.COLOR_BGR2GRAY)
+    largest_only = MarkerDetector(photos.markers(detector_parameters={"adaptiveThreshWinSizeMin": 23}))
+    assert sorted(largest_only.detect_corners(gray)[1]) == list(range(1, 17))
+    full_corners, full_ids = MarkerDetector(photos.markers(threshold_cascade=False)).detect_corners(gray)
+    cascade_corners, cascade_ids = MarkerDetector(photos.markers()).detect_corners(gray)
+    assert sorted(full_ids) == sorted(cascade_ids) == list(range(17))
+    by_id = dict(zip(full_ids, full_corners))
+    for corners, marker_id in zip(cascade_corners, cascade_ids):
+        assert np.abs(corners - by_id[marker_id]).max() < 0.05, marker_id

@@ -99,6 +99,7 @@ BAD_MARKERS = {
     "feature": (GOOD + "features: [d_hand_cup]\n", "key 'features'"),
     "features not a list": (GOOD + "features: d_hand_trash\n", "key 'features'"),
     "refinement": (GOOD + "corner_refinement: magic\n", "key 'corner_refinement'"),
+    "cascade": (GOOD + "threshold_cascade: sometimes\n", "key 'threshold_cascade': expected true or false"),
     "detector field": (GOOD + "detector_parameters: {noSuchField: 1}\n", "key 'detector_parameters.noSuchField'"),
     "detector type": (GOOD + "detector_parameters: {adaptiveThreshWinSizeMax: fast}\n",
                       "key 'detector_parameters.adaptiveThreshWinSizeMax'"),

@@ -159,7 +159,8 @@ def test_edge_bias_correction_must_be_a_boolean() -> None:
 def test_refinement_of_many_markers_at_once(renderer: MarkerRenderer) -> None:
     """cv2.remap takes maps of fewer than 32767 columns: 60 markers at once refine like one."""
     image = cv2.cvtColor(renderer.render([facing_pose(0, [0.0, 0.0, 0.8], 0.06, tilt_x=0.3)], 0.7), cv2.COLOR_BGR2GRAY)
-    corners, _ids = MarkerDetector(make_markers(edge_bias_correction=False)).detect_corners(image)
+    markers = make_markers(edge_bias_correction=False, threshold_cascade=False)  # OpenCV's own start corners
+    corners, _ids = MarkerDetector(markers).detect_corners(image)
     initial = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)).detectMarkers(image)[0]
     one = refine_corners_lines(image, initial[0].reshape(1, 4, 2), 6)
     many = refine_corners_lines(image, np.repeat(initial[0].reshape(1, 4, 2), 60, axis=0), 6)

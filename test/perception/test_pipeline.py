@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from bt_learner_ros.perception.config import CameraModel
-from bt_learner_ros.perception.detector import MarkerDetector, OcclusionHold, marker_object_points
+from bt_learner_ros.perception.detector import MarkerDetector, OcclusionHold, marker_object_points, threshold_windows
 from bt_learner_ros.perception.errors import ImageError, PerceptionError
 from bt_learner_ros.perception.pipeline import PerceptionPipeline, to_gray
 from bt_learner_ros.perception.render import MarkerRenderer, distortion_maps, facing_pose, random_pose
@@ -230,3 +230,49 @@ def test_a_distorting_lens_is_measured_through_its_coefficients(camera: CameraMo
         assert len(errors) >= 0.8 * 30, name
         medians[name] = float(np.median(errors))
     assert medians["coefficients"] < 0.002 and medians["ignored"] > 0.005, medians
+
+
+def test_threshold_windows_are_opencvs() -> None:
+    parameters = cv2.aruco.DetectorParameters()  # OpenCV's defaults: 3 to 23 in steps of 10
+    assert threshold_windows(parameters) == [3, 13, 23]
+    parameters.adaptiveThreshWinSizeStep = 4
+    assert threshold_windows(parameters) == [3, 7, 11, 15, 19, 23]  # (23 - 3) // 4 + 1 windows
+    parameters.adaptiveThreshWinSizeMax = 3
+    assert threshold_windows(parameters) == [3]
+
+
+def _large_blurred_and_small_sharp() -> np.ndarray:
+    """Marker 1 large (240 px) and blurred (sigma 3 px), marker 2 small (60 px) and sharp, on white."""
+    dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)
+    image = np.full((480, 640), 255, np.uint8)
+    image[100:340, 60:300] = cv2.aruco.generateImageMarker(dictionary, 1, 240)
+    image[:] = cv2.GaussianBlur(image, (0, 0), 3.0)
+    image[200:260, 450:510] = cv2.aruco.generateImageMarker(dictionary, 2, 60)
+    return image
+
+
+def test_the_threshold_cascade_finds_what_every_window_finds() -> None:
+    image = _large_blurred_and_small_sharp()
+    # the smallest window (3 px) alone misses the blurred marker: its edges change too slowly over 3 pixels
+    smallest_only = MarkerDetector(make_markers(detector_parameters={"adaptiveThreshWinSizeMax": 3}))
+    assert smallest_only.detect_corners(image)[1] == [2]
+    full_corners, full_ids = MarkerDetector(make_markers(threshold_cascade=False)).detect_corners(image)
+    cascade_corners, cascade_ids = MarkerDetector(make_markers()).detect_corners(image)
+    assert sorted(full_ids) == sorted(cascade_ids) == [1, 2]
+    by_id = dict(zip(full_ids, full_corners))
+    for corners, marker_id in zip(cascade_corners, cascade_ids):  # the same marker, to the refinement's precision
+        assert np.abs(corners - by_id[marker_id]).max() < 0.05
+
+
+def test_the_threshold_cascade_stops_when_every_marker_is_found() -> None:
+    image = _large_blurred_and_small_sharp()
+    both = MarkerDetector(make_markers(markers={1: "trash", 2: "trashcan"}))
+    assert sorted(both.detect_corners(image)[1]) == [1, 2]
+    # the largest window found both: the other windows are not run (without their detector nothing changes)
+    both._rest = None
+    assert sorted(both.detect_corners(image)[1]) == [1, 2]
+    # marker 0 is configured and not in the image: the other windows are run for it
+    three = MarkerDetector(make_markers())
+    three._rest = None
+    with pytest.raises(AttributeError):
+        three.detect_corners(image)
