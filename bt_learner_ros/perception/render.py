@@ -219,13 +219,53 @@ class RegionRenderer(MarkerRenderer):
         super().__init__(camera, dictionary, quiet_zone_bits, supersample, black, white, background)
         # fixed-point maps (1/32 pixel): remap several times faster than with float maps
         self._fixed_maps = cv2.convertMaps(*self._maps, cv2.CV_16SC2) if self._maps is not None else None
+        #: the last background through the lens and blurred: (background, blur, lensed, blurred)
+        self._static: tuple[np.ndarray, float, np.ndarray, np.ndarray] | None = None
 
     def render_over(self, poses: Iterable[MarkerPose], background: np.ndarray, blur_sigma: float = 0.0) -> np.ndarray:
         """The markers over ``background`` (float32 grey levels, shape (height, width)), through the lens and
-        blurred (standard deviation in pixels); float32 grey levels, shape (height, width)."""
+        blurred (standard deviation in pixels); float32 grey levels, shape (height, width).
+
+        The background through the lens and blurred is computed once per background; each image then
+        runs the lens and the blur only where the markers changed it (their regions, widened by what the
+        lens's interpolation and the blur's kernel reach) -- the same image as through the whole frame.
+        A marker region at the image's border, where the lens map's replicated border reads it, takes the
+        whole frame.
+        """
         canvas = np.array(background, dtype=np.float32, copy=True)
+        regions = []
         for pose in sorted(poses, key=lambda p: -float(p.translation[2])):
-            self._composite_region(canvas, pose)
+            region = self._composite_region(canvas, pose)
+            if region is not None:
+                regions.append(region)
+        height, width = canvas.shape
+        if any(x0 == 0 or y0 == 0 or x1 == width or y1 == height for x0, y0, x1, y1 in regions):
+            return self._lens_and_blur(canvas, blur_sigma)
+        static = self._static_background(background, blur_sigma)
+        lensed, out = static[0].copy(), static[1].copy()
+        changed = self._lens_regions(regions)
+        for x0, y0, x1, y1 in changed:
+            if self._fixed_maps is None:
+                lensed[y0:y1, x0:x1] = canvas[y0:y1, x0:x1]
+            else:
+                lensed[y0:y1, x0:x1] = cv2.remap(canvas, self._fixed_maps[0][y0:y1, x0:x1],
+                                                 self._fixed_maps[1][y0:y1, x0:x1], interpolation=cv2.INTER_LINEAR,
+                                                 borderMode=cv2.BORDER_REPLICATE)
+        reach = _blur_radius(blur_sigma)
+        for x0, y0, x1, y1 in changed:
+            # the pixels within the kernel's reach of the change, blurred from a window that reaches as far again
+            ex0, ey0, ex1, ey1 = max(x0 - reach, 0), max(y0 - reach, 0), min(x1 + reach, width), min(y1 + reach, height)
+            if reach == 0:
+                out[ey0:ey1, ex0:ex1] = lensed[ey0:ey1, ex0:ex1]
+                continue
+            wx0, wy0 = max(ex0 - reach, 0), max(ey0 - reach, 0)
+            wx1, wy1 = min(ex1 + reach, width), min(ey1 + reach, height)
+            blurred = cv2.GaussianBlur(lensed[wy0:wy1, wx0:wx1], (0, 0), blur_sigma)
+            out[ey0:ey1, ex0:ex1] = blurred[ey0 - wy0:ey1 - wy0, ex0 - wx0:ex1 - wx0]
+        return out
+
+    def _lens_and_blur(self, canvas: np.ndarray, blur_sigma: float) -> np.ndarray:
+        """``canvas`` (pinhole) through the lens and blurred, the whole frame."""
         if self._fixed_maps is not None:
             canvas = cv2.remap(canvas, *self._fixed_maps, interpolation=cv2.INTER_LINEAR,
                                borderMode=cv2.BORDER_REPLICATE)
@@ -233,10 +273,42 @@ class RegionRenderer(MarkerRenderer):
             canvas = cv2.GaussianBlur(canvas, (0, 0), blur_sigma)
         return canvas
 
-    def _composite_region(self, canvas: np.ndarray, pose: MarkerPose) -> None:
+    def _static_background(self, background: np.ndarray, blur_sigma: float) -> tuple[np.ndarray, np.ndarray]:
+        """``background`` through the lens, and that blurred; computed again only for another background
+        array (by identity: a background is not changed in place) or another blur."""
+        if self._static is None or self._static[0] is not background or self._static[1] != blur_sigma:
+            lensed = self._lens_and_blur(np.asarray(background, dtype=np.float32), 0.0)
+            blurred = cv2.GaussianBlur(lensed, (0, 0), blur_sigma) if blur_sigma > 0 else lensed
+            self._static = (background, blur_sigma, lensed, blurred)
+        return self._static[2], self._static[3]
+
+    def _lens_regions(self, regions: list[tuple[int, int, int, int]]) -> list[tuple[int, int, int, int]]:
+        """The pixels of the lensed image that read each of the pinhole canvas's ``regions`` (x0, y0, x1, y1;
+        end exclusive): the box around the lens's image of the region's outline (9 points a side), widened
+        by the bilinear interpolation's pixel and a margin of two; every region in one projection."""
+        if self._maps is None or not regions:
+            return list(regions)
+        box = np.asarray(regions, dtype=float)
+        left, top, right, bottom = (box[:, 0:1] - 1.0, box[:, 1:2] - 1.0, box[:, 2:3], box[:, 3:4])  # (M, 1)
+        t = np.linspace(0.0, 1.0, 9)
+        across, down = left + t * (right - left), top + t * (bottom - top)  # (M, 9)
+        xs = np.concatenate([across, np.repeat(right, 9, 1), across, np.repeat(left, 9, 1)], axis=1)
+        ys = np.concatenate([np.repeat(top, 9, 1), down, np.repeat(bottom, 9, 1), down], axis=1)
+        matrix = self.camera.matrix
+        rays = np.stack([(xs.ravel() - matrix[0, 2]) / matrix[0, 0], (ys.ravel() - matrix[1, 2]) / matrix[1, 1],
+                         np.ones(xs.size)], axis=1)
+        pixels, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), matrix, self.camera.distortion)
+        pixels = pixels.reshape(len(regions), -1, 2)
+        low = np.maximum(np.floor(pixels.min(axis=1)).astype(int) - 2, 0)
+        high = np.minimum(np.ceil(pixels.max(axis=1)).astype(int) + 3, [self.camera.width, self.camera.height])
+        return [(int(a), int(b), int(c), int(d)) for (a, b), (c, d) in zip(low, high)]
+
+    def _composite_region(self, canvas: np.ndarray, pose: MarkerPose) -> tuple[int, int, int, int] | None:
+        """Paint the marker into ``canvas`` (pinhole, float32); the pixels it may have changed, (x0, y0, x1,
+        y1), end exclusive (None: none)."""
         corners3d = marker_object_points(self._outer_side(pose)) @ pose.rotation.T + pose.translation
         if np.any(corners3d[:, 2] <= 1e-3):
-            return
+            return None
         s = self.supersample
         projected = corners3d @ self._matrix.T
         dst = projected[:, :2] / projected[:, 2:3]  # supersampled pixels
@@ -245,7 +317,7 @@ class RegionRenderer(MarkerRenderer):
         x1, y1 = np.ceil(dst.max(axis=0) / s).astype(int) + 2
         x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, width), min(y1, height)
         if x1 <= x0 or y1 <= y0:
-            return
+            return None
         image = self._texture(pose.marker_id, dst)
         n = image.shape[0]
         src = np.array([[-0.5, -0.5], [n - 0.5, -0.5], [n - 0.5, n - 0.5], [-0.5, n - 0.5]], dtype=np.float32)
@@ -261,6 +333,15 @@ class RegionRenderer(MarkerRenderer):
         region = canvas[y0:y1, x0:x1]
         region *= 1.0 - alpha
         region += warped
+        return x0, y0, x1, y1
+
+
+def _blur_radius(sigma: float) -> int:
+    """How far ``cv2.GaussianBlur(float32 image, (0, 0), sigma)`` reaches, pixels: half its kernel, whose size
+    OpenCV takes as ``round(8 sigma + 1)``, made odd (0 without a blur)."""
+    if sigma <= 0:
+        return 0
+    return (int(round(8.0 * sigma + 1.0)) | 1) // 2
 
 
 def distortion_maps(camera: CameraModel) -> tuple[np.ndarray, np.ndarray]:

@@ -131,6 +131,31 @@ def test_region_renderer_draws_what_the_full_frame_renderer_draws() -> None:
     assert np.percentile(np.abs(full - fast), 99.9) <= 2.0
 
 
+def _through_the_whole_frame(renderer: RegionRenderer, poses, background: np.ndarray, blur: float) -> np.ndarray:
+    canvas = np.array(background, dtype=np.float32, copy=True)
+    for pose in sorted(poses, key=lambda p: -float(p.translation[2])):
+        renderer._composite_region(canvas, pose)
+    return renderer._lens_and_blur(canvas, blur)
+
+
+def test_the_lens_and_blur_where_the_markers_are_give_the_whole_frames_image() -> None:
+    assert np.any(CAMERA.distortion != 0)  # the simulated webcam's lens distorts
+    task = get_task("stacking")
+    webcam = SimulatedCamera(CAMERA, markers("stacking"), task.object_names)
+    scenes = replayed_scenes(task, 1, 0)
+    renderer, blur = webcam.renderer, webcam.quality.blur_sigma
+    for k in range(0, len(scenes.t), 25):  # the hand over the cubes, a cube carried, a stack
+        poses = webcam.marker_poses(scenes.positions[k])
+        fast = renderer.render_over(poses, webcam.background, blur)
+        assert np.abs(fast - _through_the_whole_frame(renderer, poses, webcam.background, blur)).max() < 1e-3
+    # a marker cut by the image's border: the lens's replicated border reads it, the whole frame is taken
+    edge = [facing_pose(3, (-0.42, 0.0, 0.8), 0.06)]  # its region starts at column 0
+    background = np.full((480, 640), 120.0, dtype=np.float32)
+    fast = renderer.render_over(edge, background, blur)
+    assert fast[:, :20].min() < 60  # the marker's black border is in the image
+    assert np.abs(fast - _through_the_whole_frame(renderer, edge, background, blur)).max() < 1e-3
+
+
 def test_bad_configurations_name_the_problem() -> None:
     task = get_task("trash")
     with pytest.raises(ConfigError, match=r"objects \['cube1', 'cube2', 'cube3'\] are not objects of the"):
