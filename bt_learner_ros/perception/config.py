@@ -24,7 +24,7 @@ estimated from the raw image with the camera matrix and the distortion coefficie
     reference_hold_time: 5.0         # seconds an occluded reference keeps its last pose
     features: [d_hand_trash, ...]    # optional subset of the feature names
     corner_refinement: lines         # lines | none | subpix | contour | apriltag
-    threshold_cascade: true          # the largest threshold window alone, the others only for a missing marker
+    threshold_cascade: true          # the smallest threshold window alone, the others only for a missing marker
     edge_bias_correction: true       # lines only: correct the camera's edge bias (measured on the markers)
     detector_parameters: {}          # optional cv2.aruco.DetectorParameters fields
     object_frames:                   # optional: where each marker sits on its object
@@ -416,7 +416,7 @@ class MarkerConfig:
         resting_heights: per marker id, the height of its centre over the reference's plane (the table) when
             its object rests on the table, metres; a marker without one rests at 0 at the lowest
             (``pose_checks.below_rest``).
-        threshold_cascade: run the ArUco detector's adaptive-threshold windows as a cascade: the largest
+        threshold_cascade: run the ArUco detector's adaptive-threshold windows as a cascade: the smallest
             window alone, and the others only when a configured marker is still missing
             (:class:`bt_learner_ros.perception.detector.MarkerDetector`); False: every window on every image,
             as OpenCV does.

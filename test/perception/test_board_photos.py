@@ -55,7 +55,7 @@ def test_default_refinement_meets_the_real_photo_targets(photos) -> None:
 
 
 def test_default_refinement_gives_the_published_figures(photos) -> None:
-    """The README's and docs/perception.md's real-photo figures: median 0.72 mm, p95 3.02 mm, 68/68 found.
+    """The README's and docs/perception.md's real-photo figures: median 0.72 mm, p95 3.04 mm, 68/68 found.
 
     The measurement is deterministic (same photos, same calibration, no randomness: two runs agree to every
     digit), so the figures are asserted to the two decimals they are published with, i.e. within +-0.005 mm.
@@ -66,7 +66,7 @@ def test_default_refinement_gives_the_published_figures(photos) -> None:
     errors = result.errors * 1000.0
     assert errors.shape == (4 * 136,) and int(result.found.sum()) == 68
     assert round(float(np.median(errors)), 2) == 0.72, np.median(errors)
-    assert round(float(np.percentile(errors, 95)), 2) == 3.02, np.percentile(errors, 95)
+    assert round(float(np.percentile(errors, 95)), 2) == 3.04, np.percentile(errors, 95)
 
 
 def test_default_refinement_beats_opencvs_best_on_real_photos(photos) -> None:
@@ -84,14 +84,16 @@ def test_missing_board_file_is_a_config_error(tmp_path: Path) -> None:
 
 
 def test_the_threshold_cascade_finds_every_marker_of_the_board(photos) -> None:
-    """On img_02 the largest adaptive-threshold window alone (23 px) misses marker 0, which the smallest
-    (3 px) finds: the cascade looks for it in the other windows and finds all 17, as every window at once."""
+    """The smallest adaptive-threshold window (3 px) alone finds all 17 markers of every photo, the cascade
+    the same markers as every window at once; the larger windows alone miss marker 0 of img_02."""
+    for name, image in photos.photos.items():
+        gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        full_corners, full_ids = MarkerDetector(photos.markers(threshold_cascade=False)).detect_corners(gray)
+        cascade_corners, cascade_ids = MarkerDetector(photos.markers()).detect_corners(gray)
+        assert sorted(full_ids) == sorted(cascade_ids) == list(range(17)), name
+        by_id = dict(zip(full_ids, full_corners))
+        for corners, marker_id in zip(cascade_corners, cascade_ids):  # the same marker, to a fraction of a pixel
+            assert np.abs(corners - by_id[marker_id]).max() < 0.5, (name, marker_id)
     gray = cv2.cvtColor(photos.photos["img_02.jpg"], cv2.COLOR_BGR2GRAY)
-    largest_only = MarkerDetector(photos.markers(detector_parameters={"adaptiveThreshWinSizeMin": 23}))
-    assert sorted(largest_only.detect_corners(gray)[1]) == list(range(1, 17))
-    full_corners, full_ids = MarkerDetector(photos.markers(threshold_cascade=False)).detect_corners(gray)
-    cascade_corners, cascade_ids = MarkerDetector(photos.markers()).detect_corners(gray)
-    assert sorted(full_ids) == sorted(cascade_ids) == list(range(17))
-    by_id = dict(zip(full_ids, full_corners))
-    for corners, marker_id in zip(cascade_corners, cascade_ids):
-        assert np.abs(corners - by_id[marker_id]).max() < 0.05, marker_id
+    larger_only = MarkerDetector(photos.markers(detector_parameters={"adaptiveThreshWinSizeMin": 13}))
+    assert sorted(larger_only.detect_corners(gray)[1]) == list(range(1, 17))

@@ -266,13 +266,13 @@ def test_the_threshold_cascade_finds_what_every_window_finds() -> None:
 
 def test_the_threshold_cascade_stops_when_every_marker_is_found() -> None:
     image = _large_blurred_and_small_sharp()
+    sharp = MarkerDetector(make_markers(markers={2: "trashcan"}))
+    assert sharp.detect_corners(image)[1] == [2]
+    # the smallest window found it: the other windows are not run (without their detector nothing changes)
+    sharp._rest = None
+    assert sharp.detect_corners(image)[1] == [2]
+    # the blurred marker 1 is configured too and the smallest window misses it: the other windows are run
     both = MarkerDetector(make_markers(markers={1: "trash", 2: "trashcan"}))
-    assert sorted(both.detect_corners(image)[1]) == [1, 2]
-    # the largest window found both: the other windows are not run (without their detector nothing changes)
     both._rest = None
-    assert sorted(both.detect_corners(image)[1]) == [1, 2]
-    # marker 0 is configured and not in the image: the other windows are run for it
-    three = MarkerDetector(make_markers())
-    three._rest = None
     with pytest.raises(AttributeError):
-        three.detect_corners(image)
+        both.detect_corners(image)
