@@ -241,8 +241,8 @@ class RegionRenderer(MarkerRenderer):
         height, width = canvas.shape
         if any(x0 == 0 or y0 == 0 or x1 == width or y1 == height for x0, y0, x1, y1 in regions):
             return self._lens_and_blur(canvas, blur_sigma)
-        static = self._static_background(background, blur_sigma)
-        lensed, out = static[0].copy(), static[1].copy()
+        static_lensed, static_blurred = self._static_background(background, blur_sigma)
+        lensed = static_lensed.copy()
         changed = self._lens_regions(regions)
         for x0, y0, x1, y1 in changed:
             if self._fixed_maps is None:
@@ -252,12 +252,12 @@ class RegionRenderer(MarkerRenderer):
                                                  self._fixed_maps[1][y0:y1, x0:x1], interpolation=cv2.INTER_LINEAR,
                                                  borderMode=cv2.BORDER_REPLICATE)
         reach = _blur_radius(blur_sigma)
+        if reach == 0:
+            return lensed
+        out = static_blurred.copy()
         for x0, y0, x1, y1 in changed:
             # the pixels within the kernel's reach of the change, blurred from a window that reaches as far again
             ex0, ey0, ex1, ey1 = max(x0 - reach, 0), max(y0 - reach, 0), min(x1 + reach, width), min(y1 + reach, height)
-            if reach == 0:
-                out[ey0:ey1, ex0:ex1] = lensed[ey0:ey1, ex0:ex1]
-                continue
             wx0, wy0 = max(ex0 - reach, 0), max(ey0 - reach, 0)
             wx1, wy1 = min(ex1 + reach, width), min(ey1 + reach, height)
             blurred = cv2.GaussianBlur(lensed[wy0:wy1, wx0:wx1], (0, 0), blur_sigma)
