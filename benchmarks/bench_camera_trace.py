@@ -2,7 +2,7 @@
 
 For one participant of a simulated dataset: its demonstrations are rendered and perceived
 (:class:`~bt_learner_ros.evaluation.camera.CameraView`), the default learner learns from them, and its
-tree runs in one new scene, undisturbed, on perceived features (as ``bt-learn evaluate --camera``).
+tree runs in one new scene, undisturbed (or with the scene's disturbance: ``--perturbed``), on perceived features (as ``bt-learn evaluate --camera``).
 At every tick it prints the action(s) running, the conditions that failed with their perceived and exact
 values, and the markers perception rejected (with the reason) or did not see; at the end, the run's
 outcome and per object the share of ticks it was unseen or rejected. Before the run: the goal learned from
@@ -11,7 +11,7 @@ the camera's goal lacks, its perceived and exact value at each demonstration's l
 action's conditions side by side (camera | exact).
 
     scripts/with_env.sh python benchmarks/bench_camera_trace.py DATASET [--participant p01] [--scene 0]
-        [--seed 0] [--max-ticks 400] [--quiet]
+        [--seed 0] [--max-ticks 400] [--quiet] [--perturbed]
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ def main() -> None:  # noqa: PLR0915 - one linear script
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--max-ticks", type=int, default=400)
     parser.add_argument("--quiet", action="store_true", help="only the summary")
+    parser.add_argument("--perturbed", action="store_true", help="with the scene's disturbance (the exec+p run)")
     args = parser.parse_args()
 
     from bt_learner_ros.bt import tree as tree_module
@@ -133,7 +134,8 @@ def main() -> None:  # noqa: PLR0915 - one linear script
         step(dt)
 
     world.step = traced_step
-    outcome = run_simulated(result.tree, world, tick_hz=10.0, success_rule="tree")
+    kwargs = {"disturbance": scene.disturbance} if args.perturbed and scene.disturbance is not None else {}
+    outcome = run_simulated(result.tree, world, tick_hz=10.0, success_rule="tree", **kwargs)
     print(f"\noutcome: success {outcome.success}, {outcome.reason}, {outcome.ticks} ticks, "
           f"{len(outcome.actions)} starts: {Counter(outcome.actions).most_common()}")
     print("per object, share of ticks unseen / rejected:")

@@ -24,8 +24,14 @@ its z axis is up). A mover is never a cover. An unseen object is kept
 - while covered: where it was while a mover is within :data:`MOVER_REACH` of the cover (the cover may
   be in its grasp, being put down or taken away), otherwise at its offset from the cover, which it
   moves with (a stack pushed as a whole);
-- while untouched: if it was at rest when last seen (its last two sightings within
-  :data:`REST_MOTION`) and every mover is known and farther than :data:`MOVER_REACH` from it;
+- while untouched: if it was at rest at a sighting (two sightings in a row within :data:`REST_MOTION`)
+  since which every mover stayed known and farther than :data:`MOVER_REACH` from it, at that resting
+  point. A last sighting off the resting point while no mover came near is a partly hidden marker's,
+  not a motion: only movers move objects (an object let go falls with the hand at it). In a perceived
+  tidy run the cup carried past the paper lying in the trashcan first covered part of the paper's
+  marker: that image read the paper 1.4 cm off and was the last one accepted, so a rule that asked for
+  the last two sightings to agree dropped the paper, its goal condition failed with the cup in the
+  hand, and the tree started Move-to-Paper 32 times;
 - while carried: if it moved with a mover when last seen (between two sightings it moved by more than
   :data:`REST_MOTION` while its offset from the mover, within :data:`MOVER_REACH`, changed by at most
   :data:`REST_MOTION`; it stays carried until that offset changes), at that offset from the mover
@@ -87,6 +93,7 @@ class ObjectPermanence:
         self._grips = np.full((2, n, len(self._movers), 3), np.nan)  # mover's point minus the row's, at its sightings
         self._carrier = np.full(n, -1)  # the row of the mover each row moved with at its last sightings, -1: none
         self._lowest: dict[int, float] = {}  # carried rows: the mover's lowest height since the object was hidden
+        self._rest = np.full((n, 3), np.nan)  # each row's latest point at rest no mover came near since, NaN: none
 
     def reset(self) -> None:
         """Forget every kept object and every sighting."""
@@ -100,6 +107,7 @@ class ObjectPermanence:
         self._grips[:] = np.nan
         self._carrier[:] = -1
         self._lowest.clear()
+        self._rest[:] = np.nan
 
     def moved_in_no_time(self) -> None:
         """Objects were moved without the camera seeing them move (a disturbance of a simulated world): in the
@@ -130,6 +138,8 @@ class ObjectPermanence:
         for j, mover in enumerate(self._movers):
             self._grips[0, row, j] = positions[mover] - positions[row] if seen[mover] else np.nan
         moved = bool(np.linalg.norm(self._sightings[0, row] - self._sightings[1, row]) > REST_MOTION)
+        if self._at_rest(row):
+            self._rest[row] = positions[row]
         for j, mover in enumerate(self._movers):
             grip, before = self._grips[0, row, j], self._grips[1, row, j]
             if np.isnan(grip).any() or np.isnan(before).any():
@@ -193,6 +203,11 @@ class ObjectPermanence:
         if self.rule is None:
             return positions
         out = np.array(positions, dtype=float)
+        if self._jumped:
+            self._rest[:] = np.nan  # moved in no time: no object is known to be where it rested
+        for k in self._candidates:  # a mover near (or unknown): it may have moved the object since it rested
+            if not np.isnan(self._rest[k]).any() and self._in_reach(out, self._rest[k]):
+                self._rest[k] = np.nan
         for k in np.flatnonzero(seen):
             if k in self._candidates:
                 self._sighted(k, out, seen)
@@ -214,8 +229,10 @@ class ObjectPermanence:
             cover = self._cover_of(row, point, out)
             if cover >= 0:
                 self._why[row], self._cover[row], self._offset[row] = COVERED, cover, out[cover] - point
-            elif self._movers and not self._jumped and (self._why[row] == UNTOUCHED or self._at_rest(row)) \
-                    and not self._in_reach(out, point):
+            elif self._movers and not self._jumped and self._why[row] == UNTOUCHED and not self._in_reach(out, point):
+                self._cover[row] = -1
+            elif self._movers and not self._jumped and not np.isnan(self._rest[row]).any():
+                point = self._rest[row]  # at rest where no mover came near since: where it rested
                 self._why[row], self._cover[row] = UNTOUCHED, -1
             else:  # it may have been moved: unknown until seen again (beyond the ordinary hold)
                 self._why[row], self._cover[row], self._lost[row] = NOT_KEPT, -1, True

@@ -79,6 +79,37 @@ def test_an_object_at_rest_stays_known_while_the_hand_is_away_from_it() -> None:
     assert REST_MOTION == 0.01 and MOVER_REACH == 0.10
 
 
+def test_an_object_last_read_off_its_rest_with_no_hand_near_is_kept_where_it_rested() -> None:
+    # rows: hand, paper, cup; the paper seen twice at rest (1 mm apart), then once 1.4 cm off (its marker partly
+    # covered by the cup carried past, the hand 30 cm away), then hidden: kept where it rested, not at the last
+    # reading -- only the hand moves objects, and it never came near
+    hold = ObjectPermanence(("hand", "paper", "cup"), RULE)
+    paper, cup, far = np.array([0.35, 0.12, 0.03]), np.array([0.0, -0.05, 0.03]), np.array([0.35, -0.18, 0.25])
+    for shift in (0.0, 0.001):
+        hold.update(np.array([far, paper + shift, cup]), np.ones(3, bool))
+    off = paper + [0.0, -0.009, 0.011]
+    hold.update(np.array([far, off, cup]), np.ones(3, bool))
+    hidden = np.array([True, False, True])
+    out = hold.update(np.array([far, off, cup]), hidden)  # the occlusion hold's value: the last reading
+    np.testing.assert_allclose(out[1], paper + 0.001)
+    assert hold.untouched == [1]
+    np.testing.assert_allclose(hold.update(np.array([far, NAN, cup]), hidden)[1], paper + 0.001)
+    # the same readings with the hand within MOVER_REACH of the paper when it read off: it may have moved the
+    # paper, which is unknown once the hold has run out
+    near = ObjectPermanence(("hand", "paper", "cup"), RULE)
+    for shift in (0.0, 0.001):
+        near.update(np.array([far, paper + shift, cup]), np.ones(3, bool))
+    near.update(np.array([paper + [0, 0, 0.05], off, cup]), np.ones(3, bool))
+    assert np.isnan(near.update(np.array([far, NAN, cup]), hidden)[1]).all()
+    # and after a move in no time nothing is known to be where it rested
+    hold.reset()
+    for shift in (0.0, 0.001):
+        hold.update(np.array([far, paper + shift, cup]), np.ones(3, bool))
+    hold.update(np.array([far, off, cup]), np.ones(3, bool))
+    hold.moved_in_no_time()
+    assert np.isnan(hold.update(np.array([far, NAN, cup]), hidden)[1]).all()
+
+
 def test_a_chain_of_covers_is_resolved_from_the_top() -> None:
     # cube1 under cube2 under cube3, the ordinary hold out for both lower cubes: both kept from their last places
     hold = ObjectPermanence(("hand", "cube1", "cube2", "cube3"), RULE)
