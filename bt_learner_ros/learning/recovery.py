@@ -18,7 +18,13 @@ checked in the transient one's ``Sequence`` before the action starts (one node; 
 its own leaf still re-checks it while the action runs. Without that, the carry's "held" pre-conditions
 on the hand--cube offsets failed in new scenes where the hand started level with the cube: the transient
 ``dy`` held by coincidence, so the reach was skipped, and the stable ``dx``, left bare by the budget,
-failed the tree (stacking, undisturbed runs stuck at root FAILURE).
+failed the tree (stacking, undisturbed runs stuck at root FAILURE). The reverse case -- a transient
+condition left bare whose achiever already expands a stable sibling -- cannot share that check (it would
+be re-checked while the action runs), so it gets its own expansion *whatever the budget*: the budget may
+trim rare recoveries, but here the stable condition holding by coincidence skips the achiever in an
+undisturbed run (stacking, seed 0, p08: the hand level with cube3 in ``y`` skipped the reach to cube3, and
+``dx_hand_cube3``, bare, failed the tree in 2 of 10 new scenes). The copy is the achiever's PPA, usually a
+few nodes (the reach's pre-conditions are scene conditions).
 """
 
 from __future__ import annotations
@@ -88,9 +94,12 @@ def _expand_one(slots: list[Slot], actions: Sequence[ActionModel], in_tree: InTr
             merged.append(slot)
             continue
         cost = 1 + ppa_size(model, split_transient)
-        if cost > budget[0]:
+        # the reverse case of the module doc: a transient condition whose achiever already expands a stable
+        # sibling is expanded whatever the budget, or the stable one holding by coincidence skips the action
+        needed = not slot.stable and (model.action, True) in by_action
+        if cost > budget[0] and not needed:
             continue
-        budget[0] -= cost
+        budget[0] = max(0, budget[0] - cost)
         slot.expansion = [make_ppa(model, slot.path, in_tree)]
         by_action[(model.action, slot.stable)] = slot
     for slot in merged:

@@ -340,6 +340,30 @@ def test_a_stable_condition_whose_achiever_guards_a_transient_one_is_checked_wit
         assert world.started == expected and (world.state["held"] == 1.0) == bool(expected)
 
 
+def test_a_transient_condition_whose_achiever_guards_a_stable_one_gets_its_achiever_whatever_the_budget():
+    # the reverse case: Grasp re-checks "near the can" while it runs (stable) and checks "at the object" once
+    # before it starts (transient); the plan expands the first with Reach and leaves the second bare. A budget
+    # too small for a second Reach (0.1 of the plan's 9 nodes: none) used to leave it bare, and a hand near the can
+    # by coincidence but away from the object failed the tree (stacking, the hand level with cube3 in y);
+    # now it gets its Reach (two nodes), and the tree reaches first
+    actions, near_can, at_obj, held = _reach_grasp()
+    grasp = ActionModel("Grasp", pre=[PreCondition(near_can, order=0), PreCondition(at_obj, stable=False, order=1)],
+                        post={"held": (1, 1)}, effects={"held": 1.0}, start={"held": 0.0})
+    actions = [actions[0], grasp]
+    initial = {"d_hand_can": 0.6, "d_hand_obj": 0.5, "held": 0.0}
+    plan_only = backchain([held], actions, initial, recovery_budget=0)
+    assert plan_only.tree == Control("Fallback", [held, Control("ReactiveSequence", [
+        Control("Fallback", [near_can, Action("Reach")]), Control("Sequence", [at_obj, Action("Grasp")])])])
+    assert count_nodes(plan_only.tree) == 9
+    result = backchain([held], actions, initial, recovery_budget=0.1)
+    assert result.tree == Control("Fallback", [held, Control("ReactiveSequence", [
+        Control("Fallback", [near_can, Action("Reach")]),
+        Control("Sequence", [Control("Fallback", [at_obj, Action("Reach")]), Action("Grasp")])])])
+    for tree, expected in ((plan_only.tree, []), (result.tree, ["Reach", "Grasp"])):
+        world = _ticked_near_the_can(tree)
+        assert world.started == expected and (world.state["held"] == 1.0) == bool(expected)
+
+
 def _push_pick_place() -> tuple[list[ActionModel], dict[str, set[str]], Condition]:
     """PA-BT's textbook conflict: placing the cube needs it held and the way cleared; pushing the obstacle
     away needs the hand free, and only the placing frees it."""
