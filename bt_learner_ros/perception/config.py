@@ -418,8 +418,10 @@ class MarkerConfig:
             (``pose_checks.below_rest``).
         threshold_cascade: run the ArUco detector's adaptive-threshold windows as a cascade: the smallest
             window alone, and the others only when a configured marker is still missing
-            (:class:`bt_learner_ros.perception.detector.MarkerDetector`); False: every window on every image,
-            as OpenCV does.
+            (:class:`bt_learner_ros.perception.detector.MarkerDetector`), and for a marker missing after all
+            of them the bits read again from the middle of each cell
+            (:data:`~bt_learner_ros.perception.detector.RETRY_IGNORED_MARGIN`); False: every window on every
+            image, as OpenCV does.
     """
 
     dictionary: str

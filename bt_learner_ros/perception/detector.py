@@ -427,17 +427,32 @@ class MarkerObservation:
     alternative_translation: np.ndarray | None = None
 
 
-def build_aruco_detector(config: MarkerConfig, windows: Sequence[int] | None = None) -> cv2.aruco.ArucoDetector:
+#: The share of each bit cell's side left out on either side when the cascade's last stage reads the bits of
+#: a candidate again (``perspectiveRemoveIgnoredMarginPerCell``; OpenCV's default 0.13 reads the middle 74 %).
+#: The middle 40 % of a cell stays more than a pixel from its neighbours' blur for cells down to 6 px (a 4x4
+#: marker 36 px wide, with its border): the simulated webcam's hand marker, 35 px wide, rotated and blurred
+#: beside another marker, was found as a candidate and read as no code at a pose where a robot stood still
+#: (tidy, perceived, p01): unseen for 1.5 s, the hand's hold ran out and the tree restarted the reach 20 times.
+#: The stage runs only on images where a configured marker is still missing, and keeps only those markers.
+RETRY_IGNORED_MARGIN = 0.3
+
+
+def build_aruco_detector(config: MarkerConfig, windows: Sequence[int] | None = None,
+                         ignored_margin: float | None = None) -> cv2.aruco.ArucoDetector:
     """An ``ArucoDetector`` for the configured dictionary, corner refinement and detector parameters.
 
     ``windows``: run only these adaptive-threshold windows (pixels, evenly spaced, a subset of
-    :func:`threshold_windows`) instead of the configured ones.
+    :func:`threshold_windows`) instead of the configured ones. ``ignored_margin``: read the bits with at
+    least this ``perspectiveRemoveIgnoredMarginPerCell`` (never less than configured).
     """
     dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, config.dictionary))
     parameters = cv2.aruco.DetectorParameters()
     parameters.cornerRefinementMethod = CORNER_REFINEMENTS[config.corner_refinement]
     for name, value in config.detector_parameters.items():
         setattr(parameters, name, value)
+    if ignored_margin is not None:
+        parameters.perspectiveRemoveIgnoredMarginPerCell = max(
+            float(parameters.perspectiveRemoveIgnoredMarginPerCell), float(ignored_margin))
     if windows is not None:
         parameters.adaptiveThreshWinSizeMin = int(windows[0])
         parameters.adaptiveThreshWinSizeMax = int(windows[-1])
@@ -477,6 +492,8 @@ class MarkerDetector:
         # the cascade: the smallest window alone, the others only for the images where it missed a marker
         self._first, self._rest = (None, None) if not config.threshold_cascade or len(windows) < 2 else \
             (build_aruco_detector(config, windows[:1]), build_aruco_detector(config, windows[1:]))
+        self._retry = build_aruco_detector(config, windows[:1], RETRY_IGNORED_MARGIN) \
+            if config.threshold_cascade else None
         self._wanted = set(config.ids) | ({config.reference} if config.reference is not None else set())
         self._object_points = {i: marker_object_points(config.length_of(i)) for i in self._wanted}
         self._refine_lines = config.corner_refinement == "lines"
@@ -535,14 +552,21 @@ class MarkerDetector:
         -- a start the four line fits do not fully recover from. The simulated webcam's cube3 (about 20 px
         wide) read a median edge straightness of 0.052 px from the smallest window's start, 0.054 px from
         every window's and 0.11 px from the largest's, where the pose checks rejected it in most frames.
+        The cascade's last stage, for a configured marker still missing, reads the smallest window's
+        candidates again with the middle of each bit cell only (:data:`RETRY_IGNORED_MARGIN`).
         """
         if self._first is None:
-            return _wanted_markers(self._aruco.detectMarkers(gray), self._wanted)
-        found = _wanted_markers(self._first.detectMarkers(gray), self._wanted)
+            found = _wanted_markers(self._aruco.detectMarkers(gray), self._wanted)
+        else:
+            found = _wanted_markers(self._first.detectMarkers(gray), self._wanted)
+            have = {i for _, i in found}
+            if not have >= self._wanted:
+                found += [(c, i) for c, i in _wanted_markers(self._rest.detectMarkers(gray), self._wanted)
+                          if i not in have]
         have = {i for _, i in found}
-        if have >= self._wanted:
+        if self._retry is None or have >= self._wanted:
             return found
-        return found + [(c, i) for c, i in _wanted_markers(self._rest.detectMarkers(gray), self._wanted)
+        return found + [(c, i) for c, i in _wanted_markers(self._retry.detectMarkers(gray), self._wanted)
                         if i not in have]
 
     def estimate_pose(self, marker_id: int, corners: np.ndarray, camera: CameraModel,

@@ -5,10 +5,11 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from bt_learner_ros.perception.config import ObjectFrame, PoseChecks, load_camera, load_markers
-from bt_learner_ros.perception.detector import MarkerObservation
+from bt_learner_ros.perception.detector import RETRY_IGNORED_MARGIN, MarkerDetector, MarkerObservation
 from bt_learner_ros.perception.pipeline import PerceptionPipeline
 from bt_learner_ros.perception.trust import JUMP_TOLERANCE, PoseScreen, jumps, margin_overlaps, sunken
 from bt_learner_ros.perception.webcam import SimulatedCamera
@@ -131,3 +132,27 @@ def test_the_cup_carried_past_the_paper_in_the_trashcan_does_not_publish_its_sun
     assert np.linalg.norm(plain.positions[paper] - truth) > 0.05 and plain.seen[paper]
     assert result.rejected[2].endswith("under its resting height 30 mm") and not result.seen[paper], result.rejected
     assert np.linalg.norm(result.positions[paper] - truth) < 0.005  # held: the last good value
+
+
+def test_a_blurred_marker_beside_another_is_read_from_the_middle_of_its_bits() -> None:
+    # tidy, a perceived run (p01): the robot stopped the paper's carry with the hand 24 cm over the table, its
+    # marker (35 px, rotated, blurred) beside the box's; OpenCV finds it as a candidate but reads no code from it
+    # in 9 of 10 noise draws, so the hand's hold ran out while nothing moved and the reach was restarted 20 times
+    task = get_task("tidy")
+    camera = load_camera(REPO / "config" / "sim_camera.yaml")
+    markers = load_markers(REPO / "config" / "sim_markers_tidy.yaml")
+    positions = np.array([[0.0406, 0.0059, 0.2372], [0.0, 0.0, 0.0], [0.0406, 0.0059, 0.1972],
+                          [0.0143, -0.1039, 0.03], [0.348, 0.1199, 0.0], [0.3747, -0.2007, 0.0],
+                          [-0.4481, 0.1449, 0.05], [0.1205, 0.2921, 0.04], [-0.3288, -0.1882, 0.015],
+                          [0.4587, 0.35, 0.2]])
+    hand = markers.ids[task.index("hand")]
+    as_opencv = MarkerDetector(dataclasses.replace(markers, threshold_cascade=False))
+    ours = MarkerDetector(markers)
+    missed = found = 0
+    for seed in range(5):
+        image = SimulatedCamera(camera, markers, task.object_names, seed=seed).render(positions)
+        gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        missed += hand not in as_opencv.detect_corners(gray)[1]
+        found += hand in ours.detect_corners(gray)[1]
+    assert missed >= 4 and found == 5
+    assert RETRY_IGNORED_MARGIN > cv2.aruco.DetectorParameters().perspectiveRemoveIgnoredMarginPerCell
