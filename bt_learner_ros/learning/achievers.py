@@ -30,6 +30,7 @@ from __future__ import annotations
 from typing import Callable, Sequence
 
 from bt_learner_ros.bt.tree import Condition
+from bt_learner_ros.learning.config import DEFAULT_MARGIN
 from bt_learner_ros.learning.strips import ActionModel
 
 
@@ -94,6 +95,22 @@ def really_achieves(model: ActionModel, condition: Condition) -> bool:
     return value is not None and condition.holds(value)
 
 
+def _held_well_inside(model: ActionModel, condition: Condition) -> bool:
+    """Whether ``condition`` held at ``model``'s demonstrated start farther than the noise margin inside its
+    range: then the action, whose post-condition holds it, *preserves* it -- another action brought it
+    about before -- and is no remedy for an achiever that leaves the feature outside. (The grasp that
+    starts the first sample after a reach that ended just outside, a hair inside the range, and closes the
+    hand to the object is one: :func:`achiever_options`.) Stacking through the camera: Place-Cube3's
+    post-condition holds "cube2 near cube1" (0.052 at its start, 0.051 at its end, in [0.021, 0.070]);
+    taken as the remedy for the carry that leaves it at 0.072, it became the goal's achiever ahead of the
+    placing of cube2, and its bare pre-condition "cube2 rests on cube1" failed the tree with cube2 in the
+    hand (p03, 4 of 4 new scenes)."""
+    value = model.start.get(condition.feature)
+    if value is None or not condition.holds(value):
+        return False
+    return min(value - condition.min, condition.max - value) > DEFAULT_MARGIN
+
+
 def find_achievers(condition: Condition, actions: Sequence[ActionModel], needed_by: str | None,
                    excluded: Sequence[str]) -> tuple[list[ActionModel], list[ActionModel]]:
     """The achievers a failing condition is expanded with (module doc): the first of
@@ -125,7 +142,9 @@ def achiever_options(condition: Condition, actions: Sequence[ActionModel], neede
         seen.update((m.action, m) for m in found)
         usable = [m for m in found if m.action not in excluded]
         if usable:
-            kinds.append((usable, [m for m in usable if really_achieves(m, condition)]))
+            real = [m for m in usable if really_achieves(m, condition)
+                    and not (options.get("held_at_start") and _held_well_inside(m, condition))]
+            kinds.append((usable, real))
     best: list[ActionModel] = []
     if kinds:
         best = kinds[0][0] if kinds[0][1] else next((real for _, real in kinds[1:] if real), kinds[0][0])

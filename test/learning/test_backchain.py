@@ -9,6 +9,7 @@ import py_trees
 from bt_learner_ros.bt import behaviours
 from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.bt.tree import Action, Condition, Control, Node, count_nodes
+from bt_learner_ros.learning.achievers import achiever_options
 from bt_learner_ros.learning.backchain import (
     ActionModel,
     GoalCondition,
@@ -634,3 +635,20 @@ def test_an_undone_relation_between_two_objects_is_not_restored_by_an_action_tha
     anyone = backchain([inside], [reach, grasp, drop], initial, actor="", check_undone_preconditions=True)
     assert anyone.scene_conditions == [] and ("Reach", "post", "dz_obj_bin") in anyone.in_tree
 
+
+
+def test_an_action_that_only_preserves_a_condition_is_not_preferred_as_its_real_achiever() -> None:
+    # stacking through the camera (p03): the goal's "cube2 near cube1" (d in [0.02, 0.07]) is the carry's
+    # effect, left 2 mm outside (0.072: a conflict); Place-Cube3's post-condition holds it with its end value
+    # 0.051 inside -- but it was 0.052 when Place-Cube3 started: the placing of cube3 leaves it where it was.
+    # Preferring it as the real achiever made it the goal's achiever, whose bare pre-condition "cube2 rests on
+    # cube1" then failed the tree with cube2 still in the hand (4 of 4 new scenes stuck at root FAILURE)
+    near = Condition("d_cube1_cube2", 0.02, 0.07)
+    carry = ActionModel("Move-Cube2-to-Cube1", post={"d_cube1_cube2": (0.024, 0.116)},
+                        effects={"d_cube1_cube2": 0.072}, start={"d_cube1_cube2": 0.379})
+    place2 = ActionModel("Place-Cube2", start={"d_cube1_cube2": 0.072}, end={"d_cube1_cube2": 0.05})
+    place3 = ActionModel("Place-Cube3", post={"d_cube1_cube2": (0.021, 0.083)},
+                         effects={"d_cube1_cube2": 0.051}, start={"d_cube1_cube2": 0.052})
+    options, _ = achiever_options(near, [carry, place2, place3], None, ())
+    assert [[m.action for m in o] for o in options][0] == ["Move-Cube2-to-Cube1"]
+    assert ["Place-Cube3", "Move-Cube2-to-Cube1"] in [[m.action for m in o] for o in options]  # still a last resort
