@@ -2,7 +2,8 @@
 
 For one participant of a simulated dataset: its demonstrations are rendered and perceived
 (:class:`~bt_learner_ros.evaluation.camera.CameraView`), the default learner learns from them, and its
-tree runs in one new scene, undisturbed (or with the scene's disturbance: ``--perturbed``), on perceived features (as ``bt-learn evaluate --camera``).
+tree runs in one new scene, undisturbed (or with the scene's disturbance: ``--perturbed``), on perceived
+features (as ``bt-learn evaluate --camera``).
 At every tick it prints the action(s) running, the conditions that failed with their perceived and exact
 values, and the markers perception rejected (with the reason) or did not see; at the end, the run's
 outcome and per object the share of ticks it was unseen or rejected. Before the run: the goal learned from
