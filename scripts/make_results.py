@@ -306,7 +306,8 @@ led one participant's plan into a cycle, and made another's mixed-order tree ski
   touch (`bt_learner_ros.learning.relevance`): no condition on a distractor is left.
 - **Ranges.** Three demonstrations by one person are tighter than the difference between that person
   and a robot's skill; the default widens each range to the tolerance interval of the demonstrations
-  and to a quarter of the distance between the feature's two objects (`bt_learner_ros.learning.ranges`).
+  and to half the distance between the feature's two objects, but only as far as the range still
+  excludes the states before the action that achieves it (`bt_learner_ros.learning.ranges`).
 - **Goal.** The last action's post-conditions include where the person's hand went afterwards; the
   default's goal leaves the hand's offsets out (and keeps "the hand has let go" only when the last
   action does nothing else).
