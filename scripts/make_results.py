@@ -20,6 +20,8 @@ from bt_learner_ros.commands.evaluate import GRID_PAPER_SCENES
 from bt_learner_ros.data.dataset import read_dataset
 from bt_learner_ros.data.files import atomic_write_text
 from bt_learner_ros.evaluation.methods import PAPER_THRESHOLDS, THRESHOLDS, default_method, grid_methods
+from bt_learner_ros.evaluation.camera import CAMERA_PARTICIPANTS as DEFAULT_CAMERA_PARTICIPANTS
+from bt_learner_ros.evaluation.camera import CAMERA_SCENES as DEFAULT_CAMERA_SCENES
 from bt_learner_ros.evaluation.camera import evaluate_through_camera
 from bt_learner_ros.evaluation.runner import MethodResult, evaluate, threshold_sweep
 from bt_learner_ros.evaluation.tables import EXEC_NOTE, markdown_table, paper_tables
@@ -80,12 +82,14 @@ def _default_in(task: str, style: str, folder: Path, seed: int) -> MethodResult:
     return evaluate(read_dataset(folder), [default_method()], seed=seed, progress=False).methods[0]
 
 
-CAMERA_PARTICIPANTS = 2
-"""Participants per task and style of the "Through the camera" section (the first ones), for time: every frame
-of their demonstrations is rendered and perceived (about 10 ms a frame on a quiet core; a stacking participant's
-six demonstrations are 2 700 frames), 6 datasets in all."""
-CAMERA_SCENES = 2
-"""New scenes per participant of that section (each run undisturbed and perturbed, every tick perceived)."""
+CAMERA_PARTICIPANTS = DEFAULT_CAMERA_PARTICIPANTS
+"""Participants per task and style of the "Through the camera" section (the first ones): ``bt-learn evaluate
+--camera``'s default, 4. Every frame of their demonstrations is rendered and perceived (about 10 ms a frame on a
+quiet core; a stacking participant's six demonstrations are 2 700 frames), 6 datasets in all: about 8 minutes
+on 2 cores. Two participants x two scenes, the earlier subset, showed stacking descend at 1.00 through the
+camera where 4 x 4 showed 0.75 (one participant's tree stuck in every scene)."""
+CAMERA_SCENES = DEFAULT_CAMERA_SCENES
+"""New scenes per participant of that section (each run undisturbed and perturbed, every tick perceived): 4."""
 CAMERA_COLUMNS = ("participants", "scenes", "N_cs", "N_nbt", "exec", "exec+p", "livelocks", "livelocks+p")
 
 
