@@ -555,19 +555,15 @@ class MarkerDetector:
         The cascade's last stage, for a configured marker still missing, reads the smallest window's
         candidates again with the middle of each bit cell only (:data:`RETRY_IGNORED_MARGIN`).
         """
-        if self._first is None:
-            found = _wanted_markers(self._aruco.detectMarkers(gray), self._wanted)
-        else:
-            found = _wanted_markers(self._first.detectMarkers(gray), self._wanted)
+        first = self._aruco if self._first is None else self._first
+        found = _wanted_markers(first.detectMarkers(gray), self._wanted)
+        stages = ([] if self._first is None else [self._rest]) + ([] if self._retry is None else [self._retry])
+        for stage in stages:  # each only for the markers still missing
             have = {i for _, i in found}
-            if not have >= self._wanted:
-                found += [(c, i) for c, i in _wanted_markers(self._rest.detectMarkers(gray), self._wanted)
-                          if i not in have]
-        have = {i for _, i in found}
-        if self._retry is None or have >= self._wanted:
-            return found
-        return found + [(c, i) for c, i in _wanted_markers(self._retry.detectMarkers(gray), self._wanted)
-                        if i not in have]
+            if have >= self._wanted:
+                break
+            found += [(c, i) for c, i in _wanted_markers(stage.detectMarkers(gray), self._wanted) if i not in have]
+        return found
 
     def estimate_pose(self, marker_id: int, corners: np.ndarray, camera: CameraModel,
                       straightness: float = float("nan")) -> MarkerObservation | None:

@@ -229,8 +229,6 @@ class ObjectPermanence:
             cover = self._cover_of(row, point, out)
             if cover >= 0:
                 self._why[row], self._cover[row], self._offset[row] = COVERED, cover, out[cover] - point
-            elif self._movers and not self._jumped and self._why[row] == UNTOUCHED and not self._in_reach(out, point):
-                self._cover[row] = -1
             elif self._movers and not self._jumped and not np.isnan(self._rest[row]).any():
                 point = self._rest[row]  # at rest where no mover came near since: where it rested
                 self._why[row], self._cover[row] = UNTOUCHED, -1

@@ -290,6 +290,13 @@ def _ticked_near_the_can(tree: Node) -> ReachGraspWorld:
     return world
 
 
+def _only_the_recovering_tree_acts(plan_only: Node, recovering: Node) -> None:
+    """Near the can but away from the object: the plan-only tree does nothing, the recovering one reaches and grasps."""
+    for tree, expected in ((plan_only, []), (recovering, ["Reach", "Grasp"])):
+        world = _ticked_near_the_can(tree)
+        assert world.started == expected and (world.state["held"] == 1.0) == bool(expected)
+
+
 def _reach_grasp() -> tuple[list[ActionModel], Condition, Condition, Condition]:
     near_can, at_obj = Condition("d_hand_can", 0.3, 0.4), Condition("d_hand_obj", 0.0, 0.01)
     held = Condition("held", 1, 1)
@@ -313,9 +320,7 @@ def test_recovery_expansion_gives_every_achievable_condition_its_achiever_once()
     assert result.tree == Control("Fallback", [held, Control("ReactiveSequence", [
         Control("Fallback", [Control("Sequence", [near_can, at_obj]), Action("Reach")]), Action("Grasp")])])
     # the world puts the hand near the can but away from the object: only the recovering tree acts
-    for tree, expected in ((plan_only.tree, []), (result.tree, ["Reach", "Grasp"])):
-        world = _ticked_near_the_can(tree)
-        assert world.started == expected and (world.state["held"] == 1.0) == bool(expected)
+    _only_the_recovering_tree_acts(plan_only.tree, result.tree)
 
 
 def test_a_stable_condition_whose_achiever_guards_a_transient_one_is_checked_with_it_before_the_start():
@@ -336,9 +341,7 @@ def test_a_stable_condition_whose_achiever_guards_a_transient_one_is_checked_wit
         Control("Fallback", [Control("Sequence", [near_can, at_obj]), Action("Reach")]),
         Control("ReactiveSequence", [at_obj, Action("Grasp")])])])
     assert count_nodes(result.tree) == count_nodes(plan_only.tree) + 2  # the Sequence and the check
-    for tree, expected in ((plan_only.tree, []), (result.tree, ["Reach", "Grasp"])):
-        world = _ticked_near_the_can(tree)
-        assert world.started == expected and (world.state["held"] == 1.0) == bool(expected)
+    _only_the_recovering_tree_acts(plan_only.tree, result.tree)
 
 
 def test_a_transient_condition_whose_achiever_guards_a_stable_one_gets_its_achiever_whatever_the_budget():
@@ -360,9 +363,7 @@ def test_a_transient_condition_whose_achiever_guards_a_stable_one_gets_its_achie
     assert result.tree == Control("Fallback", [held, Control("ReactiveSequence", [
         Control("Fallback", [near_can, Action("Reach")]),
         Control("Sequence", [Control("Fallback", [at_obj, Action("Reach")]), Action("Grasp")])])])
-    for tree, expected in ((plan_only.tree, []), (result.tree, ["Reach", "Grasp"])):
-        world = _ticked_near_the_can(tree)
-        assert world.started == expected and (world.state["held"] == 1.0) == bool(expected)
+    _only_the_recovering_tree_acts(plan_only.tree, result.tree)
 
 
 def _push_pick_place() -> tuple[list[ActionModel], dict[str, set[str]], Condition]:
