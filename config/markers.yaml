@@ -11,6 +11,6 @@ reference: 10                # optional: features in the frame of this marker (a
 hold_time: 0.3               # seconds an occluded object keeps its last position (0 = none)
 reference_hold_time: 5.0     # seconds an occluded reference marker keeps its last pose
 corner_refinement: lines     # lines | subpix | none | contour | apriltag
-# threshold_cascade: true    # default: ArUco's smallest threshold window first, the others only for a missing marker
+# threshold_cascade: true    # default: ArUco's smallest threshold window first, the others (then the bits re-read from each cell's middle) only for a missing marker
 # features: [d_hand_trash, d_trash_trashcan]   # optional subset of the features to publish
 # detector_parameters: {adaptiveThreshWinSizeMax: 33}   # optional cv2.aruco.DetectorParameters fields
