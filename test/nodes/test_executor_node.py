@@ -227,8 +227,9 @@ def test_a_result_counts_on_a_frame_stamped_after_it_not_on_an_older_frame_that_
         assert rig.events == ["goal Grasp-Trash", "done Grasp-Trash"], rig.logs()
         assert ExecutorStatus.STATE_SUCCESS not in rig.states, rig.logs()
         # frames stamped now, after the result: the grasp counts as done, the tree succeeds -- and, as the
-        # frame shows the trash still 0.3 m from the hand, it grasps again
+        # frame shows the trash still 0.3 m from the hand, it grasps again. The second goal is the proof: the
+        # root's SUCCESS lasts one tick, and its status message may be overwritten in the keep-last queue of a
+        # loaded test process before it is read (CI waited 15 s for one while the grasp ran six more times)
         rig.stamp = None
-        rig.wait(lambda: ExecutorStatus.STATE_SUCCESS in rig.states)
-        rig.wait(lambda: rig.events.count("goal Grasp-Trash") == 2)
+        rig.wait_event("goal Grasp-Trash", 2)
         assert rig.events[:3] == ["goal Grasp-Trash", "done Grasp-Trash", "goal Grasp-Trash"], rig.logs()
