@@ -94,6 +94,7 @@ from bt_learner_ros.errors import TreeBuildError
 from bt_learner_ros.learning.achievers import achiever_options, achievers, implicit_achievers
 from bt_learner_ros.learning.config import DEFAULT_ACTOR, DEFAULT_RECOVERY_BUDGET
 from bt_learner_ros.learning.conflicts import undoing_sibling
+from bt_learner_ros.learning.goal_guards import guard_goal_slots
 from bt_learner_ros.learning.plan_tree import ModelRun, Slot, checked, make_ppa, ppa_size, tick_slots
 from bt_learner_ros.learning.recovery import expand_for_recovery
 from bt_learner_ros.learning.strips import ActionModel, GoalCondition, PreCondition, describe, holds
@@ -131,6 +132,8 @@ class BackchainResult:
             run to achieve ``condition`` but leaves its feature at ``value``, outside the range (the
             post-condition range only overlaps it): found at build time, a place where the robot may
             repeat the action at run time.
+        goal_guards: the conditions added to goal checks that one horizontal offset alone made
+            (:mod:`.goal_guards`).
     """
 
     tree: Node | None
@@ -140,6 +143,7 @@ class BackchainResult:
     scene_conditions: list[tuple[str, Condition]] = field(default_factory=list)
     in_tree: set[tuple[str, str, str]] = field(default_factory=set)
     conflicts: list[tuple[str, Condition, float]] = field(default_factory=list)
+    goal_guards: list[Condition] = field(default_factory=list)
 
     @property
     def built(self) -> bool:
@@ -195,7 +199,8 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
               check_scene_conditions: bool = False, recovery_budget: float = DEFAULT_RECOVERY_BUDGET,
               max_expansions: int = DEFAULT_MAX_EXPANSIONS, max_nodes: int = DEFAULT_MAX_NODES,
               preceding: Mapping[str, Collection[str]] | None = None,
-              check_undone_preconditions: bool = False, actor: str = DEFAULT_ACTOR) -> BackchainResult:
+              check_undone_preconditions: bool = False, actor: str = DEFAULT_ACTOR,
+              final_states: Sequence[Mapping[str, float]] = ()) -> BackchainResult:
     """Build the tree that achieves ``goal`` from ``initial`` with ``actions`` (see the module doc).
 
     Args:
@@ -222,6 +227,9 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
             measurement: on, stacking lost 0.10 of its runs in new scenes).
         actor: the object that acts (the hand): only its relations are restored (module doc); "" = any
             relation. Default: :class:`~bt_learner_ros.learning.config.LearnConfig`'s.
+        final_states: each demonstration's end state (feature -> value): a goal condition on one
+            horizontal offset of a pair also checks the other where a later goal condition's achiever
+            needs it and every end state has it (:mod:`.goal_guards`); empty (the default) = none added.
 
     Returns:
         The tree, or ``tree=None`` with the reason.
@@ -248,9 +256,10 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
             if recovery_budget > 0:  # may merge goal slots
                 expand_for_recovery(goal_slots, actions, in_tree, [int(recovery_budget * n_nodes)], split_transient,
                                     in_tree.restorers if check_undone_preconditions else None)
+            guards = guard_goal_slots(goal_slots, run.held_by, final_states, actor)
             tree = to_node(goal_slots, Layout(split_transient, reactive_fallback))
             return BackchainResult(tree, "", expansions, run.executed, in_tree.found, checked(goal_slots),
-                                   list(run.conflicts))
+                                   list(run.conflicts), guards)
         slot = run.failed
         if slot is None:  # pragma: no cover - a failing tick always fails at a bare condition
             return BackchainResult(None, "the goal does not hold and no condition can be expanded", expansions)

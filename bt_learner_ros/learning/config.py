@@ -136,7 +136,8 @@ PAPER_STEPS: dict[str, object] = {"relative_margin": 0.0, "tolerance_interval": 
                                   "check_effects": False, "rest_goal": False, "centred_goal": False, "actor": "",
                                   "invariant_share": None, "recovery_budget": 1.0,
                                   "scope_conditions": False, "check_undone_preconditions": False,
-                                  "drop_incidental_preconditions": False, "model_side_effects": False}
+                                  "drop_incidental_preconditions": False, "model_side_effects": False,
+                                  "guard_goal_conditions": False}
 """The :class:`LearnConfig` values that turn our additions off, for the paper's methods."""
 
 
@@ -216,6 +217,9 @@ class LearnConfig:
         model_side_effects: in backchaining's model, an action also sets the features outside its
             post-conditions that it brings to one place from wherever they were (default; the paper's
             columns: off, the STRIPS frame rule), see :func:`bt_learner_ros.learning.action_models.side_effects`.
+        guard_goal_conditions: a goal condition that checks one horizontal offset of its pair also checks the
+            other one where a later goal condition's achiever needs it (default; the paper's columns: off),
+            see :mod:`bt_learner_ros.learning.goal_guards`.
     """
 
     selector: str = "vad"
@@ -246,6 +250,7 @@ class LearnConfig:
     check_undone_preconditions: bool = False
     drop_incidental_preconditions: bool = True
     model_side_effects: bool = True
+    guard_goal_conditions: bool = True
 
     @classmethod
     def from_options(cls, *, task: TaskSpec | None = None, **options: object) -> LearnConfig:

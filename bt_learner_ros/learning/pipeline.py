@@ -44,6 +44,7 @@ from bt_learner_ros.learning.action_models import action_models, goal_conditions
 from bt_learner_ros.learning.backchain import BackchainResult, backchain
 from bt_learner_ros.learning.config import MIN_DEMONSTRATIONS, LearnConfig
 from bt_learner_ros.learning.effects import check_goal, ensure_effects, ensure_goal_effect, ensure_needs
+from bt_learner_ros.learning.goal_guards import final_states
 from bt_learner_ros.learning.incidental import drop_incidental_preconditions
 from bt_learner_ros.learning.preprocessing import (
     AlignedDemonstrations,
@@ -90,6 +91,8 @@ class LearnResult:
         in_tree: which learned conditions the tree checks (:attr:`~.backchain.BackchainResult.in_tree`).
         conflicts: ``(action, feature, min, max, value)``: achievers that, in the model, leave the feature
             they were chosen for outside its range (:attr:`~.backchain.BackchainResult.conflicts`).
+        goal_guards: ``(feature, min, max)`` checked with a goal condition that one horizontal offset alone
+            made (:mod:`.goal_guards`).
         sources: the files the demonstrations were read from (before augmentation; in-memory ones
             are left out), so that plots and rebuilds find the data again.
         order_dependent: action -> its pre-condition features left out of the tree because different
@@ -135,6 +138,7 @@ class LearnResult:
     task_objects: list[str] = field(default_factory=list)
     in_tree: set[tuple[str, str, str]] = field(default_factory=set)
     conflicts: list[tuple[str, str, float, float, float]] = field(default_factory=list)
+    goal_guards: list[tuple[str, float, float]] = field(default_factory=list)
     sources: list[str] = field(default_factory=list)
     order_dependent: dict[str, list[str]] = field(default_factory=dict)
     replay: Replay | None = None
@@ -177,6 +181,7 @@ class LearnResult:
             "conditions_in_tree": [{"action": a, "kind": k, "feature": f} for a, k, f in sorted(self.in_tree)],
             "model_conflicts": [{"action": a, "feature": f, "min": lo, "max": hi, "value": v}
                                 for a, f, lo, hi, v in self.conflicts],
+            "goal_guards": [{"feature": f, "min": lo, "max": hi} for f, lo, hi in self.goal_guards],
             "preselect": self.config.preselect,
             "features_selected": list(self.features_selected),
             "actions": list(self.actions),
@@ -539,7 +544,9 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
                                          recovery_budget=config.recovery_budget,
                                          preceding=aligned.preceding(),
                                          check_undone_preconditions=config.check_undone_preconditions,
-                                         actor=config.actor)
+                                         actor=config.actor,
+                                         final_states=(final_states(aligned, config.n_p)
+                                                       if config.guard_goal_conditions else ()))
     used = {f for c in conditions.values() for f in (*c.pre, *c.post)}
     seconds = time.perf_counter() - started
     result = LearnResult(
@@ -566,6 +573,7 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
         task_objects=list(task_objects),
         in_tree=set(chained.in_tree),
         conflicts=[(action, c.feature, c.min, c.max, value) for action, c, value in chained.conflicts],
+        goal_guards=[(c.feature, c.min, c.max) for c in chained.goal_guards],
         order_dependent={m.action: list(m.order_dependent) for m in models},
         effects_added={a: list(f) for a, f in (effects_added or {}).items()},
         effects_unseparated={a: list(f) for a, f in (effects_unseparated or {}).items()},
@@ -602,3 +610,4 @@ def relative_to(path: str | Path, folder: Path) -> str:
         return Path(os.path.relpath(Path(path).resolve(), folder.resolve())).as_posix()
     except ValueError:  # another drive (Windows)
         return Path(path).resolve().as_posix()
+

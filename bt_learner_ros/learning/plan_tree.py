@@ -76,6 +76,8 @@ class ModelRun:
         failed_trail: where ``failed`` sits (its own entry last).
         set_at: feature -> where the PPA of the action that last set it sits (the slot it achieves last).
         trail: where the tick is now (:func:`tick_slots`).
+        held_by: a bare slot found holding -> the action that had last set its feature then (absent: it
+            held in the initial state), for :mod:`.goal_guards`.
     """
 
     state: dict[str, float]
@@ -86,6 +88,7 @@ class ModelRun:
     failed_trail: Trail = ()
     set_at: dict[str, Trail] = field(default_factory=dict)
     trail: list[tuple[list[Slot], Slot]] = field(default_factory=list)
+    held_by: dict[Slot, str] = field(default_factory=dict)
 
 
 def tick_slots(slots: list[Slot], run: ModelRun) -> bool:
@@ -103,6 +106,8 @@ def tick_slot(slot: Slot, run: ModelRun) -> bool:
     """Tick ``slot`` (its condition, else its achievers' PPAs in order) in the model; True = it holds.
     ``run.trail`` ends with ``slot``'s entry (:func:`tick_slots`)."""
     if holds(slot.condition, run.state):
+        if slot.expansion is None and slot.condition.feature in run.setter:
+            run.held_by.setdefault(slot, run.setter[slot.condition.feature])
         return True
     if slot.expansion is None:
         if run.failed is None:

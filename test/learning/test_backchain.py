@@ -653,3 +653,51 @@ def test_an_action_that_only_preserves_a_condition_is_not_preferred_as_its_real_
     options, _ = achiever_options(near, [carry, place2, place3], None, ())
     assert [[m.action for m in o] for o in options][0] == ["Move-Cube2-to-Cube1"]
     assert ["Place-Cube3", "Move-Cube2-to-Cube1"] in [[m.action for m in o] for o in options]  # still a last resort
+
+
+def _carry_drop() -> tuple[list[ActionModel], list[GoalCondition], Condition, dict[str, float]]:
+    """The trash carried over the can (dx, dy), then dropped in (d); the goal checks dy first, then d."""
+    level_y, over_x = Condition("dy_trash_can", -0.02, 0.02), Condition("dx_trash_can", -0.02, 0.02)
+    inside = Condition("d_trash_can", 0.0, 0.05)
+    carry = ActionModel("Carry", post={"dx_trash_can": (-0.02, 0.02), "dy_trash_can": (-0.02, 0.02)},
+                        effects={"dx_trash_can": 0.0, "dy_trash_can": 0.0},
+                        start={"dx_trash_can": 0.4, "dy_trash_can": 0.1})
+    drop = ActionModel("Drop", pre=[PreCondition(over_x)], post={"d_trash_can": (0.0, 0.05)},
+                       effects={"d_trash_can": 0.03}, start={"d_trash_can": 0.45})
+    goal = [GoalCondition(level_y, 0.0), GoalCondition(inside, 1.0)]
+    return [carry, drop], goal, over_x, {"dx_trash_can": 0.4, "dy_trash_can": 0.1, "d_trash_can": 0.45}
+
+
+def test_a_goal_check_on_one_offset_also_checks_the_other_where_a_later_achiever_needs_it() -> None:
+    actions, goal, over_x, initial = _carry_drop()
+    ends = [{"dx_trash_can": 0.0, "dy_trash_can": 0.002, "d_trash_can": 0.03},
+            {"dx_trash_can": 0.004, "dy_trash_can": -0.003, "d_trash_can": 0.025}]
+    plain = backchain(goal, actions, initial, recovery_budget=0)
+    guarded = backchain(goal, actions, initial, recovery_budget=0, final_states=ends)
+    assert plain.goal_guards == [] and guarded.goal_guards == [over_x]
+    assert guarded.tree.children[0] == Control("Fallback", [Control("Sequence", [goal[0].condition, over_x]),
+                                                            Action("Carry")])
+    assert count_nodes(guarded.tree) == count_nodes(plain.tree) + 2  # the check and its Sequence
+    # the trash starts level with the can in y but 40 cm away in x: the one-offset goal check holds by
+    # coincidence; the plain tree skips the carry and fails at the drop's bare "over the can in x"
+    start = {"dx_trash_can": 0.4, "dy_trash_can": 0.0, "d_trash_can": 0.4}
+    assert not reaches(plain.tree, StripsWorld(actions, start), [c.condition for c in goal])
+    world = StripsWorld(actions, start)
+    assert reaches(guarded.tree, world, [c.condition for c in goal]) and world.started == ["Carry", "Drop"]
+
+
+def test_no_check_is_added_where_the_task_does_not_end_in_it_or_both_offsets_are_checked() -> None:
+    actions, goal, over_x, initial = _carry_drop()
+    # a demonstration that ends with the trash 3 cm off in x (bounced off the rim): the task's end state
+    # breaks "over the can", and the finished task would undo itself
+    ends = [{"dx_trash_can": 0.0, "d_trash_can": 0.03}, {"dx_trash_can": 0.03, "d_trash_can": 0.04}]
+    assert backchain(goal, actions, initial, recovery_budget=0, final_states=ends).goal_guards == []
+    # the goal checks both offsets together (one Carry achieves both: the recovery expansions share its
+    # check): the trash must be over the can already, nothing to add
+    x_goal = Condition("dx_trash_can", -0.03, 0.03)
+    both = [GoalCondition(goal[0].condition, 0.0), GoalCondition(x_goal, 0.1), goal[1]]
+    ends = [{"dx_trash_can": 0.0, "dy_trash_can": 0.0, "d_trash_can": 0.03}]
+    result = backchain(both, actions, initial, final_states=ends)
+    assert result.tree.children[0] == Control("Fallback", [Control("Sequence", [goal[0].condition, x_goal]),
+                                                           Action("Carry")])
+    assert result.goal_guards == []
