@@ -31,7 +31,7 @@ from typing import Callable, Sequence
 
 from bt_learner_ros.bt.tree import Condition
 from bt_learner_ros.learning.config import DEFAULT_MARGIN
-from bt_learner_ros.learning.strips import ActionModel
+from bt_learner_ros.learning.strips import ActionModel, well_inside
 
 
 def achievers(condition: Condition, actions: Sequence[ActionModel], needed_by: str | None,
@@ -88,11 +88,13 @@ ACHIEVER_KINDS: tuple[tuple[Finder, dict[str, bool]], ...] = (
 """How backchaining looks for a failing condition's achievers, in order (the module doc)."""
 
 
-def really_achieves(model: ActionModel, condition: Condition) -> bool:
+def really_achieves(model: ActionModel, condition: Condition, margin: float = 0.0) -> bool:
     """Whether running ``model`` in the model sets ``condition``'s feature inside its range: the value
-    it leaves the feature at (its effect) lies in the range, not only its post-condition range overlaps."""
+    it leaves the feature at (its effect) lies in the range, at least ``margin`` from its ends, not only
+    its post-condition range overlaps (an effect on the edge is a prediction that falls either side of
+    it at run time: :func:`~.plan_tree.holds_in_model`)."""
     value = model.effects.get(condition.feature)
-    return value is not None and condition.holds(value)
+    return value is not None and condition.holds(value) and well_inside(condition, value, margin)
 
 
 def _held_well_inside(model: ActionModel, condition: Condition) -> bool:
@@ -112,15 +114,16 @@ def _held_well_inside(model: ActionModel, condition: Condition) -> bool:
 
 
 def find_achievers(condition: Condition, actions: Sequence[ActionModel], needed_by: str | None,
-                   excluded: Sequence[str]) -> tuple[list[ActionModel], list[ActionModel]]:
+                   excluded: Sequence[str], margin: float = 0.0) -> tuple[list[ActionModel], list[ActionModel]]:
     """The achievers a failing condition is expanded with (module doc): the first of
     :func:`achiever_options`, and every candidate looked at."""
-    options, seen = achiever_options(condition, actions, needed_by, excluded)
+    options, seen = achiever_options(condition, actions, needed_by, excluded, margin)
     return (options[0] if options else []), seen
 
 
 def achiever_options(condition: Condition, actions: Sequence[ActionModel], needed_by: str | None,
-                     excluded: Sequence[str]) -> tuple[list[list[ActionModel]], list[ActionModel]]:
+                     excluded: Sequence[str], margin: float = 0.0
+                     ) -> tuple[list[list[ActionModel]], list[ActionModel]]:
     """The ways to expand a failing condition, best first (module doc).
 
     The first of :data:`ACHIEVER_KINDS` with a candidate not in ``excluded`` (the actions already being
@@ -130,6 +133,9 @@ def achiever_options(condition: Condition, actions: Sequence[ActionModel], neede
     do: then those come first -- the grasp that closes the hand to the object after the reach ended just
     outside the range the carry needs. The other kinds' candidates follow, in the order of the kinds: the
     planner turns to them when the best leads into a cycle (:mod:`.backchain`).
+
+    ``margin``: how far inside the range an effect must lie to count as really achieving it (metres; 0 =
+    anywhere in it, the paper's columns).
 
     Returns:
         ``(options, seen)``: the candidate lists to expand with, best first (empty when there is none),
@@ -142,7 +148,7 @@ def achiever_options(condition: Condition, actions: Sequence[ActionModel], neede
         seen.update((m.action, m) for m in found)
         usable = [m for m in found if m.action not in excluded]
         if usable:
-            real = [m for m in usable if really_achieves(m, condition)
+            real = [m for m in usable if really_achieves(m, condition, margin)
                     and not (options.get("held_at_start") and _held_well_inside(m, condition))]
             kinds.append((usable, real))
     best: list[ActionModel] = []

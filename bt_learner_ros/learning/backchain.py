@@ -200,7 +200,7 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
               max_expansions: int = DEFAULT_MAX_EXPANSIONS, max_nodes: int = DEFAULT_MAX_NODES,
               preceding: Mapping[str, Collection[str]] | None = None,
               check_undone_preconditions: bool = False, actor: str = DEFAULT_ACTOR,
-              final_states: Sequence[Mapping[str, float]] = ()) -> BackchainResult:
+              final_states: Sequence[Mapping[str, float]] = (), model_margin: float = 0.0) -> BackchainResult:
     """Build the tree that achieves ``goal`` from ``initial`` with ``actions`` (see the module doc).
 
     Args:
@@ -230,6 +230,9 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
         final_states: each demonstration's end state (feature -> value): a goal condition on one
             horizontal offset of a pair also checks the other where a later goal condition's achiever
             needs it and every end state has it (:mod:`.goal_guards`); empty (the default) = none added.
+        model_margin: in the model's run, a bare condition on a feature an action set holds only that far
+            inside its range, and an achiever really achieves a condition only with its effect that far
+            inside (:func:`~.plan_tree.holds_in_model`); metres, default 0 (anywhere in the range).
 
     Returns:
         The tree, or ``tree=None`` with the reason.
@@ -251,7 +254,7 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
     moved: set[tuple[int, int, int]] = set()
     first_cycle = ""  # the first cycle backtracked out of, for the reason of a build that then hits a bound
     while True:
-        run = ModelRun(dict(initial))
+        run = ModelRun(dict(initial), margin=model_margin)
         if tick_slots(goal_slots, run):
             if recovery_budget > 0:  # may merge goal slots
                 expand_for_recovery(goal_slots, actions, in_tree, [int(recovery_budget * n_nodes)], split_transient,
@@ -266,7 +269,7 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
         if expansions >= max_expansions:
             return BackchainResult(None, f"gave up after {max_expansions} expansions without reaching the goal "
                                          f"(last: {describe(slot.condition)}){first_cycle}", expansions)
-        options, candidates = achiever_options(slot.condition, actions, slot.owner, slot.excluded)
+        options, candidates = achiever_options(slot.condition, actions, slot.owner, slot.excluded, model_margin)
         if not options:
             move = undoing_sibling(run)  # PA-BT's conflict handling (module doc)
             if move is not None and move.key not in moved:

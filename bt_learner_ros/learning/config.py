@@ -137,7 +137,7 @@ PAPER_STEPS: dict[str, object] = {"relative_margin": 0.0, "tolerance_interval": 
                                   "invariant_share": None, "recovery_budget": 1.0,
                                   "scope_conditions": False, "check_undone_preconditions": False,
                                   "drop_incidental_preconditions": False, "model_side_effects": False,
-                                  "guard_goal_conditions": False}
+                                  "guard_goal_conditions": False, "model_margin": False}
 """The :class:`LearnConfig` values that turn our additions off, for the paper's methods."""
 
 
@@ -220,6 +220,10 @@ class LearnConfig:
         guard_goal_conditions: a goal condition that checks one horizontal offset of its pair also checks the
             other one where a later goal condition's achiever needs it (default; the paper's columns: off),
             see :mod:`bt_learner_ros.learning.goal_guards`.
+        model_margin: in backchaining's model, a value an action set holds a bare condition only when it lies
+            inside the range by the noise ``margin``, and an achiever whose effect lies closer to the edge
+            does not really achieve it (default; the paper's columns: off, anywhere in the range), see
+            :func:`bt_learner_ros.learning.plan_tree.holds_in_model`.
     """
 
     selector: str = "vad"
@@ -251,6 +255,7 @@ class LearnConfig:
     drop_incidental_preconditions: bool = True
     model_side_effects: bool = True
     guard_goal_conditions: bool = True
+    model_margin: bool = True
 
     @classmethod
     def from_options(cls, *, task: TaskSpec | None = None, **options: object) -> LearnConfig:

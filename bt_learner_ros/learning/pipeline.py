@@ -546,7 +546,8 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
                                          check_undone_preconditions=config.check_undone_preconditions,
                                          actor=config.actor,
                                          final_states=(final_states(aligned, config.n_p)
-                                                       if config.guard_goal_conditions else ()))
+                                                       if config.guard_goal_conditions else ()),
+                                         model_margin=config.margin if config.model_margin else 0.0)
     used = {f for c in conditions.values() for f in (*c.pre, *c.post)}
     seconds = time.perf_counter() - started
     result = LearnResult(

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 from bt_learner_ros.bt.tree import Condition
-from bt_learner_ros.learning.strips import ActionModel, holds
+from bt_learner_ros.learning.strips import ActionModel, holds, well_inside
 
 
 @dataclass(eq=False)
@@ -78,6 +78,7 @@ class ModelRun:
         trail: where the tick is now (:func:`tick_slots`).
         held_by: a bare slot found holding -> the action that had last set its feature then (absent: it
             held in the initial state), for :mod:`.goal_guards`.
+        margin: how far inside its range a value an action set must lie to hold (:func:`holds_in_model`).
     """
 
     state: dict[str, float]
@@ -89,6 +90,7 @@ class ModelRun:
     set_at: dict[str, Trail] = field(default_factory=dict)
     trail: list[tuple[list[Slot], Slot]] = field(default_factory=list)
     held_by: dict[Slot, str] = field(default_factory=dict)
+    margin: float = 0.0
 
 
 def tick_slots(slots: list[Slot], run: ModelRun) -> bool:
@@ -102,10 +104,31 @@ def tick_slots(slots: list[Slot], run: ModelRun) -> bool:
     return True
 
 
+def holds_in_model(slot: Slot, run: ModelRun) -> bool:
+    """Whether ``slot``'s condition holds in the model's state. A bare condition on a feature an action set
+    holds only when the value lies inside its range by at least ``run.margin`` (the noise margin,
+    :data:`~bt_learner_ros.learning.config.DEFAULT_MARGIN`; 0 in the paper's columns): that value is a prediction, the mean of where
+    the demonstrations' instances of the action ended, and one on the edge falls either side of it when a
+    robot's skill ends a few millimetres elsewhere or the camera reads it with its noise -- then the
+    condition fails at run time, and nothing in the tree makes it true. Taken as failing, it is expanded
+    like any other: the reach that ends 4 mm inside "held" (the hand 7.4 cm from the trash, "held" up to
+    7.8 cm, where the grasp starts from 7.5 cm) no longer stands for the grasp, which ends at 4.2 cm
+    (leaving one demonstration out, trash descend seed 21: the tree ran the reach again during the person's
+    grasp, and a robot whose reach stopped at 8 cm would have reached for ever; replay agreement of the
+    grasp 0.88 -> 0.92, executions unchanged on the three tasks in both styles). A value the initial
+    state gives, or one an expanded condition checks, holds by its range alone, as the scene conditions
+    are judged."""
+    if not holds(slot.condition, run.state):
+        return False
+    if slot.expansion is not None or slot.condition.feature not in run.setter:
+        return True
+    return well_inside(slot.condition, run.state[slot.condition.feature], run.margin)
+
+
 def tick_slot(slot: Slot, run: ModelRun) -> bool:
-    """Tick ``slot`` (its condition, else its achievers' PPAs in order) in the model; True = it holds.
-    ``run.trail`` ends with ``slot``'s entry (:func:`tick_slots`)."""
-    if holds(slot.condition, run.state):
+    """Tick ``slot`` (its condition, else its achievers' PPAs in order) in the model; True = it holds
+    (:func:`holds_in_model`). ``run.trail`` ends with ``slot``'s entry (:func:`tick_slots`)."""
+    if holds_in_model(slot, run):
         if slot.expansion is None and slot.condition.feature in run.setter:
             run.held_by.setdefault(slot, run.setter[slot.condition.feature])
         return True

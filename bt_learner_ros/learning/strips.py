@@ -76,6 +76,12 @@ def holds(condition: Condition, state: Mapping[str, float]) -> bool:
     return condition.holds(state.get(condition.feature, math.nan))
 
 
+def well_inside(condition: Condition, value: float, margin: float) -> bool:
+    """Whether ``value`` lies in ``condition``'s range at least ``margin`` from either end -- with the noise
+    margin, within the span of demonstrated values the range was widened from (metres)."""
+    return min(value - condition.min, condition.max - value) >= margin - 1e-12
+
+
 def describe(condition: Condition) -> str:
     """``"<feature> in [min, max]"``, for reasons and messages."""
     return f"{condition.feature} in [{condition.min:.4g}, {condition.max:.4g}]"

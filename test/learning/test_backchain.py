@@ -701,3 +701,39 @@ def test_no_check_is_added_where_the_task_does_not_end_in_it_or_both_offsets_are
     assert result.tree.children[0] == Control("Fallback", [Control("Sequence", [goal[0].condition, x_goal]),
                                                            Action("Carry")])
     assert result.goal_guards == []
+
+
+def _reach_grasp_carry_on_the_edge(reach_ends: float) -> list[ActionModel]:
+    """Descend-style pick: the reach ends 7.4 cm from the object (``reach_ends`` for a robot's), 4 mm inside
+    the carry's "held" (up to 7.76 cm, widened); the grasp starts there and ends at 4.2 cm."""
+    level, held = Condition("dy_hand_obj", -0.02, 0.02), Condition("d_hand_obj", 0.008, 0.0776)
+    near = Condition("d_hand_obj", 0.06, 0.1)
+    reach = ActionModel("Reach", post={"dy_hand_obj": (-0.02, 0.02), "d_hand_obj": (0.0, 0.09)},
+                        effects={"dy_hand_obj": 0.0, "d_hand_obj": reach_ends},
+                        start={"dy_hand_obj": 0.2, "d_hand_obj": 0.38})
+    grasp = ActionModel("Grasp", pre=[PreCondition(near)], post={"d_hand_obj": (0.009, 0.076)},
+                        effects={"d_hand_obj": 0.042}, start={"d_hand_obj": 0.075})
+    carry = ActionModel("Carry", pre=[PreCondition(level, order=0), PreCondition(held, order=1)],
+                        post={"d_obj_bin": (0.0, 0.05)}, effects={"d_obj_bin": 0.02}, start={"d_obj_bin": 0.5})
+    return [reach, grasp, carry]
+
+
+def test_a_value_an_action_sets_on_the_edge_of_a_range_does_not_hold_it_in_the_model() -> None:
+    learned = _reach_grasp_carry_on_the_edge(0.074)
+    goal = [GoalCondition(Condition("d_obj_bin", 0.0, 0.05))]
+    initial = {"dy_hand_obj": 0.2, "d_hand_obj": 0.38, "d_obj_bin": 0.5}
+    plain = backchain(goal, learned, initial)
+    margin = backchain(goal, learned, initial, model_margin=0.005)
+    # without the margin, "held" holds in the model after the reach (7.4 cm) and shares the reach's check;
+    # with it, the reach's 4 mm inside is no achievement: "held" is the grasp's to achieve
+    level, held = learned[2].pre[0].condition, learned[2].pre[1].condition
+    assert plain.tree.children[1].children[0] == Control("Fallback", [Control("Sequence", [level, held]),
+                                                                      Action("Reach")])
+    expanded = margin.tree.children[1].children[1]
+    assert expanded.kind == "Fallback" and expanded.children[0] == held
+    assert expanded.children[1].children[-1] == Action("Grasp")
+    # a robot whose reach stops at 8 cm: the plain tree reaches again and again; the other grasps
+    robot = _reach_grasp_carry_on_the_edge(0.08)
+    assert not reaches(plain.tree, StripsWorld(robot, initial), [goal[0].condition], ticks=200)
+    world = StripsWorld(robot, initial)
+    assert reaches(margin.tree, world, [goal[0].condition]) and world.started == ["Reach", "Grasp", "Carry"]

@@ -39,8 +39,10 @@ def test_as_in_paper_switches_off_only_our_additions() -> None:
     assert (ours.relative_margin, ours.tolerance_interval, ours.actor) == (0.5, True, "hand")
     assert (ours.discriminate, ours.check_effects, ours.rest_goal, ours.centred_goal) == (True, True, True, True)
     assert not any((paper.discriminate, paper.check_effects, paper.rest_goal, paper.centred_goal))
-    assert ours.drop_incidental_preconditions and ours.model_side_effects and ours.guard_goal_conditions
-    assert not (paper.drop_incidental_preconditions or paper.model_side_effects or paper.guard_goal_conditions)
+    assert (ours.drop_incidental_preconditions and ours.model_side_effects and ours.guard_goal_conditions
+            and ours.model_margin)
+    assert not (paper.drop_incidental_preconditions or paper.model_side_effects or paper.guard_goal_conditions
+                or paper.model_margin)
 
 
 def test_from_options_keeps_the_default_of_every_option_not_set() -> None:
