@@ -30,7 +30,7 @@ from bt_learner_ros.simulation.scenes import N_SCENES
 from bt_learner_ros.simulation.tasks import SKILL_STYLES, TASK_NAMES, get_task
 
 HEADLINE_COLUMNS = ("N_cs", "N_sbb", "N_nbt", "N_cs tree", "distractors", "exec", "exec+p", "livelocks",
-                    "livelocks+p")
+                    "livelocks+p", "replay loo", "skipped loo")
 
 # The paper's Tables 1-4: (N_cs, N_sbb, N_nbt) per column, columns as in grid_methods() order per table.
 PAPER = {
@@ -72,7 +72,7 @@ def _headline_row(task: str, style: str, m: MethodResult) -> str:
     """One row of the headline table: the default learner on ``task`` in skill style ``style``."""
     values = (f"{m.n_cs:.2f}", f"{m.n_sbb:.2f}", f"{m.n_nbt:.0f}", f"{m.n_cs_tree:.2f}", f"{m.distractors:.2f}",
               f"{m.exec_success:.2f}", f"{m.exec_success_perturbed:.2f}", f"{m.livelocks:.0f}",
-              f"{m.livelocks_perturbed:.0f}")
+              f"{m.livelocks_perturbed:.0f}", f"{m.replay_agreement:.2f}", f"{m.actions_skipped:.0f}")
     return f"| {task} | {style} | {len(m.participants)} | " + " | ".join(values) + " |"
 
 
@@ -250,6 +250,11 @@ orders).
   (`learning/relevance.py`, rule 4), as the trashcan or a cube may be moved by the task or a disturbance.
 - **N_sbb**: share of participants whose tree was built. **N_nbt**: tree nodes, mean over built trees.
 - **distractors**: share of the tree's condition leaves that involve an object the task does not use.
+- **replay loo**: each demonstration replayed on the tree learned from the participant's others (no world,
+  no skills: at each sample, the action the tree would run), the share of an action's samples at which
+  it runs the person's action, the lowest over the actions; **skipped loo**: the action segments of the
+  demonstrations left out that those trees skip, over all participants (`bt-learn check`,
+  `bt_learner_ros/learning/replay.py`).
 - {EXEC_NOTE}.
 
 ## Thresholds of the paper's columns

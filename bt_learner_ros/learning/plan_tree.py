@@ -105,19 +105,18 @@ def tick_slots(slots: list[Slot], run: ModelRun) -> bool:
 
 
 def holds_in_model(slot: Slot, run: ModelRun) -> bool:
-    """Whether ``slot``'s condition holds in the model's state. A bare condition on a feature an action set
-    holds only when the value lies inside its range by at least ``run.margin`` (the noise margin,
-    :data:`~bt_learner_ros.learning.config.DEFAULT_MARGIN`; 0 in the paper's columns): that value is a prediction, the mean of where
-    the demonstrations' instances of the action ended, and one on the edge falls either side of it when a
-    robot's skill ends a few millimetres elsewhere or the camera reads it with its noise -- then the
-    condition fails at run time, and nothing in the tree makes it true. Taken as failing, it is expanded
-    like any other: the reach that ends 4 mm inside "held" (the hand 7.4 cm from the trash, "held" up to
-    7.8 cm, where the grasp starts from 7.5 cm) no longer stands for the grasp, which ends at 4.2 cm
+    """Whether ``slot``'s condition holds in the model's state. A bare condition on a feature an action set holds only
+    when the value lies inside its range by at least ``run.margin`` (the noise margin,
+    :data:`~bt_learner_ros.learning.config.DEFAULT_MARGIN`; 0 in the paper's columns): that value is a
+    prediction, the mean of where the demonstrations' instances of the action ended, and one on the edge falls
+    either side of it when a robot's skill ends a few millimetres elsewhere or the camera reads it with its
+    noise -- then the condition fails at run time, and nothing in the tree makes it true. Taken as failing, it
+    is expanded like any other: the reach that ends 4 mm inside "held" (the hand 7.4 cm from the trash, "held"
+    up to 7.8 cm, where the grasp starts from 7.5 cm) no longer stands for the grasp, which ends at 4.2 cm
     (leaving one demonstration out, trash descend seed 21: the tree ran the reach again during the person's
-    grasp, and a robot whose reach stopped at 8 cm would have reached for ever; replay agreement of the
-    grasp 0.88 -> 0.92, executions unchanged on the three tasks in both styles). A value the initial
-    state gives, or one an expanded condition checks, holds by its range alone, as the scene conditions
-    are judged."""
+    grasp, and a robot whose reach stopped at 8 cm would have reached for ever; replay agreement of the grasp
+    0.88 -> 0.92, executions unchanged on the three tasks in both styles). A value the initial state gives, or
+    one an expanded condition checks, holds by its range alone, as the scene conditions are judged."""
     if not holds(slot.condition, run.state):
         return False
     if slot.expansion is not None or slot.condition.feature not in run.setter:
