@@ -38,18 +38,10 @@ The rule, on the feature names of the perception contract (``d_<a>_<b>``, ``dx_<
    1.4 cm for 3 mm per axis), and over the demonstration it changes by more than ``min_motion`` (the
    hand carries o off). Supports that stand still relative to each other (their ``dz`` to o differs by
    a constant: the table and everything standing on it) show the same height; each such group is
-   represented by one object -- an object no action touches (scenery) if the group has one, else the
-   first in configuration order. The demonstrations cannot tell the group's members apart (their heights
-   to o differ by a constant), but the task can: a task object in the group (the trashcan the trash is
-   carried to, the cube the next one is stacked on, a container) is one the hand comes to, and the task
-   or a disturbance may move it -- the trashcan pushed aside, lifted onto a shelf -- while an object no
-   action touches keeps its place, so "o is lifted off it" means the same in every scene. (The task
-   object had been the choice before: "lifted" became ``dz_trash_trashcan`` for the trash, and a grasp's
-   lift effect was never learned on the surface it lay on -- N_cs in the tree 0.73-0.81 on the lift-style
-   rows, 0.82-0.88 with this rule, executions unchanged: ``bt-learn evaluate`` on the three tasks, both
-   styles, seeds 0 and 21.) A support is never scenery for its object: its ``dz`` to o joins F-hat even
-   when s is scenery otherwise (a lift that only closes the hand and raises the object a few centimetres
-   shows in nothing else), see :attr:`supports_`.
+   represented by one object -- a task object if the group has one (the trashcan the trash is carried
+   to stands on the same table), else the first in configuration order. A support is never scenery for
+   its object: its ``dz`` to o joins F-hat even when s is scenery otherwise (a lift that only closes the
+   hand and raises the object a few centimetres shows in nothing else), see :attr:`supports_`.
 
 When no pair interacts (a task with no contact, or features named otherwise) every feature is kept.
 The distances come from ``d_<a>_<b>``, or from the three components when only those are tracked.
@@ -214,7 +206,7 @@ class TaskRelevancePreselector:
                         break
                 else:
                     groups.append([other])
-            chosen = [next((o for o in group if o not in self.task_objects_), group[0]) for group in groups]
+            chosen = [next((o for o in group if o in self.task_objects_), group[0]) for group in groups]
             if chosen:
                 found[obj] = sorted(chosen, key=order.__getitem__)
         return found

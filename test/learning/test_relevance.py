@@ -131,22 +131,20 @@ def test_the_default_keeps_an_actions_conditions_to_the_objects_it_touches() -> 
 SUPPORT_OBJECTS = ["hand", "table", "cup", "lamp"]
 
 
-def _lift_demo(x0: float, objects: list[str] = SUPPORT_OBJECTS) -> tuple[np.ndarray, np.ndarray, list[str]]:
+def _lift_demo(x0: float) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """The hand reaches the cup's grasp pose (4 cm above its marker), the grasp lifts both by 4 cm, the carry
-    takes them up and away, to 5 cm above the tray's marker (a tray on the table, its marker on a 20 cm
-    post); the table's marker (the origin) and the lamp are never near. All four pair components of every
-    pair of ``objects``, from the marker positions (metres)."""
+    takes them up and away; the table's marker (the origin) and the lamp are never near. All four pair
+    components of every pair, from the marker positions (metres)."""
     n = 20
     cup0 = np.array([x0, 0.1, 0.03])
     hand = np.concatenate([np.linspace([0.0, -0.3, 0.2], cup0 + [0, 0, 0.04], n),
                            np.linspace(cup0 + [0, 0, 0.04], cup0 + [0, 0, 0.08], n),
                            np.linspace(cup0 + [0, 0, 0.08], [0.2, -0.1, 0.29], n)])
     cup = np.concatenate([np.tile(cup0, (n, 1)), hand[n:] - [0, 0, 0.04]])
-    positions = {"hand": hand, "table": np.zeros((3 * n, 3)), "cup": cup, "lamp": np.tile([0.6, 0.3, 0.2], (3 * n, 1)),
-                 "tray": np.tile([0.2, -0.1, 0.2], (3 * n, 1))}
+    positions = {"hand": hand, "table": np.zeros((3 * n, 3)), "cup": cup, "lamp": np.tile([0.6, 0.3, 0.2], (3 * n, 1))}
     names, columns = [], []
-    for i, a in enumerate(objects):
-        for b in objects[i + 1:]:
+    for i, a in enumerate(SUPPORT_OBJECTS):
+        for b in SUPPORT_OBJECTS[i + 1:]:
             delta = positions[b] - positions[a]
             for kind, value in (("d", np.linalg.norm(delta, axis=1)), ("dx", delta[:, 0]), ("dy", delta[:, 1]),
                                 ("dz", delta[:, 2])):
@@ -170,20 +168,6 @@ def test_the_surface_a_task_object_rests_on_is_its_support_and_its_height_over_i
     assert fitted.support_features_ == ["dz_table_cup"]
     assert "dz_table_cup" in fitted.selected_
     assert not {"d_table_cup", "dx_table_cup", "dz_cup_lamp", "d_hand_lamp"} & set(fitted.selected_)
-
-
-def test_a_support_group_with_a_task_object_in_it_is_represented_by_the_object_no_action_touches() -> None:
-    # the tray the cup is carried to stands on the table (its height to the cup differs from the table's by
-    # a constant 0.2 m while the cup lies): one group, which the demonstrations cannot split. The tray is a
-    # task object (the carry ends 5 cm above it) that the task or a disturbance may move; the table, which
-    # nothing touches, keeps its place: "the cup is lifted" is its height over the table, not over the tray
-    objects = ["hand", "tray", "table", "cup"]  # the tray first in configuration order
-    demos = [_lift_demo(x0, objects) for x0 in (0.2, 0.25, 0.3)]
-    fitted = TaskRelevancePreselector().fit([(v, labels) for v, labels, _ in demos], demos[0][2])
-    assert "tray" in fitted.task_objects_ and fitted.scenery_ == ["table"]
-    assert fitted.supports_ == {"cup": ["table"]}
-    assert fitted.support_features_ == ["dz_table_cup"]
-    assert "dz_table_cup" in fitted.selected_ and "dz_tray_cup" in fitted.selected_
 
 
 def test_an_object_that_moves_before_the_task_object_is_picked_up_is_no_support() -> None:
