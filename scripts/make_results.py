@@ -244,10 +244,10 @@ orders).
   post-condition is what that grasp changes, the object's height over the table it lay on
   (`dz_table_<object>`), instead of the hand's distance and height to the object: the reach already ends
   at the grasp pose, so no demonstration of that style can show those two as the grasp's effect (trash
-  12, stacking 42, tidy 24; `bt_learner_ros/simulation/tasks.py`, `_held`). The learner finds the lift
-  against the table: of the objects that stand still together under the object before it is picked up
-  (the table, the trashcan and the cubes on it), the one no action touches represents them
-  (`learning/relevance.py`, rule 4), as the trashcan or a cube may be moved by the task or a disturbance.
+  12, stacking 42, tidy 24; `bt_learner_ros/simulation/tasks.py`, `_held`). The learner shows the lift
+  against the trashcan or another cube instead, which stand on the same table (the support group's
+  representative, `learning/relevance.py`, rule 4, which gives the measurement against the table), so
+  the lift-style N_cs and N_cs tree miss that one condition per grasp.
 - **N_sbb**: share of participants whose tree was built. **N_nbt**: tree nodes, mean over built trees.
 - **distractors**: share of the tree's condition leaves that involve an object the task does not use.
 - **replay loo**: each demonstration replayed on the tree learned from the participant's others (no world,

@@ -39,7 +39,13 @@ The rule, on the feature names of the perception contract (``d_<a>_<b>``, ``dx_<
    hand carries o off). Supports that stand still relative to each other (their ``dz`` to o differs by
    a constant: the table and everything standing on it) show the same height; each such group is
    represented by one object -- a task object if the group has one (the trashcan the trash is carried
-   to stands on the same table), else the first in configuration order. A support is never scenery for
+   to stands on the same table), else the first in configuration order. (Measured against the other
+   choice, the object no action touches -- the table, which the lift-style necessary conditions name:
+   lift-style N_cs in the tree 0.73-0.81 -> 0.82-0.88 and executions from exact features unchanged, but
+   through the camera stacking descend p03's tree repeated the carry in all 4 new scenes, exec 1.00 ->
+   0.75: "cube2 on cube1" became also a height over the table that the carry seemed to achieve, which a
+   robot's carry, ending higher than the person's, never did. ``bt-learn evaluate --camera``, seed 0.)
+   A support is never scenery for
    its object: its ``dz`` to o joins F-hat even when s is scenery otherwise (a lift that only closes the
    hand and raises the object a few centimetres shows in nothing else), see :attr:`supports_`.
 
