@@ -23,7 +23,7 @@ samples). A check that one already there implies is not added. One node each (an
 the plan, its model run and the recovery expansions are unchanged.
 
 Measured with ``bt-learn evaluate`` on the three tasks in both styles, seeds 0 and 21 (10 new scenes per
-participant): trash's actions skipped leaving one out 3 -> 0 (descend, seed 0), 5 -> 2 and 3 -> 1 (lift),
+participant): trash's actions skipped leaving one out 3 -> 0 (descend, seed 0), 5 -> 2 and 3 -> 0 (lift),
 lift seed 21 exec / exec+p 0.97 / 0.98 -> 1.00 / 1.00; stacking and tidy unchanged (no check added). Not
 in the paper.
 """
