@@ -93,16 +93,27 @@ class FeatureInRange(py_trees.behaviour.Behaviour):
 
 
 class RunAction(py_trees.behaviour.Behaviour):
-    """``RunAction``: starts the skill on first tick, polls it after, cancels it when halted."""
+    """``RunAction``: starts the skill on first tick, polls it after, cancels it when halted.
 
-    def __init__(self, action: Action, skills: SkillRunner) -> None:
+    A tree may hold several leaves of one action (backchaining puts an achiever under every condition it
+    achieves), and the robot has one skill of each: when a reactive parent switches from one leaf of an
+    action to another, the new leaf starts the skill (a new goal, which replaces the running one) in the
+    tick before the parent halts the old leaf. ``owners`` (shared by the leaves of one tree) records which
+    leaf started each action's goal last, so that halting a leaf cancels only a goal it started itself;
+    without it the old leaf's halt cancelled the new leaf's goal, the new leaf failed, and its fallback
+    went on to another achiever while the right one had only changed hands.
+    """
+
+    def __init__(self, action: Action, skills: SkillRunner, owners: dict[str, RunAction] | None = None) -> None:
         super().__init__(name=action.name or action.action)
         self.action = action
         self.skills = skills
+        self.owners: dict[str, RunAction] = {} if owners is None else owners
         self._started = False
 
     def initialise(self) -> None:
         self.skills.start(self.action.action)
+        self.owners[self.action.action] = self
         self._started = True
 
     def update(self) -> py_trees.common.Status:
@@ -110,14 +121,20 @@ class RunAction(py_trees.behaviour.Behaviour):
         self.feedback_message = f"{self.action.action}: {state.value}"
         if state is SkillState.RUNNING:
             return py_trees.common.Status.RUNNING
-        self._started = False
+        self._release()
         return py_trees.common.Status.SUCCESS if state is SkillState.SUCCEEDED else py_trees.common.Status.FAILURE
 
     def terminate(self, new_status: py_trees.common.Status) -> None:
         if new_status == py_trees.common.Status.INVALID and self._started:
-            self.skills.cancel(self.action.action)
+            if self.owners.get(self.action.action) is self:  # else another leaf has started this skill since
+                self.skills.cancel(self.action.action)
             self.feedback_message = f"{self.action.action}: cancelled"
+        self._release()
+
+    def _release(self) -> None:
         self._started = False
+        if self.owners.get(self.action.action) is self:
+            del self.owners[self.action.action]
 
 
 _COMPOSITES: dict[str, tuple[type, bool]] = {
@@ -128,16 +145,20 @@ _COMPOSITES: dict[str, tuple[type, bool]] = {
 }
 
 
-def build(node: Node, features: FeatureSource, skills: SkillRunner) -> py_trees.behaviour.Behaviour:
-    """The py_trees behaviour tree for ``node``; each behaviour keeps its model node as ``.model``."""
+def build(node: Node, features: FeatureSource, skills: SkillRunner,
+          owners: dict[str, RunAction] | None = None) -> py_trees.behaviour.Behaviour:
+    """The py_trees behaviour tree for ``node``; each behaviour keeps its model node as ``.model``.
+    ``owners``: which ``RunAction`` leaf started each action's skill last (:class:`RunAction`; one per tree,
+    made here when None)."""
     behaviour: py_trees.behaviour.Behaviour
+    owners = {} if owners is None else owners
     if isinstance(node, Condition):
         behaviour = FeatureInRange(node, features)
     elif isinstance(node, Action):
-        behaviour = RunAction(node, skills)
+        behaviour = RunAction(node, skills, owners)
     elif isinstance(node, Control):
         composite, memory = _COMPOSITES[node.kind]
-        children = [build(child, features, skills) for child in node.children]
+        children = [build(child, features, skills, owners) for child in node.children]
         behaviour = composite(name=node.name or node.kind, memory=memory, children=children)
     else:
         raise InvalidTreeError(f"not a tree node: {node!r}")

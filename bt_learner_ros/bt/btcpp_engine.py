@@ -40,7 +40,9 @@ class BtcppTicker:
     """``tree`` loaded in BehaviorTree.CPP, its conditions reading ``features``, its actions driving ``skills``.
 
     ``RunAction``: ``onStart`` starts the skill and polls it at once (a skill that fails at start fails
-    in that tick, as the py_trees ``RunAction`` does), ``onRunning`` polls it, ``onHalted`` cancels it.
+    in that tick, as the py_trees ``RunAction`` does), ``onRunning`` polls it, ``onHalted`` cancels it if
+    that leaf started the running goal (``owners``: the uid of the leaf that started each action last; see
+    :class:`~bt_learner_ros.bt.behaviours.RunAction` for why).
 
     Args:
         tree: BT.CPP v4 XML, or a tree model (exported with :func:`~bt_learner_ros.bt.tree.to_xml`).
@@ -72,6 +74,7 @@ class BtcppTicker:
             root.remove(model)
         factory = bt.BehaviorTreeFactory()
         registered: set[str] = set()
+        self.owners: dict[str, int] = {}
         for element in root.iter():
             if element.tag == CONDITION_TAG:
                 self._register_condition(factory, element, features)
@@ -103,18 +106,25 @@ class BtcppTicker:
             return
         registered.add(element.tag)
 
+        owners = self.owners
+
         def on_start(node: object, label: str = label) -> object:
             skills.start(label)
+            owners[label] = node.uid()  # type: ignore[attr-defined]
             return on_running(node, label)
 
         def on_running(node: object, label: str = label) -> object:
             state = skills.poll(label)
             if state is SkillState.RUNNING:
                 return bt.NodeStatus.RUNNING
+            if owners.get(label) == node.uid():  # type: ignore[attr-defined]
+                del owners[label]
             return bt.NodeStatus.SUCCESS if state is SkillState.SUCCEEDED else bt.NodeStatus.FAILURE
 
         def on_halted(node: object, label: str = label) -> None:
-            skills.cancel(label)
+            if owners.get(label) == node.uid():  # type: ignore[attr-defined]  # else another leaf started it since
+                del owners[label]
+                skills.cancel(label)
 
         factory.register_simple_stateful_action(element.tag, on_start, on_running, on_halted)  # type: ignore[attr-defined]
 

@@ -108,3 +108,24 @@ def test_an_unknown_engine_is_named() -> None:
         require_engine("gazebo")
     for engine in ENGINES:
         require_engine(engine)  # both installed here
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_halting_one_leaf_of_an_action_does_not_cancel_the_goal_another_leaf_of_it_just_started(engine: str) -> None:
+    """Backchaining puts an achiever under every condition it achieves, so one action has several leaves.
+    Here the low-priority leaf runs Reach; once ``x`` holds, the high-priority leaf of Reach starts it (a new
+    goal, replacing the running one) and the parent halts the old leaf in the same tick. The halt must not
+    cancel the new leaf's goal: the skill runs on and its success is the tree's."""
+    from recording_skills import RecordingSkills
+
+    features = {"x": 0.0}
+    skills = RecordingSkills()
+    tree = rf(rs(Condition("x", 0.5, 1.5), Action("Reach")), Action("Reach"))
+    ticker = make_ticker(engine, tree, lambda name: features[name], skills)
+    assert ticker.tick() == RUNNING  # x fails: the second leaf starts Reach
+    assert skills.calls == [("start", "Reach")]
+    features["x"] = 1.0
+    assert ticker.tick() == RUNNING  # the first leaf starts Reach again; the second is halted
+    assert skills.calls == [("start", "Reach"), ("start", "Reach")]  # no cancel of the new goal
+    skills.finish("Reach")
+    assert ticker.tick() == SUCCESS
