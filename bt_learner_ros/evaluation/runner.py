@@ -346,6 +346,8 @@ def run_in_new_scenes(out: ParticipantResult, tree: Node, definition: TaskDefini
     tick_hz = settings["tick_hz"]
     scenes = make_scenes(definition, _participant_seed(settings["seed"], out.participant), n_scenes,
                          settings["disturbances"])
+    if see is None:
+        see = perceived_occlusions(definition)
     outcomes: dict[bool, list[bool]] = {False: [], True: []}
     for scene in scenes:
         for perturbed in (False, True):
@@ -363,6 +365,29 @@ def run_in_new_scenes(out: ParticipantResult, tree: Node, definition: TaskDefini
                 out.engine_agree += int(other.success == run.success)
     out.success = float(np.mean(outcomes[False]))
     out.success_perturbed = float(np.mean(outcomes[True]))
+
+
+def perceived_occlusions(definition: TaskDefinition) -> Callable[[World], None]:
+    """How the exact-feature protocol senses a scene's briefly hidden markers: as the perception node does,
+    the occlusion hold and then its object permanence
+    (:class:`~bt_learner_ros.perception.permanence.ObjectPermanence`, with the ``object_permanence`` rule of
+    the task's ``config/sim_markers_<task>.yaml``). With the hold alone, the carried object whose marker
+    was hidden for 0.1-0.3 s stayed where it was last seen while the hand went on (4 cm a tick): the
+    carry's 'held' failed for a tick, the tree halted the carry, and where the carried object was by then
+    inside the carry's post-condition the tree released it there, beside its target (stacking descend,
+    seed 0, p08: cube 2 put 2.1 cm off cube 1, 'SUCCESS but the goal does not hold'). The perception node
+    keeps such an object at its offset from the hand; the camera protocol runs that code itself."""
+    from bt_learner_ros.perception.config import load_markers, package_config_file
+    from bt_learner_ros.perception.permanence import ObjectPermanence
+
+    names = [o.name for o in definition.objects]
+    rule = load_markers(package_config_file(f"sim_markers_{definition.name}.yaml")).object_permanence
+    reference = names.index("table") if "table" in names else None
+
+    def see(world: World) -> None:
+        world.sensing.tracker = ObjectPermanence(names, rule, reference)
+
+    return see
 
 
 def _run_in_demonstrated_scene(out: ParticipantResult, tree: Node, definition: TaskDefinition) -> None:

@@ -41,6 +41,15 @@ its z axis is up). A mover is never a cover. An unseen object is kept
   from a cube it had just put down, hidden under it, took the cube 8 cm up in one of stacking p03's
   perceived demonstrations, and the place's post-conditions lost the cube-on-cube relation).
 
+A hidden *mover* is kept too, the other way round: while an object it carries (it moved with it when both
+were last seen together) is seen moving -- its last two sightings more than :data:`REST_MOTION` apart --
+the mover is at that object's point plus the offset last measured between them. The hold's last place of
+a hand hidden while it carries a cube lags behind as far as the hand went, as the carried object's does
+(the exact-feature protocol's occlusions, stacking descend seed 0 p08: the hand's marker hidden for 0.2 s
+at 72 % of the carry read the hand 4.6 cm ahead of the cube it held, the carry's 'held' failed, the tree
+halted the carry and put the cube down there, 2.1 cm off the cube under it). An object at rest says
+nothing of where the hand is (it may have let go and be leaving it): then the hold decides.
+
 Once its marker is seen again, its measurement replaces the kept value; otherwise, when neither holds
 any more, the kept value is dropped (unknown, beyond the ordinary hold). Positions in the reference
 object's frame, metres.
@@ -94,6 +103,8 @@ class ObjectPermanence:
         self._carrier = np.full(n, -1)  # the row of the mover each row moved with at its last sightings, -1: none
         self._lowest: dict[int, float] = {}  # carried rows: the mover's lowest height since the object was hidden
         self._rest = np.full((n, 3), np.nan)  # each row's latest point at rest no mover came near since, NaN: none
+        self._carry_grip = np.full((n, len(self._movers), 3), np.nan)  # mover minus row, last measured while carried
+        self._carrying: dict[int, int] = {}  # hidden movers kept at an object they carry: mover row -> object row
 
     def reset(self) -> None:
         """Forget every kept object and every sighting."""
@@ -108,6 +119,8 @@ class ObjectPermanence:
         self._carrier[:] = -1
         self._lowest.clear()
         self._rest[:] = np.nan
+        self._carry_grip[:] = np.nan
+        self._carrying.clear()
 
     def moved_in_no_time(self) -> None:
         """Objects were moved without the camera seeing them move (a disturbance of a simulated world): in the
@@ -124,6 +137,11 @@ class ObjectPermanence:
     def untouched(self) -> list[int]:
         """The rows kept as untouched in the latest :meth:`update`."""
         return [int(k) for k in np.flatnonzero(self._why == UNTOUCHED)]
+
+    @property
+    def carrying(self) -> dict[int, int]:
+        """The hidden movers kept at an object they carry in the latest :meth:`update`, each with its object's row."""
+        return dict(self._carrying)
 
     @property
     def carried(self) -> dict[int, int]:
@@ -149,6 +167,8 @@ class ObjectPermanence:
                     self._carrier[row] = -1  # the mover went its own way
             elif moved:
                 self._carrier[row] = mover  # moved by more than a resting object's scatter, as the mover did
+            if self._carrier[row] == mover:
+                self._carry_grip[row, j] = grip
 
     def _cover_of(self, row: int, point: np.ndarray, positions: np.ndarray) -> int:
         """The row of the object resting over ``point`` (the previous cover if it still is), else -1."""
@@ -197,6 +217,19 @@ class ObjectPermanence:
         out[row] = self._place[row] = out[carrier] - grip
         return True
 
+    def _keep_movers(self, out: np.ndarray, seen: np.ndarray) -> None:
+        """Each hidden mover at the seen, moving object it carries (the module doc), ``out`` updated in place."""
+        for j, mover in enumerate(self._movers):
+            if seen[mover]:
+                continue
+            for k in self._candidates:
+                grip = self._carry_grip[k, j]
+                if (seen[k] and self._carrier[k] == mover and not np.isnan(grip).any()
+                        and np.linalg.norm(self._sightings[0, k] - self._sightings[1, k]) > REST_MOTION):
+                    out[mover] = out[k] + grip
+                    self._carrying[mover] = k
+                    break
+
     def update(self, positions: np.ndarray, seen: np.ndarray) -> np.ndarray:
         """``positions`` (after the occlusion hold; shape (n, 3), metres, NaN = unknown) with the kept
         objects filled in; ``seen`` (shape (n,)): which rows were measured in this image."""
@@ -213,6 +246,9 @@ class ObjectPermanence:
                 self._sighted(k, out, seen)
             else:
                 self._sightings[1, k], self._sightings[0, k] = self._sightings[0, k], out[k]
+        self._carrying.clear()
+        if not self._jumped:
+            self._keep_movers(out, seen)
         unseen = [k for k in self._candidates if not seen[k] and not self._lost[k]]
         self._why[seen] = NOT_KEPT
         self._lost[seen] = False

@@ -12,7 +12,9 @@ The protocol behind the headline execution figures of ``bt-learn evaluate`` (DES
   participant (no :func:`~.world.skill_geometry` fitted to the demonstrator);
 - **sensing as in the recordings**: :data:`NOISE` marker noise on every feature, and short occlusions
   (:data:`OCCLUSION_RATE` per marker and second) during which a marker's last position is held, as the
-  perception node does;
+  perception node does (:mod:`.sensing`; the evaluation adds the perception node's object permanence,
+  :func:`~bt_learner_ros.evaluation.runner.perceived_occlusions`: a hidden hand or carried object moves
+  with what it carries or what carries it);
 - **success** = the tree's root returns SUCCESS and the world's goal holds at that moment, within the
   time limit (``success_rule="tree"`` of :func:`~.harness.run_simulated`);
 - **disturbances**, one per perturbed run, at a random moment of a random action (:data:`DISTURBANCES`,

@@ -36,6 +36,7 @@ from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.data.features import feature_objects
 from bt_learner_ros.errors import ConfigError
+from bt_learner_ros.simulation.sensing import MarkerSensing, OcclusionTracker
 from bt_learner_ros.simulation.tasks import (
     GRASP_HEIGHT_TOLERANCE,
     GRASP_REACH,
@@ -52,7 +53,6 @@ PERTURBATIONS: tuple[str, ...] = ("default", "drop", "move", "target", "distract
 LIFTED = 0.05  # m above its rest height: a held object counts as carried
 TARGET_SHIFT = (0.04, 0.08)  # m, horizontal shift of a ``target`` perturbation
 DISTRACTOR_SHIFT = (0.05, 0.10)  # m, horizontal shift of a ``distractor`` perturbation
-OCCLUSION_SECONDS = (0.1, 0.3)  # s, how long one occlusion of a marker lasts
 CARRY_LIFT = 0.10  # m arc of a carry
 REPLAN_DISTANCE = 0.01  # m a target must move before a running reach re-plans
 
@@ -68,8 +68,10 @@ class World:
         noise: standard deviation of the marker noise on :meth:`features`, metres (0 = exact).
         positions: an explicit start scene, shape (n_objects, 3), metres; default: sampled from ``seed``.
         occlusion_rate: occlusions per second per marker (the reference marker excepted); an occluded
-            marker keeps its last observed position for ``OCCLUSION_SECONDS``, as the perception node's
-            occlusion hold does (0 = never).
+            marker keeps its last observed position for :data:`~.sensing.OCCLUSION_SECONDS`, as the
+            perception node's occlusion hold does (0 = never).
+        tracker: what the perception node does beyond the hold with the objects it does not see
+            (:class:`~.sensing.OcclusionTracker`; None = the hold only). Told of every disturbance.
         geometry: per action, the offset (3,) in metres its skill ends at, as
             :func:`skill_geometry` measures it in demonstrations (reach/grasp: hand minus object; carry:
             held object minus target; drop/place: hand minus target after the retreat); actions not in
@@ -79,12 +81,13 @@ class World:
         feature_names: the task's features, in column order.
         time: simulated seconds since the start.
         positions: marker positions, shape (n_objects, 3), metres (row 0 is the hand).
+        sensing: how :meth:`features` sees them (:class:`~.sensing.MarkerSensing`).
         started: every action started, in order.
     """
 
     def __init__(self, task: TaskDefinition, seed: int = 0, noise: float = 0.0,
                  positions: np.ndarray | None = None, geometry: dict[str, np.ndarray] | None = None,
-                 occlusion_rate: float = 0.0) -> None:
+                 occlusion_rate: float = 0.0, tracker: OcclusionTracker | None = None) -> None:
         self.task = task
         self.rng = np.random.default_rng(np.random.SeedSequence([int(seed), task.seed_key, 7]))
         if positions is None:
@@ -93,10 +96,7 @@ class World:
         if positions.shape != (len(task.objects), 3):
             raise ConfigError(f"positions: expected shape ({len(task.objects)}, 3), got {positions.shape}")
         self.positions = positions.copy()
-        self.noise = float(noise)
-        self.occlusion_rate = float(occlusion_rate)
-        self._observed = self.positions.copy()
-        self._occluded_until = np.zeros(len(task.objects))
+        self.sensing = MarkerSensing(self.positions, self.rng, noise, occlusion_rate, tracker)
         self.geometry = {a: np.asarray(g, dtype=float).reshape(3) for a, g in (geometry or {}).items()}
         self.feature_names: list[str] = task.feature_names
         self._feature_index = {name: i for i, name in enumerate(self.feature_names)}
@@ -114,17 +114,9 @@ class World:
     # -- feature source -------------------------------------------------------------------------------
 
     def features(self) -> np.ndarray:
-        """The current features, shape (F,), metres (with marker noise when configured)."""
+        """The current features, shape (F,), metres, as sensed (:attr:`sensing`: noise, occlusions)."""
         if self._features is None:
-            positions = self.positions
-            if self.noise > 0 or self.occlusion_rate > 0:
-                positions = positions.copy()
-                if self.noise > 0:
-                    positions += self.rng.normal(0.0, self.noise, positions.shape)
-                hidden = self._occluded_until > self.time
-                positions[hidden] = self._observed[hidden]
-                self._observed = positions
-            self._features = self.task.layout.compute(positions)
+            self._features = self.task.layout.compute(self.sensing.sense(self.positions, self.time))
         return self._features
 
     def feature(self, name: str) -> float:
@@ -188,11 +180,7 @@ class World:
         self.time += dt
         self._advance(dt)
         self._physics()
-        if self.occlusion_rate > 0 and dt > 0:
-            start = self.rng.random(len(self.task.objects)) < -math.expm1(-self.occlusion_rate * dt)
-            start[1] = False  # the reference marker
-            start &= self._occluded_until <= self.time
-            self._occluded_until[start] = self.time + self.rng.uniform(*OCCLUSION_SECONDS, int(start.sum()))
+        self.sensing.step(self.time, dt)
         self._features = None
 
     def _advance(self, dt: float) -> None:
@@ -385,7 +373,7 @@ class World:
         self.positions[index] = spot
         self.falling.pop(index, None)
         self._physics()
-        self._features = None
+        self._moved_in_no_time()
         name = self.task.objects[index].name
         return f"{kind}: {name} {verb} to ({spot[0]:.3f}, {spot[1]:.3f}) at t={self.time:.2f} s"
 
@@ -410,9 +398,14 @@ class World:
         shift[:2] += np.clip(bottom, -extent, extent) - bottom  # stays on the table
         for index in group:
             self.positions[index] += shift
-        self._features = None
+        self._moved_in_no_time()
         names = ", ".join(self.task.objects[i].name for i in group)
         return f"{kind}: {names} shifted by ({shift[0]:.3f}, {shift[1]:.3f}) at t={self.time:.2f} s"
+
+    def _moved_in_no_time(self) -> None:
+        """A disturbance moved objects between two frames: new features, and the sensing told."""
+        self._features = None
+        self.sensing.moved_in_no_time()
 
     def _target(self) -> int | None:
         """Where the held object is being taken, else the support of the first unmet goal relation."""

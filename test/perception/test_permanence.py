@@ -218,3 +218,32 @@ def test_an_object_beside_a_resting_hand_is_not_carried_and_a_move_in_no_time_ta
     hold.moved_in_no_time()
     out = hold.update(np.array([cube2 + grip + [0.06, 0, 0], [0, 0, 0], NAN]), hidden)
     assert hold.carried == {} and np.isnan(out[2]).all()
+
+
+def test_a_hidden_hand_carrying_a_seen_cube_moves_with_it_and_is_left_to_the_hold_once_the_cube_rests() -> None:
+    # rows: hand, table (the reference), cube2; the hand carries cube2 (its grip point 1 cm over cube2's centre)
+    # 4 cm per image along x, then the hand's marker is hidden: the hold's value (its last place, 4 cm behind)
+    # is replaced by cube2's point plus the grip
+    hold = ObjectPermanence(("hand", "table", "cube2"), RULE, reference_row=1)
+    grip = np.array([0.0, 0.0, 0.01])
+    cube2 = np.array([0.10, 0.05, 0.10])
+    every = np.ones(3, bool)
+    for step in range(2):
+        hold.update(np.array([cube2 + grip + [0.04 * step, 0, 0], [0, 0, 0], cube2 + [0.04 * step, 0, 0]]), every)
+    hand_hidden = np.array([False, True, True])
+    held = cube2 + grip + [0.04, 0, 0]  # the hold's last place of the hand
+    out = hold.update(np.array([held, [0, 0, 0], cube2 + [0.08, 0, 0]]), hand_hidden)
+    np.testing.assert_allclose(out[0], [0.18, 0.05, 0.11])
+    assert hold.carrying == {0: 2}
+    # cube2 comes to rest (moved 2 mm): it says nothing of the hand, which may have let go -- the hold's value
+    out = hold.update(np.array([held, [0, 0, 0], cube2 + [0.082, 0, 0]]), hand_hidden)
+    np.testing.assert_allclose(out[0], held)
+    assert hold.carrying == {}
+    # a disturbance moved things in no time: not kept at the cube either
+    hold.reset()
+    for step in range(2):
+        hold.update(np.array([cube2 + grip + [0.04 * step, 0, 0], [0, 0, 0], cube2 + [0.04 * step, 0, 0]]), every)
+    hold.moved_in_no_time()
+    out = hold.update(np.array([held, [0, 0, 0], cube2 + [0.08, 0, 0]]), hand_hidden)
+    np.testing.assert_allclose(out[0], held)
+    assert hold.carrying == {}
