@@ -12,6 +12,8 @@ that behaves like them and a world to run the learned trees in:
   style and speed, start poses, marker noise, occlusion dropouts, jittered label boundaries);
 - :mod:`~bt_learner_ros.simulation.world`: the world simulator, a :class:`~bt_learner_ros.bt.behaviours.SkillRunner`
   and feature source (scene, physics, the robot's skills, perturbations);
+- :mod:`~bt_learner_ros.simulation.sensing`: how the world's markers are sensed (marker noise, brief
+  occlusions, the occlusion hold, and a hook for what perception does beyond it);
 - :mod:`~bt_learner_ros.simulation.harness`: the execution harness, a tree ticked against the world in
   simulated time in either engine (:func:`~bt_learner_ros.simulation.harness.run_simulated`);
 - :mod:`~bt_learner_ros.simulation.scenes`: the new-scene execution protocol of the evaluation.
