@@ -18,7 +18,7 @@ condition's subtree, that held in the nominal run because ``g``'s achiever set i
 Both offsets checked need the object at its target already; then nothing is added (stacking's
 "cube2 on cube1" checks ``dx`` and ``dy``). The goal conditions are re-checked every tick, so ``c`` must
 hold in the state the task ends in, or the finished task would undo itself: it is added only where it
-holds, by more than the noise margin, at the end of every demonstration (their last ``n_p`` labelled
+holds, by at least the noise margin, at the end of every demonstration (their last ``n_p`` labelled
 samples). A check that one already there implies is not added. One node each (and one ``Sequence``);
 the plan, its model run and the recovery expansions are unchanged.
 
@@ -40,6 +40,7 @@ from bt_learner_ros.learning.config import DEFAULT_MARGIN
 from bt_learner_ros.learning.plan_tree import Slot
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations
 from bt_learner_ros.learning.ranges import end_samples
+from bt_learner_ros.learning.strips import well_inside
 
 HORIZONTAL = frozenset({"dx", "dy"})
 """The horizontal offsets of a pair: an object is at its target when both are."""
@@ -72,7 +73,8 @@ def guard_goal_slots(goal_slots: Sequence[Slot], held_by: Mapping[Slot, str],
                 condition = slot.condition
                 if (held_by.get(slot) == achiever and _pair(condition.feature) == pair
                         and _kind(condition.feature) in HORIZONTAL
-                        and all(_well_inside(condition, s.get(condition.feature)) for s in final_states)
+                        and all(condition.feature in s and well_inside(condition, s[condition.feature], DEFAULT_MARGIN)
+                                for s in final_states)
                         and not any(c.feature == condition.feature and condition.min <= c.min
                                     and c.max <= condition.max for c in checks)):
                     guard.also.append(condition)
@@ -88,11 +90,6 @@ def _pair(feature: str) -> frozenset[str] | None:
 def _kind(feature: str) -> str:
     parsed = parse_feature(feature)
     return parsed.kind if parsed is not None else ""
-
-
-def _well_inside(condition: Condition, value: float | None) -> bool:
-    """Whether ``value`` lies inside ``condition``'s range by more than the noise margin."""
-    return value is not None and min(value - condition.min, condition.max - value) > DEFAULT_MARGIN
 
 
 def _bare_slots(slot: Slot) -> Iterator[Slot]:

@@ -611,4 +611,3 @@ def relative_to(path: str | Path, folder: Path) -> str:
         return Path(os.path.relpath(Path(path).resolve(), folder.resolve())).as_posix()
     except ValueError:  # another drive (Windows)
         return Path(path).resolve().as_posix()
-

@@ -36,7 +36,7 @@ from bt_learner_ros.bt.behaviours import SkillState
 from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.data.features import feature_objects
 from bt_learner_ros.errors import ConfigError
-from bt_learner_ros.simulation.sensing import MarkerSensing, OcclusionTracker
+from bt_learner_ros.simulation.sensing import MarkerSensing
 from bt_learner_ros.simulation.tasks import (
     GRASP_HEIGHT_TOLERANCE,
     GRASP_REACH,
@@ -70,8 +70,6 @@ class World:
         occlusion_rate: occlusions per second per marker (the reference marker excepted); an occluded
             marker keeps its last observed position for :data:`~.sensing.OCCLUSION_SECONDS`, as the
             perception node's occlusion hold does (0 = never).
-        tracker: what the perception node does beyond the hold with the objects it does not see
-            (:class:`~.sensing.OcclusionTracker`; None = the hold only). Told of every disturbance.
         geometry: per action, the offset (3,) in metres its skill ends at, as
             :func:`skill_geometry` measures it in demonstrations (reach/grasp: hand minus object; carry:
             held object minus target; drop/place: hand minus target after the retreat); actions not in
@@ -81,13 +79,14 @@ class World:
         feature_names: the task's features, in column order.
         time: simulated seconds since the start.
         positions: marker positions, shape (n_objects, 3), metres (row 0 is the hand).
-        sensing: how :meth:`features` sees them (:class:`~.sensing.MarkerSensing`).
+        sensing: how :meth:`features` sees them (:class:`~.sensing.MarkerSensing`; its ``tracker``: what the
+            perception node does beyond the hold, told of every disturbance).
         started: every action started, in order.
     """
 
     def __init__(self, task: TaskDefinition, seed: int = 0, noise: float = 0.0,
                  positions: np.ndarray | None = None, geometry: dict[str, np.ndarray] | None = None,
-                 occlusion_rate: float = 0.0, tracker: OcclusionTracker | None = None) -> None:
+                 occlusion_rate: float = 0.0) -> None:
         self.task = task
         self.rng = np.random.default_rng(np.random.SeedSequence([int(seed), task.seed_key, 7]))
         if positions is None:
@@ -96,7 +95,7 @@ class World:
         if positions.shape != (len(task.objects), 3):
             raise ConfigError(f"positions: expected shape ({len(task.objects)}, 3), got {positions.shape}")
         self.positions = positions.copy()
-        self.sensing = MarkerSensing(self.positions, self.rng, noise, occlusion_rate, tracker)
+        self.sensing = MarkerSensing(self.positions, self.rng, noise, occlusion_rate)
         self.geometry = {a: np.asarray(g, dtype=float).reshape(3) for a, g in (geometry or {}).items()}
         self.feature_names: list[str] = task.feature_names
         self._feature_index = {name: i for i, name in enumerate(self.feature_names)}

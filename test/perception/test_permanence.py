@@ -167,6 +167,14 @@ def test_after_a_move_in_no_time_a_covered_object_follows_its_cover_and_an_untou
     np.testing.assert_allclose(out[1], cube1 + [0.06, 0, 0])
 
 
+def _carry(hold: ObjectPermanence, cube2: np.ndarray, grip: np.ndarray) -> None:
+    """Two images, both markers seen, of the hand (row 0, its grip point ``grip`` over cube2's) carrying
+    cube2 (row 2) 4 cm along x: from then on cube2 moves with the hand."""
+    for step in range(2):
+        hold.update(np.array([cube2 + grip + [0.04 * step, 0, 0], [0, 0, 0], cube2 + [0.04 * step, 0, 0]]),
+                    np.ones(3, bool))
+
+
 def test_a_carried_object_hidden_by_the_hand_moves_with_it_until_the_hand_goes_its_own_way() -> None:
     # rows: hand, table (the reference), cube2; the hand carries cube2 (its grip point 1 cm over cube2's centre)
     # 4 cm per image along x; cube2's marker then hidden: the hold's value (its last place) is replaced at once
@@ -174,8 +182,7 @@ def test_a_carried_object_hidden_by_the_hand_moves_with_it_until_the_hand_goes_i
     grip = np.array([0.0, 0.0, 0.01])
     cube2 = np.array([0.10, 0.05, 0.10])
     every = np.ones(3, bool)
-    for step in range(2):
-        hold.update(np.array([cube2 + grip + [0.04 * step, 0, 0], [0, 0, 0], cube2 + [0.04 * step, 0, 0]]), every)
+    _carry(hold, cube2, grip)
     hidden = np.array([True, True, False])
     held = cube2 + [0.04, 0, 0]  # what the occlusion hold gives: the last place, 4 cm behind
     out = hold.update(np.array([cube2 + grip + [0.08, 0, 0], [0, 0, 0], held]), hidden)
@@ -227,9 +234,7 @@ def test_a_hidden_hand_carrying_a_seen_cube_moves_with_it_and_is_left_to_the_hol
     hold = ObjectPermanence(("hand", "table", "cube2"), RULE, reference_row=1)
     grip = np.array([0.0, 0.0, 0.01])
     cube2 = np.array([0.10, 0.05, 0.10])
-    every = np.ones(3, bool)
-    for step in range(2):
-        hold.update(np.array([cube2 + grip + [0.04 * step, 0, 0], [0, 0, 0], cube2 + [0.04 * step, 0, 0]]), every)
+    _carry(hold, cube2, grip)
     hand_hidden = np.array([False, True, True])
     held = cube2 + grip + [0.04, 0, 0]  # the hold's last place of the hand
     out = hold.update(np.array([held, [0, 0, 0], cube2 + [0.08, 0, 0]]), hand_hidden)
@@ -241,8 +246,7 @@ def test_a_hidden_hand_carrying_a_seen_cube_moves_with_it_and_is_left_to_the_hol
     assert hold.carrying == {}
     # a disturbance moved things in no time: not kept at the cube either
     hold.reset()
-    for step in range(2):
-        hold.update(np.array([cube2 + grip + [0.04 * step, 0, 0], [0, 0, 0], cube2 + [0.04 * step, 0, 0]]), every)
+    _carry(hold, cube2, grip)
     hold.moved_in_no_time()
     out = hold.update(np.array([held, [0, 0, 0], cube2 + [0.08, 0, 0]]), hand_hidden)
     np.testing.assert_allclose(out[0], held)
