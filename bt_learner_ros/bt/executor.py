@@ -144,8 +144,10 @@ def condition_owner(nodes: Sequence[Node], parents: Sequence[int], index: int) -
     """The action a condition is a pre-condition of, or ``goal``.
 
     A pre-condition sits in a PPA: a (Reactive)Sequence whose chain of last children, through nested
-    sequences, ends in the action's ``RunAction`` (:mod:`bt_learner_ros.backchain`); the nearest
-    such ancestor owns the condition. A condition with none is a goal condition.
+    sequences, ends in the action's ``RunAction`` (:mod:`bt_learner_ros.learning.backchain`); the nearest
+    such ancestor owns the condition -- also where the chain ends in the action's retry,
+    ``Fallback(RunAction(a), Sequence(RunAction(b), RunAction(a)))`` (:mod:`bt_learner_ros.learning.retries`).
+    A condition with none is a goal condition.
     """
     current = index
     while current != 0:
@@ -155,6 +157,9 @@ def condition_owner(nodes: Sequence[Node], parents: Sequence[int], index: int) -
             last: Node = node
             while isinstance(last, Control) and last.kind in _SEQUENCES:
                 last = last.children[-1]
+            if (isinstance(last, Control) and last.kind == "Fallback" and last.children
+                    and isinstance(last.children[0], Action)):
+                last = last.children[0]  # the action with its retry (learning/retries.py)
             if isinstance(last, Action):
                 return last.action
     return "goal"

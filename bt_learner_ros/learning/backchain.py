@@ -200,7 +200,8 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
               max_expansions: int = DEFAULT_MAX_EXPANSIONS, max_nodes: int = DEFAULT_MAX_NODES,
               preceding: Mapping[str, Collection[str]] | None = None,
               check_undone_preconditions: bool = False, actor: str = DEFAULT_ACTOR,
-              final_states: Sequence[Mapping[str, float]] = (), model_margin: float = 0.0) -> BackchainResult:
+              final_states: Sequence[Mapping[str, float]] = (), model_margin: float = 0.0,
+              retries: Mapping[str, str] | None = None) -> BackchainResult:
     """Build the tree that achieves ``goal`` from ``initial`` with ``actions`` (see the module doc).
 
     Args:
@@ -233,6 +234,8 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
         model_margin: in the model's run, a bare condition on a feature an action set holds only that far
             inside its range, and an achiever really achieves a condition only with its effect that far
             inside (:func:`~.plan_tree.holds_in_model`); metres, default 0 (anywhere in the range).
+        retries: action -> the enabler its leaves retry through (:mod:`.retries`): the plan's leaves always get
+            theirs, a recovery expansion pays for its own out of the recovery budget; default None: no retries.
 
     Returns:
         The tree, or ``tree=None`` with the reason.
@@ -256,11 +259,12 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
     while True:
         run = ModelRun(dict(initial), margin=model_margin)
         if tick_slots(goal_slots, run):
+            retries = dict(retries or {})
             if recovery_budget > 0:  # may merge goal slots
                 expand_for_recovery(goal_slots, actions, in_tree, [int(recovery_budget * n_nodes)], split_transient,
-                                    in_tree.restorers if check_undone_preconditions else None)
+                                    in_tree.restorers if check_undone_preconditions else None, retries)
             guards = guard_goal_slots(goal_slots, run.held_by, final_states, actor)
-            tree = to_node(goal_slots, Layout(split_transient, reactive_fallback))
+            tree = to_node(goal_slots, Layout(split_transient, reactive_fallback, retries))
             return BackchainResult(tree, "", expansions, run.executed, in_tree.found, checked(goal_slots),
                                    list(run.conflicts), guards)
         slot = run.failed

@@ -137,7 +137,7 @@ PAPER_STEPS: dict[str, object] = {"relative_margin": 0.0, "tolerance_interval": 
                                   "invariant_share": None, "recovery_budget": 1.0,
                                   "scope_conditions": False, "check_undone_preconditions": False,
                                   "drop_incidental_preconditions": False, "model_side_effects": False,
-                                  "guard_goal_conditions": False, "model_margin": False}
+                                  "guard_goal_conditions": False, "model_margin": False, "retry_enablers": False}
 """The :class:`LearnConfig` values that turn our additions off, for the paper's methods."""
 
 
@@ -224,6 +224,9 @@ class LearnConfig:
             inside the range by the noise ``margin``, and an achiever whose effect lies closer to the edge
             does not really achieve it (default; the paper's columns: off, anywhere in the range), see
             :func:`bt_learner_ros.learning.plan_tree.holds_in_model`.
+        retry_enablers: a leaf of an action that transports an object its enabler took hold of without
+            moving it retries once through that enabler when its skill fails (default; the paper's columns:
+            off), see :mod:`bt_learner_ros.learning.retries`.
     """
 
     selector: str = "vad"
@@ -256,6 +259,7 @@ class LearnConfig:
     model_side_effects: bool = True
     guard_goal_conditions: bool = True
     model_margin: bool = True
+    retry_enablers: bool = True
 
     @classmethod
     def from_options(cls, *, task: TaskSpec | None = None, **options: object) -> LearnConfig:

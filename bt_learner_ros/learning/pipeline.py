@@ -57,6 +57,7 @@ from bt_learner_ros.learning.preselection import CorrelationPreselector, Decisio
 from bt_learner_ros.learning.ranges import ActionConditions, condition_ranges
 from bt_learner_ros.learning.relevance import TaskRelevancePreselector
 from bt_learner_ros.learning.replay import Replay, replay as replay_tree
+from bt_learner_ros.learning.retries import enabler_retries
 from bt_learner_ros.learning.selection import BaselineSelector, SSDSelector, VADSelector, VCASelector, make_selector
 
 
@@ -547,7 +548,9 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
                                          actor=config.actor,
                                          final_states=(final_states(aligned, config.n_p)
                                                        if config.guard_goal_conditions else ()),
-                                         model_margin=config.margin if config.model_margin else 0.0)
+                                         model_margin=config.margin if config.model_margin else 0.0,
+                                         retries=(enabler_retries(aligned, config.actor, config.n_p, config.margin)
+                                                  if config.retry_enablers else None))
     used = {f for c in conditions.values() for f in (*c.pre, *c.post)}
     seconds = time.perf_counter() - started
     result = LearnResult(

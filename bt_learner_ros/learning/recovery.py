@@ -29,17 +29,19 @@ few nodes (the reach's pre-conditions are scene conditions).
 
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 from bt_learner_ros.bt.tree import Condition
 from bt_learner_ros.learning.achievers import achievers
 from bt_learner_ros.learning.plan_tree import InTree, Slot, make_ppa, ppa_size
+from bt_learner_ros.learning.retries import RETRY_NODES
 from bt_learner_ros.learning.strips import ActionModel
 
 
 def expand_for_recovery(slots: list[Slot], actions: Sequence[ActionModel], in_tree: InTree,
                         budget: list[int], split_transient: bool,
-                        restore: Callable[[Condition, str | None], list[ActionModel]] | None = None) -> None:
+                        restore: Callable[[Condition, str | None], list[ActionModel]] | None = None,
+                        retries: Mapping[str, str] | None = None) -> None:
     """Give every bare condition in ``slots`` that an action not yet on its branch achieves an
     achiever, depth first (module doc). Conditions of one PPA (or of the goal) with the same achiever
     share one subtree; merged slots are removed from ``slots`` (their condition moves to the shared
@@ -54,15 +56,19 @@ def expand_for_recovery(slots: list[Slot], actions: Sequence[ActionModel], in_tr
         restore: ``restore(condition, owner)``: the restorers of an undone pre-condition (the plain ILBERT
             rule, :meth:`.backchain._SceneConditions.restorers`), for a condition without a regular
             achiever; default None: regular achievers only.
+        retries: the actions whose leaves retry (:mod:`.retries`): their PPAs cost
+            :data:`~.retries.RETRY_NODES` more; default None: none.
     """
-    _expand_one(slots, actions, in_tree, budget, split_transient, restore)
+    retries = retries or {}
+    _expand_one(slots, actions, in_tree, budget, split_transient, restore, retries)
     for slot in slots:
         for ppa in slot.expansion or []:
-            expand_for_recovery(ppa.slots, actions, in_tree, budget, split_transient, restore)
+            expand_for_recovery(ppa.slots, actions, in_tree, budget, split_transient, restore, retries)
 
 
 def _expand_one(slots: list[Slot], actions: Sequence[ActionModel], in_tree: InTree, budget: list[int],
-                split_transient: bool, restore: Callable[[Condition, str | None], list[ActionModel]] | None) -> None:
+                split_transient: bool, restore: Callable[[Condition, str | None], list[ActionModel]] | None,
+                retries: Mapping[str, str]) -> None:
     """The recovery expansions of one PPA's (or the goal's) bare slots (:func:`expand_for_recovery`)."""
     # keyed by (achieving action, stable): a condition checked once (transient) must not share the
     # check of a condition re-checked every tick, or it would be re-checked too
@@ -93,7 +99,7 @@ def _expand_one(slots: list[Slot], actions: Sequence[ActionModel], in_tree: InTr
                 budget[0] -= 1
             merged.append(slot)
             continue
-        cost = 1 + ppa_size(model, split_transient)
+        cost = 1 + ppa_size(model, split_transient) + (RETRY_NODES if model.action in retries else 0)
         # the reverse case of the module doc: a transient condition whose achiever already expands a stable
         # sibling is expanded whatever the budget, or the stable one holding by coincidence skips the action
         needed = not slot.stable and (model.action, True) in by_action

@@ -14,16 +14,18 @@ condition is re-checked (or not) only while conditions and actions established a
 
 An expanded condition becomes ``Fallback(c, PPA(a_1), PPA(a_2), ...)`` (``ReactiveFallback`` on
 request); conditions of one PPA that share an achiever (:mod:`.recovery`) are checked together,
-``Fallback(Sequence(c1, c2), PPA(a))``; several goal conditions are a ``ReactiveSequence``.
+``Fallback(Sequence(c1, c2), PPA(a))``; several goal conditions are a ``ReactiveSequence``. An action
+with a retry (:mod:`.retries`) is ``Fallback(RunAction(a), Sequence(RunAction(b), RunAction(a)))``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Sequence
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
 
 from bt_learner_ros.bt.tree import Action, Control, Node
 from bt_learner_ros.learning.plan_tree import PPA, Slot
+from bt_learner_ros.learning.retries import retry_leaf
 
 
 @dataclass(frozen=True)
@@ -34,10 +36,12 @@ class Layout:
         split_transient: transient pre-conditions in a memory ``Sequence`` (``False``: every
             pre-condition re-checked every tick, the naive layout).
         reactive_fallback: an expanded condition is a ``ReactiveFallback`` (default ``Fallback``).
+        retries: action -> the enabler its leaves retry through (:mod:`.retries`); default none.
     """
 
     split_transient: bool
     reactive_fallback: bool
+    retries: Mapping[str, str] = field(default_factory=dict)
 
 
 def slot_node(slot: Slot, layout: Layout) -> Node:
@@ -50,11 +54,13 @@ def slot_node(slot: Slot, layout: Layout) -> Node:
 
 
 def ppa_node(ppa: PPA, layout: Layout) -> Node:
-    """``PPA(a)``: the pre-conditions in runs (module doc), then ``RunAction(a)``."""
-    return _chain(ppa.slots, Action(ppa.model.action), layout)
+    """``PPA(a)``: the pre-conditions in runs (module doc), then ``RunAction(a)`` (with its retry, if any)."""
+    action = ppa.model.action
+    leaf = retry_leaf(Action(action), layout.retries[action]) if action in layout.retries else Action(action)
+    return _chain(ppa.slots, leaf, layout)
 
 
-def _chain(slots: Sequence[Slot], action: Action, layout: Layout) -> Node:
+def _chain(slots: Sequence[Slot], action: Node, layout: Layout) -> Node:
     """Nested runs: ReactiveSequence for stable pre-conditions, Sequence (memory) for transient ones."""
     if not slots:
         return action

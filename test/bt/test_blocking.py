@@ -70,6 +70,16 @@ def test_recovery_group_conditions_belong_to_the_action_that_needs_them() -> Non
     assert owners == {"d_hand_cube": "Carry", "dz_table_cube": "Carry", "dz_hand_cube": "Grasp"}
 
 
+def test_a_pre_condition_of_an_action_with_its_retry_belongs_to_that_action() -> None:
+    # PPA(Carry) whose leaf has its retry (learning/retries.py): Fallback(Carry, Sequence(Grasp, Carry))
+    held = Condition("d_hand_cube", 0, 0.01)
+    retry = Control("Fallback", [Action("Carry"), Control("Sequence", [Action("Grasp"), Action("Carry")])])
+    tree = Control("Fallback", [GOAL, Control("ReactiveSequence", [held, retry])])
+    nodes, parents = depth_first(tree)
+    owners = {n.feature: condition_owner(nodes, parents, i) for i, n in enumerate(nodes) if isinstance(n, Condition)}
+    assert owners == {"d_trash_trashcan": "goal", "d_hand_cube": "Carry"}
+
+
 def test_the_deepest_failing_condition_blocks_when_nothing_runs() -> None:
     tree = trash_tree()
     nodes, _ = depth_first(tree)

@@ -17,10 +17,12 @@ from bt_learner_ros.evaluation.metrics import missing_conditions, necessary_cond
 from bt_learner_ros.bt.tree import to_xml
 from bt_learner_ros.learning.action_models import action_models, goal_conditions
 from bt_learner_ros.learning.backchain import backchain
-from bt_learner_ros.learning.config import MIN_DEMONSTRATIONS, LearnConfig
+from bt_learner_ros.learning.config import DEFAULT_N_P, MIN_DEMONSTRATIONS, LearnConfig
+from bt_learner_ros.learning.goal_guards import final_states
 from bt_learner_ros.learning.pipeline import LearnResult, learn, scope_to_task, write_outputs
 from bt_learner_ros.learning.preprocessing import align_actions
 from bt_learner_ros.learning.ranges import condition_ranges
+from bt_learner_ros.learning.retries import enabler_retries
 from bt_learner_ros.learning.relevance import TaskRelevancePreselector
 from bt_learner_ros.learning.selection import VADSelector
 
@@ -64,7 +66,8 @@ def test_selectors_find_the_task_features_and_the_tree_reaches_the_goal(demos, s
 
 def test_the_steps_called_with_their_defaults_give_what_learn_gives(demos):
     """One set of defaults: every step of figure 1 called directly, with no option given, learns the
-    conditions and the tree that learn() learns with LearnConfig()."""
+    conditions and the tree that learn() learns with LearnConfig() (backchaining given, as learn() gives it,
+    the demonstrations' end states and retries)."""
     result = learn(demos)
     recorded = align_actions(demos, min_instances=MIN_DEMONSTRATIONS)
     relevance = TaskRelevancePreselector().fit([(d.values, d.actions) for d in demos], recorded.feature_names)
@@ -74,7 +77,9 @@ def test_the_steps_called_with_their_defaults_give_what_learn_gives(demos):
     models = action_models(recorded, conditions)
     goal = goal_conditions(recorded, conditions)
     initial = dict(zip(recorded.feature_names, recorded.initial_values().tolist()))
-    chained = backchain(goal, models, initial, preceding=recorded.preceding())
+    # what backchaining takes from the demonstrations beyond the models: the end states (goal guards), the retries
+    chained = backchain(goal, models, initial, preceding=recorded.preceding(),
+                        final_states=final_states(recorded, DEFAULT_N_P), retries=enabler_retries(recorded))
     assert result.built and chained.built
     assert result.features_preselected == relevance.selected_
     assert result.conditions == conditions
