@@ -36,10 +36,15 @@ its z axis is up). A mover is never a cover. An unseen object is kept
   :data:`REST_MOTION` while its offset from the mover, within :data:`MOVER_REACH`, changed by at most
   :data:`REST_MOTION`; it stays carried until that offset changes), at that offset from the mover
   while the mover is known -- also within ``hold_time``, in place of the hold's last position -- and
-  until the mover rises by more than :data:`REST_MOTION` over its lowest point since the object was
-  hidden (a put-down: the hand leaves the object where it was released; without this, the hand rising
-  from a cube it had just put down, hidden under it, took the cube 8 cm up in one of stacking p03's
-  perceived demonstrations, and the place's post-conditions lost the cube-on-cube relation).
+  until the mover, having stopped since the object was hidden (it moved at most :data:`REST_MOTION`
+  from one image to the next), rises by more than :data:`REST_MOTION` over its lowest point since then
+  (a put-down: the hand slows to a stop to set the object down, and leaves it where it was released;
+  without this, the hand rising from a cube it had just put down, hidden under it, took the cube 8 cm up
+  in one of stacking p03's perceived demonstrations, and the place's post-conditions lost the
+  cube-on-cube relation). A hand that rises without having stopped is still carrying: in the
+  exact-feature protocol cube3's marker, hidden at 35 % of a carry while the arc still rose, was taken
+  for put down, the hold read it 8 cm behind the hand, and the tree halted the carry mid-arc, where its
+  check of the hand's height over the target failed for good (stacking descend seed 0, p05: a livelock).
 
 A hidden *mover* is kept too, the other way round: while an object it carries (it moved with it when both
 were last seen together) is seen moving -- its last two sightings more than :data:`REST_MOTION` apart --
@@ -102,6 +107,8 @@ class ObjectPermanence:
         self._grips = np.full((2, n, len(self._movers), 3), np.nan)  # mover's point minus the row's, at its sightings
         self._carrier = np.full(n, -1)  # the row of the mover each row moved with at its last sightings, -1: none
         self._lowest: dict[int, float] = {}  # carried rows: the mover's lowest height since the object was hidden
+        self._settled: dict[int, bool] = {}  # carried rows: whether the mover has stopped since the object was hidden
+        self._mover_at: dict[int, np.ndarray] = {}  # carried rows: the mover's point at the previous image
         self._rest = np.full((n, 3), np.nan)  # each row's latest point at rest no mover came near since, NaN: none
         self._carry_grip = np.full((n, len(self._movers), 3), np.nan)  # mover minus row, last measured while carried
         self._carrying: dict[int, int] = {}  # hidden movers kept at an object they carry: mover row -> object row
@@ -118,6 +125,8 @@ class ObjectPermanence:
         self._grips[:] = np.nan
         self._carrier[:] = -1
         self._lowest.clear()
+        self._settled.clear()
+        self._mover_at.clear()
         self._rest[:] = np.nan
         self._carry_grip[:] = np.nan
         self._carrying.clear()
@@ -198,17 +207,23 @@ class ObjectPermanence:
 
     def _carried_on(self, row: int, out: np.ndarray) -> bool:
         """Keep the unseen ``row`` at its offset from the mover it moved with, if any and that mover is known
-        (``out`` updated in place); False: not carried (the other rules decide). Once the mover has risen by
-        more than :data:`REST_MOTION` over its lowest point since the object was hidden, the object may have
-        been put down and left: from then on it is not kept (True, the hold's value left as it is)."""
+        (``out`` updated in place); False: not carried (the other rules decide). Once the mover, having
+        stopped since the object was hidden, has risen by more than :data:`REST_MOTION` over its lowest point
+        since then, the object may have been put down and left: from then on it is not kept (True, the hold's
+        value left as it is)."""
         carrier = self._carrier[row]
         if carrier < 0 or self._why[row] not in (NOT_KEPT, CARRIED) or self._jumped or np.isnan(out[carrier]).any():
             return False
         height = float(out[carrier, 2])
-        # the mover's lowest height since the object was hidden (its height then, at the first unseen image)
-        lowest = height if self._why[row] != CARRIED else min(self._lowest[row], height)
-        self._lowest[row] = lowest
-        if height - lowest > REST_MOTION:
+        # the mover's lowest height since the object was hidden (its height then, at the first unseen image),
+        # and whether it has stopped since: moved at most REST_MOTION from one image to the next
+        if self._why[row] != CARRIED:
+            lowest, settled = height, False
+        else:
+            lowest = min(self._lowest[row], height)
+            settled = self._settled[row] or bool(np.linalg.norm(out[carrier] - self._mover_at[row]) <= REST_MOTION)
+        self._lowest[row], self._settled[row], self._mover_at[row] = lowest, settled, out[carrier].copy()
+        if settled and height - lowest > REST_MOTION:
             # the mover rises while the object is hidden: it may have put the object down and be leaving it
             self._carrier[row], self._why[row], self._lost[row] = -1, NOT_KEPT, True
             return True  # not kept any further (the hold's value stays)

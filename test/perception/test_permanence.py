@@ -208,6 +208,23 @@ def test_a_carried_object_hidden_by_the_hand_moves_with_it_until_the_hand_goes_i
     assert hold.carried == {} and hold.untouched == [2]
 
 
+def test_a_carried_object_hidden_while_the_hand_still_rises_in_its_arc_stays_in_the_hand() -> None:
+    """Regression (stacking descend, seed 0, p05): cube3's marker hidden at 35 % of a carry, the hand still
+    rising in the carry's arc. Taken for a put-down (the hand rising over its lowest point since), cube3 was
+    left to the hold, 8 cm behind the hand: the tree halted the carry mid-arc and never restarted it. A
+    put-down needs the hand to stop first; this one never does."""
+    hold = ObjectPermanence(("hand", "table", "cube2"), RULE, reference_row=1)
+    grip = np.array([0.0, 0.0, 0.01])
+    cube2 = np.array([0.10, 0.05, 0.10])
+    _carry(hold, cube2, grip)
+    hidden = np.array([True, True, False])
+    for step in range(2, 6):  # on along x, and 2 cm higher each image: never at rest
+        hand = cube2 + grip + [0.04 * step, 0, 0.02 * (step - 1)]
+        out = hold.update(np.array([hand, [0, 0, 0], cube2 + [0.04, 0, 0]]), hidden)  # the hold's last place
+        np.testing.assert_allclose(out[2], hand - grip)
+        assert hold.carried == {2: 0}
+
+
 def test_an_object_beside_a_resting_hand_is_not_carried_and_a_move_in_no_time_takes_one_from_the_hand() -> None:
     hold = ObjectPermanence(("hand", "table", "cube2"), RULE, reference_row=1)
     cube2, grip = np.array([0.10, 0.05, 0.025]), np.array([0.0, 0.0, 0.01])
