@@ -72,7 +72,7 @@ from bt_learner_ros.bt.behaviours import RunAction, SkillState, build, halt
 from bt_learner_ros.bt.tree import Condition, Control, Node, iter_nodes
 from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.errors import BtLearnerError
-from bt_learner_ros.learning.config import LearnConfig
+from bt_learner_ros.learning.config import DEFAULT_MARGIN, LearnConfig
 from bt_learner_ros.learning.preprocessing import PreparedDemonstration, Segment, orders_differ, prepare
 
 AGREEMENT_BOUND = 0.90
@@ -356,7 +356,10 @@ def in_demonstrated_order(tree: Node, demo: PreparedDemonstration, feature_names
         holds = np.all((values >= lows) & (values <= highs), axis=1)
         if not holds[-1]:
             return math.inf
-        failing = np.flatnonzero(~holds)
+        # achieved from the last sample where it fails by more than the noise margin: a value of a resting
+        # object that strays a few millimetres over its range's edge is noise, not the part undone
+        failing = np.flatnonzero(~np.all((values >= lows - DEFAULT_MARGIN) & (values <= highs + DEFAULT_MARGIN),
+                                         axis=1))
         return float(failing[-1] + 1 if failing.size else 0) / max(1, n)
 
     keys = [achieved(child) for child in tree.children]
