@@ -337,9 +337,9 @@ def in_demonstrated_order(tree: Node, demo: PreparedDemonstration, feature_names
     that achieves it; a conjunction is the same goal in any order, and backchaining picks one. A
     person who demonstrated another order (the cup before the paper) is replayed on the same tree
     with the parts in their order: each part's key is the sample from which its goal conditions hold
-    to the end of the demonstration (parts that do not hold at the end keep their place, after the
-    others). The tree itself is unchanged; only the replay of a task demonstrated in several orders
-    uses this (:func:`replay`).
+    to the end of the demonstration, within the noise margin (:data:`~.config.DEFAULT_MARGIN`) of their
+    ranges (parts that do not hold at the end keep their place, after the others). The tree itself is
+    unchanged; only the replay of a task demonstrated in several orders uses this (:func:`replay`).
     """
     if not (isinstance(tree, Control) and tree.kind == "ReactiveSequence"):
         return tree

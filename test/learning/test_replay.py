@@ -146,6 +146,19 @@ def test_a_demonstration_in_another_order_is_replayed_with_the_goals_parts_in_it
     assert replayed.agreement() == {"A": 1.0, "B": 1.0} and replayed.skipped() == []
 
 
+def test_a_goal_part_that_strays_within_the_noise_margin_keeps_the_order_it_was_achieved_in() -> None:
+    # B first, then A; at the second-last sample B's value strays 4 mm over its range's edge (noise, within the
+    # 5 mm margin): B was still achieved first. 8 mm over (beyond the margin) is B undone and redone last.
+    done = (-0.01, 0.01)
+    tree = Control("ReactiveSequence", [Control("ReactiveFallback", [Condition("ga", *done), Action("A")]),
+                                        Control("ReactiveFallback", [Condition("gb", *done), Action("B")])])
+    for stray, first in ((0.014, "B"), (0.018, "A")):
+        demo = _two_goals(("B", "A"), "ba")
+        demo.values[-2, 1] = stray
+        reordered = in_demonstrated_order(tree, prepare([demo])[0], ["ga", "gb"])
+        assert [child.children[1].action for child in reordered.children][0] == first, stray
+
+
 def test_leave_one_out_replays_each_demonstration_on_the_tree_learned_without_it() -> None:
     demos = demonstrations(3, seed=0)
     config = LearnConfig()
