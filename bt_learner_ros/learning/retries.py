@@ -15,7 +15,7 @@ cube's height over the table, :func:`~.effects.effect_scores`) and that always c
 action ``b`` (its enabler, :func:`~.effects.consistent_enablers`) that transports nothing (``b`` changes
 only the actor's relations) gets one retry through ``b``: its leaf ``RunAction(a)`` becomes
 ``Fallback(RunAction(a), Sequence(RunAction(b), RunAction(a)))``. ``b`` is run directly, not through its
-PPA: its pre-conditions are where the hand already is when ``a``'s hold. Where ``b`` transports too (the
+PPA: where ``a``'s pre-conditions hold, the hand is already where ``b`` starts from. Where ``b`` transports too (the
 ``lift`` style's grasp lifts the object off the table), its effect is observable and a slipped object
 fails ``a``'s pre-conditions; there is nothing to retry. The same reading gives the ``lift`` style's grasp
 a retry through its reach (the grasp moves the object; the reach moves only the hand): a grasp that
