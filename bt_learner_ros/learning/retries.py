@@ -57,12 +57,11 @@ def enabler_retries(aligned: AlignedDemonstrations, actor: str = DEFAULT_ACTOR, 
     """Action -> the enabler its leaves retry through (module doc); empty without an ``actor``."""
     if not actor:
         return {}
+    moves = {action: transports(aligned, action, actor, n_p, margin) for action in aligned.aligned}
     return {action: enabler for action, enabler in consistent_enablers(aligned).items()
-            if transports(aligned, action, actor, n_p, margin)
-            and not transports(aligned, enabler, actor, n_p, margin)}
+            if moves[action] and not moves[enabler]}
 
 
 def retry_leaf(action: Action, enabler: str) -> Node:
     """``Fallback(RunAction(a), Sequence(RunAction(b), RunAction(a)))`` (:mod:`.tree_layout` lays it out)."""
     return Control("Fallback", [action, Control("Sequence", [Action(enabler), Action(action.action)])])
-
