@@ -4,8 +4,8 @@ A :class:`Slot` is a condition of the tree (a goal condition or a pre-condition 
 leaf until it is expanded into the PPAs (:class:`PPA`, *postcondition-precondition-action*) of its
 achievers. :func:`tick_slot` ticks a slot against a :class:`ModelRun`'s state as the reactive tree
 would tick it from the root (every action completes in one tick) and records the first bare
-condition that fails, which the planner expands next. :func:`ppa_size` is how many tree nodes a PPA
-adds; :func:`checked` lists which learned conditions the tree checks.
+condition that fails, which the planner expands next. :func:`ppa_size` is how many nodes a PPA
+adds in the unit of the node bounds; :func:`checked` lists which learned conditions the tree checks.
 """
 
 from __future__ import annotations
@@ -160,8 +160,16 @@ def tick_ppa(ppa: PPA, run: ModelRun) -> bool:
 
 
 def ppa_size(model: ActionModel, split_transient: bool) -> int:
-    """Tree nodes of ``PPA(model)``: its pre-conditions, the action and one sequence per run of
-    stable / transient pre-conditions (:mod:`.tree_layout`)."""
+    """Nodes of ``PPA(model)`` in the earliest-first nesting: its pre-conditions, the action and one
+    sequence per run of stable / transient pre-conditions -- the unit of ``max_nodes`` and of the
+    recovery budget.
+
+    The tree itself groups each run of bare pre-conditions into at most two blocks (:mod:`.tree_layout`),
+    so it has as many nodes or fewer (N_nbt counts the tree). The budget stays in this unit because it was
+    measured in it: counted in the grouped nodes, the same ``recovery_budget`` shrinks with the plan
+    (stacking and tidy by 3-8 %) and trimmed a recovery that tidy descend, seed 21, needed (livelocks 0 -> 2,
+    exec/exec+p 1.00/1.00 -> 0.98/0.99, ``bt-learn evaluate``).
+    """
     if not model.pre:
         return 1
     kinds = [p.stable or not split_transient for p in sorted(model.pre, key=lambda p: p.order)]

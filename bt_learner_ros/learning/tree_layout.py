@@ -12,6 +12,15 @@ demonstrations, earliest first, and laid out as nested ReactiveSequence / Sequen
 order, e.g. ``ReactiveSequence(r1, Sequence(t1, ReactiveSequence(r2, RunAction(a))))``: each
 condition is re-checked (or not) only while conditions and actions established after it run.
 
+Within a run of bare pre-conditions (none with an achiever between them) the order is free: a bare
+condition runs nothing, so while a later child runs, a ReactiveSequence ancestor re-checks exactly the
+stable conditions before it and a memory Sequence skips exactly the transient ones, whatever their order
+among themselves; on the first pass every one is checked and the first that fails fails the PPA either
+way. Such a run is therefore laid out as at most two blocks, stable and transient, in the order that
+continues the run before it (and ends as the run after it begins): ``t1 r1 t2 r2 a`` becomes
+``ReactiveSequence(r1, r2, Sequence(t1, t2, a))``, two control nodes instead of four, with the same ticks
+(``test/learning/test_tree_layout.py`` ticks both layouts side by side).
+
 An expanded condition becomes ``Fallback(c, PPA(a_1), PPA(a_2), ...)`` (``ReactiveFallback`` on
 request); conditions of one PPA that share an achiever (:mod:`.recovery`) are checked together,
 ``Fallback(Sequence(c1, c2), PPA(a))``; several goal conditions are a ``ReactiveSequence``. An action
@@ -60,8 +69,47 @@ def ppa_node(ppa: PPA, layout: Layout) -> Node:
     return _chain(ppa.slots, leaf, layout)
 
 
+def _reactive(slot: Slot, layout: Layout) -> bool:
+    """Whether ``slot`` is re-checked every tick (stable, or every pre-condition without the split)."""
+    return slot.stable or not layout.split_transient
+
+
+def grouped(slots: Sequence[Slot], layout: Layout) -> list[Slot]:
+    """``slots`` with each run of bare ones in at most two blocks, stable and transient (module doc).
+
+    Expanded slots keep their places; within a block the earliest-first order is kept. A block of the
+    kind of the slot before the run goes first; with no slot before it, the block of the kind of the
+    expanded slot after it goes last.
+    """
+    out: list[Slot] = []
+    i = 0
+    while i < len(slots):
+        if slots[i].expansion is not None:
+            out.append(slots[i])
+            i += 1
+            continue
+        j = i
+        while j < len(slots) and slots[j].expansion is None:
+            j += 1
+        run = slots[i:j]
+        stable = [s for s in run if _reactive(s, layout)]
+        transient = [s for s in run if not _reactive(s, layout)]
+        if out:
+            stable_first = _reactive(out[-1], layout)
+        else:
+            stable_first = j == len(slots) or not _reactive(slots[j], layout)
+        out += stable + transient if stable_first else transient + stable
+        i = j
+    return out
+
+
 def _chain(slots: Sequence[Slot], action: Node, layout: Layout) -> Node:
     """Nested runs: ReactiveSequence for stable pre-conditions, Sequence (memory) for transient ones."""
+    return _runs(grouped(slots, layout), action, layout)
+
+
+def _runs(slots: Sequence[Slot], action: Node, layout: Layout) -> Node:
+    """The runs of ``slots`` in their order, each nesting the rest and finally ``action``."""
     if not slots:
         return action
     reactive = slots[0].stable or not layout.split_transient
@@ -69,7 +117,7 @@ def _chain(slots: Sequence[Slot], action: Node, layout: Layout) -> Node:
     while end < len(slots) and (slots[end].stable or not layout.split_transient) == reactive:
         end += 1
     children = [slot_node(s, layout) for s in slots[:end]]
-    children.append(_chain(slots[end:], action, layout))
+    children.append(_runs(slots[end:], action, layout))
     return Control("ReactiveSequence" if reactive else "Sequence", children)
 
 
