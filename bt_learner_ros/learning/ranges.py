@@ -124,7 +124,11 @@ def exclude_counter_examples(low: np.ndarray, high: np.ndarray, shown_low: np.nd
     """Clip the widened ranges ``[low, high]`` (shape (m,)) of one condition set until no counter-example
     state (rows of shape (n, m)) lies inside all of them (module doc).
 
-    A counter-example the set already excludes is left alone. Otherwise the feature on which it lies
+    A counter-example the set already excludes with the maximum margin is left alone: on some feature the
+    range ends at most half-way from the demonstrated extreme to it (it lies at least twice the widening
+    beyond the demonstrated range; a range that stops short of a counter-example but beyond half-way
+    excludes it from the demonstrated values, not from a new demonstration's, whose "not yet" may lie
+    nearer). Otherwise the feature on which it lies
     farthest beyond the demonstrated range ``[shown_low, shown_high]``, relative to the widening on that
     side, is clipped to half-way between the demonstrated extreme and the counter-example (the
     maximum-margin boundary; that choice gives up the smallest share of a widening), but never closer
@@ -138,11 +142,11 @@ def exclude_counter_examples(low: np.ndarray, high: np.ndarray, shown_low: np.nd
     order = np.argsort([np.max(_exclusion_ratios(x, low, high, shown_low, shown_high, margin)) for x in states],
                        kind="stable")
     for state in states[order]:
-        if not np.all((state >= low) & (state <= high)):
-            continue  # already excluded (NaN counts as excluded)
+        if np.isnan(state).any():
+            continue  # a state not fully seen says nothing (NaN counts as excluded)
         ratio = _exclusion_ratios(state, low, high, shown_low, shown_high, margin)
-        if not np.isfinite(ratio).any():
-            continue
+        if not np.isfinite(ratio).any() or np.max(ratio) >= 2.0:
+            continue  # excluded, by a range that ends at most half-way to it on some feature
         k = int(np.argmax(ratio))
         if state[k] > shown_high[k]:
             high[k] = max(0.5 * (shown_high[k] + state[k]), shown_high[k] + margin)

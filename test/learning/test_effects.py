@@ -63,11 +63,13 @@ def test_an_action_whose_post_conditions_held_at_its_start_gets_its_effect():
     low, high = conditions["Grasp"].post["dz_table_cup"]
     assert not starts_accepted(aligned, "Grasp", conditions["Grasp"].post, 5).any()
     # its range is the post-condition range the same widening gives it: from the lowest lifted value (the
-    # smallest lift at s = 15/19) down by 25 % of the feature's mean value -- still above the highest start
-    # (the largest lift's median start, at s = 2/19), so nothing needed clipping
+    # smallest lift at s = 15/19) down by 25 % of the feature's mean value -- which stops above the highest
+    # start (the largest lift's median start, at s = 2/19) but beyond half-way to it, so it is clipped
+    # half-way: the maximum-margin boundary between the lifted values and the nearest "not yet lifted"
     shown_low, nearest = 0.03 + 0.028 * 15 / 19, 0.03 + 0.032 * 2 / 19
     scale = np.mean([0.03 + lift * np.arange(15, 20) / 19 for lift in (0.030, 0.032, 0.028)])
-    assert low == pytest.approx(shown_low - 0.25 * scale)
+    assert shown_low - 0.25 * scale < 0.5 * (shown_low + nearest)
+    assert low == pytest.approx(0.5 * (shown_low + nearest))
     assert low > nearest and high > 0.03 + 0.032
     assert "dz_table_cup" not in conditions["Reach"].post  # the reach's own post-condition already separated
 

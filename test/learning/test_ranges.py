@@ -116,3 +116,22 @@ def test_exclude_counter_examples_clips_the_feature_with_the_largest_share_of_it
     # below the range, and never closer than the margin: -0.008 is 0.008 below -> clipped to -0.005, not -0.004
     new_low, _ = exclude_counter_examples(low, high, shown_low, shown_high, np.array([[-0.008, 0.05]]), 0.005)
     assert new_low.tolist() == pytest.approx([-0.005, -0.1])
+
+
+def test_a_range_that_stops_short_of_a_counter_example_but_beyond_half_way_is_clipped_half_way():
+    # "held": the hand 0.040-0.055 from the cube, widened to 0.076; the grasp started 0.080 away. The widened
+    # range excludes that start, but a new demonstration whose reach ends at 0.071 would read "held" -- the
+    # range may reach only half-way to the nearest "not yet", (0.055 + 0.080) / 2 = 0.0675
+    low, high = np.array([0.020]), np.array([0.076])
+    shown_low, shown_high = np.array([0.040]), np.array([0.055])
+    _, new_high = exclude_counter_examples(low, high, shown_low, shown_high, np.array([[0.080], [0.092]]), 0.005)
+    assert new_high.tolist() == pytest.approx([0.0675])
+    # a range that ends at or before half-way already excludes with the maximum margin: left as it is
+    _, same_high = exclude_counter_examples(np.array([0.020]), np.array([0.066]), shown_low, shown_high,
+                                            np.array([[0.080]]), 0.005)
+    assert same_high.tolist() == pytest.approx([0.066])
+    # with two features, one that ends half-way to the state suffices: the other keeps its widening
+    low2, high2 = np.array([0.020, -0.2]), np.array([0.066, 0.2])
+    _, both = exclude_counter_examples(low2, high2, np.array([0.040, -0.1]), np.array([0.055, 0.1]),
+                                       np.array([[0.080, 0.15]]), 0.005)
+    assert both.tolist() == pytest.approx([0.066, 0.2])
