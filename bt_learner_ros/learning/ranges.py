@@ -240,8 +240,24 @@ Derivation: the goal is checked at every tick of a run (10 Hz, runs up to 60 s: 
 with a condition out of range makes a reactive tree redo an achiever (the cup taken back out of the bin
 it rests in). For a condition to stay in range through a whole run with 95 %, one tick may leave it with
 at most 0.05 / 600 = 8e-5, the two-sided normal tail beyond 3.9 standard deviations: 4. The noise is the
-recording's own (the samples' spread about each demonstration's end value, the objects at rest), so the
-same camera's noise at run time is what is tolerated."""
+recording's own (the samples' spread about each demonstration's end value, the objects at rest), but never
+taken below :data:`MARGIN_QUANTILE_Z` of the ``margin``: the camera the robot runs with is not the one that
+recorded the demonstrations (or not in the same light), and a recording quieter than the camera the margin
+is designed for must not make the goal assume less noise than that.
+
+Measured with that floor (``bt-learn simulate --task T --style S --seed K``, ``bt-learn evaluate DATASET
+--seed K``, default column, 3 tasks x 2 styles x seeds 0, 21 and 7): the simulated recordings have 1-3 mm of
+marker noise per participant and the runs 2 mm. Stacking descend, seed 7, p02 recorded with little noise:
+"cube2 on cube1" ended at 0.0596 m, 9.6 mm over the stacked 0.050 m, and one tick that read 0.060 during
+the reach for cube3 made the tree grasp cube2 on the stack again, then try the reach with the hand full 32
+times (a livelock, undisturbed and perturbed). With the floor: livelocks 1+1 -> 0+0 there, exec/exec+p
+0.97/0.98 -> 0.98/0.99; leaving one out, stacking lift seed 0 agreement 0.98 -> 1.00 and skipped 1 -> 0,
+tidy descend seed 0 skipped 3 -> 2, seed 21 agreement 0.95 -> 0.97; every other exec, exec+p, livelock
+and skipped figure unchanged; N_nbt -7 to +6."""
+MARGIN_QUANTILE_Z = 1.959963984540054
+"""The margin bounds the camera's 95th-percentile pair-distance error (:data:`~.config.DEFAULT_MARGIN`): for
+normal errors a standard deviation of at most ``margin / 1.96`` (2.6 mm for the default 5 mm), the least
+noise a goal range allows for (:data:`GOAL_NOISE_Z`)."""
 
 
 def end_samples(aligned: AlignedDemonstrations, columns: list[int], n_p: int = DEFAULT_N_P) -> list[np.ndarray]:
@@ -269,7 +285,8 @@ def end_state_ranges(aligned: AlignedDemonstrations, features: list[str], n_p: i
     hand. So a goal height (``dz``) between two objects (not the actor; the selection is
     :func:`~.action_models.goal_at_rest`'s) gets the range of its values over the
     last ``n_p`` labelled samples of every demonstration, ``[min - w, max + w]`` with ``w`` the larger of
-    ``margin`` and :data:`GOAL_NOISE_Z` times the marker noise those samples show, widened (with
+    ``margin`` and :data:`GOAL_NOISE_Z` times the marker noise those samples show (at least ``margin / 1.96``,
+    :data:`MARGIN_QUANTILE_Z`), widened (with
     ``tolerance_interval``) to the tolerance interval ``mean +- k s`` of the demonstrations' end means
     (:func:`tolerance_factor` of their number): the person's spread generalised, without the distance
     term. The caller intersects it with the learned post-condition range (it never widens that).
@@ -291,6 +308,7 @@ def end_state_ranges(aligned: AlignedDemonstrations, features: list[str], n_p: i
     residuals = np.concatenate([e - m for e, m in zip(ends, means)], axis=0)
     dof = max(1, int(np.isfinite(residuals).sum(axis=0).min()) - len(ends))
     noise = np.sqrt(np.nansum(residuals ** 2, axis=0) / dof)  # the marker noise of each feature at rest
+    noise = np.maximum(noise, margin / MARGIN_QUANTILE_Z)  # never less than the camera the margin allows for
     widening = np.maximum(margin, GOAL_NOISE_Z * noise)
     low = np.nanmin(samples, axis=0) - widening
     high = np.nanmax(samples, axis=0) + widening

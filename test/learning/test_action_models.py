@@ -134,8 +134,10 @@ def test_the_goal_at_rest_takes_the_end_states_range_not_the_distance_margin() -
     assert learned[0] <= 0.07 <= learned[1]
     goal = goal_at_rest(aligned, goal_conditions(aligned, conditions, actor="hand"), "hand", n_p=5)
     (rest,) = [g.condition for g in goal]
-    # the end states: 0.050 +- 1 mm of noise (sample std 1 mm: 4 of it beyond the extremes, or the 5 mm margin)
-    assert rest.min == pytest.approx(0.049 - 0.005, abs=1e-3) and rest.max == pytest.approx(0.051 + 0.005, abs=1e-3)
+    # the end states: 0.050 +- 1 mm of noise; 4 standard deviations beyond the extremes, of the recording's 1 mm
+    # or, more, of the 5 mm / 1.96 = 2.55 mm the margin allows a camera: 10.2 mm
+    floor = 4 * 0.005 / 1.959964
+    assert rest.min == pytest.approx(0.049 - floor, abs=1e-3) and rest.max == pytest.approx(0.051 + floor, abs=1e-3)
     assert not rest.holds(0.07) and rest.holds(0.050)
     assert learned[0] <= rest.min and rest.max <= learned[1]  # never wider than the learned range
     # the actor's relations and the open-ended "hand away" conditions are not touched
@@ -148,8 +150,9 @@ def test_the_goal_at_rest_takes_the_end_states_range_not_the_distance_margin() -
 
 def test_the_goal_at_rest_bounds_a_distance_from_above_only() -> None:
     # the same place with the distance recorded too (the cube straight above its base: d = dz). Widened by half
-    # the 5 cm, "placed" accepted the cube held 2.5 cm above the stack; at rest it ends 6 mm above the end states,
-    # and nearer than the person's cube rested stays "placed" (released nearer the centre of the base)
+    # the 5 cm, "placed" accepted the cube held 2.5 cm above the stack; at rest it ends 10 mm above the end states
+    # (4 x the 2.55 mm of noise the margin allows for), and nearer than the person's cube rested stays "placed"
+    # (released nearer the centre of the base)
     demos = [Demonstration(d.participant, d.name, d.t, d.actions, ["dz_base_cube", "d_base_cube", "d_hand_cube"],
                            np.stack([d.values[:, 0], d.values[:, 0], d.values[:, 1]], axis=1)) for d in _place_demos()]
     aligned = align_actions(demos)
@@ -158,7 +161,7 @@ def test_the_goal_at_rest_bounds_a_distance_from_above_only() -> None:
     assert learned[1] >= 0.075
     goal = goal_at_rest(aligned, goal_conditions(aligned, conditions, actor="hand"), "hand", n_p=5)
     (distance,) = [g.condition for g in goal if g.condition.feature == "d_base_cube"]
-    assert distance.max == pytest.approx(0.051 + 0.005, abs=1e-3) and not distance.holds(0.07)
+    assert distance.max == pytest.approx(0.051 + 4 * 0.005 / 1.959964, abs=1e-3) and not distance.holds(0.07)
     assert distance.min == learned[0] and distance.holds(0.03)
 
 
