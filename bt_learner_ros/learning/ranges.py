@@ -241,9 +241,9 @@ with a condition out of range makes a reactive tree redo an achiever (the cup ta
 it rests in). For a condition to stay in range through a whole run with 95 %, one tick may leave it with
 at most 0.05 / 600 = 8e-5, the two-sided normal tail beyond 3.9 standard deviations: 4. The noise is the
 recording's own (the samples' spread about each demonstration's end value, the objects at rest), but never
-taken below :data:`MARGIN_QUANTILE_Z` of the ``margin``: the camera the robot runs with is not the one that
-recorded the demonstrations (or not in the same light), and a recording quieter than the camera the margin
-is designed for must not make the goal assume less noise than that.
+taken below ``margin / MARGIN_QUANTILE_Z`` (:data:`MARGIN_QUANTILE_Z`): the camera the robot runs with is
+not the one that recorded the demonstrations (or not in the same light), and a recording quieter than the
+camera the margin is designed for must not make the goal assume less noise than that.
 
 Measured with that floor (``bt-learn simulate --task T --style S --seed K``, ``bt-learn evaluate DATASET
 --seed K``, default column, 3 tasks x 2 styles x seeds 0, 21 and 7): the simulated recordings have 1-3 mm of

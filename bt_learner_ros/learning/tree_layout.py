@@ -112,9 +112,9 @@ def _runs(slots: Sequence[Slot], action: Node, layout: Layout) -> Node:
     """The runs of ``slots`` in their order, each nesting the rest and finally ``action``."""
     if not slots:
         return action
-    reactive = slots[0].stable or not layout.split_transient
+    reactive = _reactive(slots[0], layout)
     end = 1
-    while end < len(slots) and (slots[end].stable or not layout.split_transient) == reactive:
+    while end < len(slots) and _reactive(slots[end], layout) == reactive:
         end += 1
     children = [slot_node(s, layout) for s in slots[:end]]
     children.append(_runs(slots[end:], action, layout))
