@@ -239,7 +239,9 @@ orders).
 {headline_rows}
 
 - **N_cs**: share of the necessary conditions (task.yaml) found, mean over participants; **N_cs tree**:
-  the same, counting only the conditions the built tree checks. The necessary conditions are the paper's
+  the same, counting only the conditions the built tree checks (a post-condition counts where the tree checks
+  its feature on the value that action leaves it at: achieved by running it, checked bare after it ran, or
+  re-checked by the goal; `evaluation/metrics.py`, `in_tree_score`). The necessary conditions are the paper's
   in the `descend` style (trash 13, stacking 44, tidy 26). In the `lift` style a grasp's necessary
   post-condition is what that grasp changes, the object's height over the table it lay on
   (`dz_table_<object>`), instead of the hand's distance and height to the object: the reach already ends

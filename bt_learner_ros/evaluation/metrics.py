@@ -84,7 +84,12 @@ def in_tree_score(result: "LearnResult", task: TaskSpec) -> float:
     """N_cs counting only the necessary conditions the built tree checks, in [0, 1] (0 when no tree).
 
     A necessary ``(action, "pre", f)`` counts when the tree checks ``f`` as a pre-condition in the PPA of
-    ``action``; ``(action, "post", f)`` when the tree achieves a condition on ``f`` by running ``action``.
+    ``action``; ``(action, "post", f)`` when the tree checks a condition on ``f`` that ``action``'s post-condition
+    makes hold: one it achieves by running ``action``, or one that, in the model's run of the tree, holds on the
+    value ``action`` left ``f`` at (a carry run for the drop's first pre-condition also brings about the second,
+    which the tree then checks bare; the goal checked after the action that set it). Until 2026-12 only the
+    first kind counted: a post-condition checked bare was missed, and N_cs in the tree read 0.01-0.09 lower
+    (docs/results.md).
 
     Raises:
         LearningError: ``task`` defines no necessary conditions.

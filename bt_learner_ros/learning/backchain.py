@@ -127,7 +127,10 @@ class BackchainResult:
         scene_conditions: ``(owner, condition)`` of the learned conditions left out of the tree.
         in_tree: which learned conditions the tree checks: ``(action, "pre", feature)`` for a
             pre-condition of ``action`` in its PPA, ``(action, "post", feature)`` for a condition on
-            ``feature`` that the tree achieves by running ``action``, ``("goal", "goal", feature)``.
+            ``feature`` that the tree achieves by running ``action`` or, in the model's run of the built tree,
+            finds holding on the value ``action`` left it at by that post-condition (the drop's bare "over the
+            trashcan" after the carry that was run for another of its pre-conditions;
+            :attr:`~.plan_tree.ModelRun.confirmed`), ``("goal", "goal", feature)``.
         conflicts: ``(action, condition, value)`` where, in the model run of the built tree, ``action`` was
             run to achieve ``condition`` but leaves its feature at ``value``, outside the range (the
             post-condition range only overlaps it): found at build time, a place where the robot may
@@ -265,7 +268,12 @@ def backchain(goal: Sequence[GoalCondition | Condition], actions: Sequence[Actio
                                     in_tree.restorers if check_undone_preconditions else None, retries)
             guards = guard_goal_slots(goal_slots, run.held_by, final_states, actor)
             tree = to_node(goal_slots, Layout(split_transient, reactive_fallback, retries))
-            return BackchainResult(tree, "", expansions, run.executed, in_tree.found, checked(goal_slots),
+            # the root ReactiveSequence re-checks every goal condition at every tick, up to the one where the last
+            # action ends: each on the value that the action which set it last left it at
+            run.confirmed |= {(run.effect_of[c.feature], c.feature) for g in goal_slots for c in (g.condition, *g.also)
+                              if c.feature in run.effect_of}
+            confirmed = {(action, "post", feature) for action, feature in run.confirmed}
+            return BackchainResult(tree, "", expansions, run.executed, in_tree.found, checked(goal_slots) | confirmed,
                                    list(run.conflicts), guards)
         slot = run.failed
         if slot is None:  # pragma: no cover - a failing tick always fails at a bare condition

@@ -79,6 +79,10 @@ class ModelRun:
         held_by: a bare slot found holding -> the action that had last set its feature then (absent: it
             held in the initial state), for :mod:`.goal_guards`.
         margin: how far inside its range a value an action set must lie to hold (:func:`holds_in_model`).
+        effect_of: feature -> the action that last set it as one of its post-conditions (absent when the last
+            action to set it only moved it as a side effect, or none did).
+        confirmed: ``(action, feature)`` of every condition ticked and found holding on a value that ``action``
+            left ``feature`` at by its post-condition: the tree checks that post-condition of ``action`` there.
     """
 
     state: dict[str, float]
@@ -91,6 +95,8 @@ class ModelRun:
     trail: list[tuple[list[Slot], Slot]] = field(default_factory=list)
     held_by: dict[Slot, str] = field(default_factory=dict)
     margin: float = 0.0
+    effect_of: dict[str, str] = field(default_factory=dict)
+    confirmed: set[tuple[str, str]] = field(default_factory=set)
 
 
 def tick_slots(slots: list[Slot], run: ModelRun) -> bool:
@@ -128,8 +134,11 @@ def tick_slot(slot: Slot, run: ModelRun) -> bool:
     """Tick ``slot`` (its condition, else its achievers' PPAs in order) in the model; True = it holds
     (:func:`holds_in_model`). ``run.trail`` ends with ``slot``'s entry (:func:`tick_slots`)."""
     if holds_in_model(slot, run):
-        if slot.expansion is None and slot.condition.feature in run.setter:
-            run.held_by.setdefault(slot, run.setter[slot.condition.feature])
+        feature = slot.condition.feature
+        if slot.expansion is None and feature in run.setter:
+            run.held_by.setdefault(slot, run.setter[feature])
+        if feature in run.effect_of:
+            run.confirmed.add((run.effect_of[feature], feature))
         return True
     if slot.expansion is None:
         if run.failed is None:
@@ -155,6 +164,10 @@ def tick_ppa(ppa: PPA, run: ModelRun) -> bool:
         run.state[feature] = value
         run.setter[feature] = ppa.model.action
         run.set_at[feature] = tuple(run.trail)
+        if feature in ppa.model.effects:
+            run.effect_of[feature] = ppa.model.action
+        else:
+            run.effect_of.pop(feature, None)
     run.executed.append(ppa.model.action)
     return True
 

@@ -737,3 +737,40 @@ def test_a_value_an_action_sets_on_the_edge_of_a_range_does_not_hold_it_in_the_m
     assert not reaches(plain.tree, StripsWorld(robot, initial), [goal[0].condition], ticks=200)
     world = StripsWorld(robot, initial)
     assert reaches(margin.tree, world, [goal[0].condition]) and world.started == ["Reach", "Grasp", "Carry"]
+
+
+def test_a_post_condition_the_tree_checks_bare_after_the_action_that_set_it_counts_as_in_the_tree() -> None:
+    # the drop needs the object over the bin (dx) and near it (d); the carry, run for "over", also brings "near"
+    # about, which the drop's PPA then checks bare: the tree checks the carry's post-condition on d there. A
+    # feature the carry only moved (a side effect, not its post-condition) is not credited to it.
+    over, near = Condition("dx_obj_bin", -0.02, 0.02), Condition("d_obj_bin", 0.1, 0.3)
+    inside = Condition("in_bin", 1, 1)
+    carry = ActionModel("Carry", post={"dx_obj_bin": (-0.02, 0.02), "d_obj_bin": (0.1, 0.3)},
+                        effects={"dx_obj_bin": 0.0, "d_obj_bin": 0.2}, start={"dx_obj_bin": 0.4, "d_obj_bin": 0.5})
+    drop = ActionModel("Drop", pre=[PreCondition(over, order=0.1), PreCondition(near, order=0.5)],
+                       post={"in_bin": (1, 1)}, effects={"in_bin": 1.0}, start={"in_bin": 0.0})
+    initial = {"dx_obj_bin": 0.4, "d_obj_bin": 0.5, "in_bin": 0.0}
+    result = backchain([inside], [carry, drop], initial, recovery_budget=0)
+    assert result.tree == Control("Fallback", [inside, Control("ReactiveSequence", [
+        Control("Fallback", [over, Action("Carry")]), near, Action("Drop")])])
+    assert result.in_tree == {("goal", "goal", "in_bin"), ("Drop", "post", "in_bin"), ("Drop", "pre", "dx_obj_bin"),
+                              ("Drop", "pre", "d_obj_bin"), ("Carry", "post", "dx_obj_bin"),
+                              ("Carry", "post", "d_obj_bin")}
+    moved = ActionModel("Carry", post={"dx_obj_bin": (-0.02, 0.02)}, effects={"dx_obj_bin": 0.0},
+                        start={"dx_obj_bin": 0.4}, side_effects={"d_obj_bin": 0.2})
+    result = backchain([inside], [moved, drop], initial, recovery_budget=0)
+    assert result.built and ("Carry", "post", "d_obj_bin") not in result.in_tree
+
+
+def test_a_goal_condition_re_checked_after_the_last_action_that_set_it_counts_as_its_post_condition() -> None:
+    # "over the stack" is achieved by the carry; the place, run for "on the stack", leaves it where it was (its
+    # post-condition holds it): the root ReactiveSequence re-checks "over" on the value the place left
+    over, low = Condition("dx_a_b", -0.02, 0.02), Condition("dz_a_b", 0.0, 0.05)
+    carry = ActionModel("Carry", post={"dx_a_b": (-0.02, 0.02)}, effects={"dx_a_b": 0.0},
+                        start={"dx_a_b": 0.4})
+    place = ActionModel("Place", pre=[PreCondition(over)], post={"dx_a_b": (-0.02, 0.02), "dz_a_b": (0.0, 0.05)},
+                        effects={"dx_a_b": 0.0, "dz_a_b": 0.03}, start={"dx_a_b": 0.0, "dz_a_b": 0.2})
+    goal = [GoalCondition(over, 0.1), GoalCondition(low, 0.9)]
+    result = backchain(goal, [carry, place], {"dx_a_b": 0.4, "dz_a_b": 0.2}, recovery_budget=0)
+    assert result.plan == ["Carry", "Place"]
+    assert {("Carry", "post", "dx_a_b"), ("Place", "post", "dx_a_b"), ("Place", "post", "dz_a_b")} <= result.in_tree
