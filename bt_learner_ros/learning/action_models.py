@@ -30,7 +30,7 @@ from bt_learner_ros.learning.config import (DEFAULT_ACTOR, DEFAULT_INVARIANT_SHA
                                            DEFAULT_TOLERANCE_INTERVAL)
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase, where
 from bt_learner_ros.learning.ranges import (ActionConditions, earlier_starts, end_samples, end_state_ranges,
-                                          exclude_counter_examples)
+                                          exclude_counter_examples, segment_start)
 
 
 def in_range_since(series: np.ndarray, index: int, low: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -345,6 +345,69 @@ def goal_at_rest(aligned: AlignedDemonstrations, goal: list[GoalCondition], acto
                 low = c.min
             g = replace(g, condition=replace(c, min=max(c.min, low), max=min(c.max, high)))
         result.append(g)
+    return exclude_not_yet_at_rest(aligned, result, [g.condition.feature for g in narrowed], n_p, margin)
+
+
+def exclude_not_yet_at_rest(aligned: AlignedDemonstrations, goal: list[GoalCondition], features: list[str],
+                            n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN) -> list[GoalCondition]:
+    """The goal with the conditions on ``features`` (:func:`goal_at_rest`'s narrowed heights and distances)
+    clipped so that each pair's conditions fail where the demonstrations show that pair not yet at rest.
+
+    Discrimination (:func:`~.ranges.exclude_counter_examples`, applied to the goal at rest). The counter-example
+    of a pair in a demonstration is the state at the start of its last segment at which the pair lies outside
+    its end states' hull (:func:`~.ranges.end_samples`) by more than ``margin`` on one of these features: the
+    pair just before it came to rest -- cube2 held over cube1 as the place begins. Where the pair's
+    conditions, as a set, accept that state, each of them that can (the state lies more than ``margin``
+    beyond its hull) is clipped half-way to it, never closer than ``margin`` to the hull: backchaining expands
+    each goal condition on its own, so a set that discriminates only as a whole still lets an achiever of one
+    condition stand for the last action. A distance keeps its lower end (nearer than at rest is in).
+
+    Why. The noise allowance of the goal at rest (4 sigma of the resting noise, :func:`~.ranges.end_state_ranges`)
+    grows with a noisy recording: one participant's "cube2 on cube1" (stacking, descending style, seed 0,
+    p10) rested at 4.4-5.8 cm and allowed up to 8.6 cm in both height and distance, while its places began
+    6.8-9.4 cm over cube1, where the carries had left cube2. The carry then achieved the goal in the model, and
+    the tree, replayed on the
+    demonstration left out, ran the carry again during the person's place (4 of the 21 skipped segments
+    of seeds 0 and 21, leaving one out). Only the last not-at-rest state counts: earlier ones (the trash on
+    the table before it was picked up, at whatever distance from the table's marker) are where an object
+    lay, not how it comes to rest, and a pair whose last not-at-rest state the set already excludes (the
+    trash held high over its can before the drop, by its height) is left as it is.
+    """
+    if not features or not aligned.demos:
+        return goal
+    index = {n: i for i, n in enumerate(aligned.feature_names)}
+    pairs: dict[tuple[str, ...], list[str]] = {}
+    for feature in dict.fromkeys(features):
+        pairs.setdefault(tuple(sorted(feature_objects(feature) or ())), []).append(feature)
+    result = list(goal)
+    for names in pairs.values():
+        columns = [index[f] for f in names]
+        conditions = [next(g.condition for g in result if g.condition.feature == f) for f in names]
+        low, high = np.array([c.min for c in conditions]), np.array([c.max for c in conditions])
+        shown = np.concatenate(end_samples(aligned, columns, n_p), axis=0)
+        is_distance = np.array([feature_kind(f) == "d" for f in names])
+        shown_low, shown_high = np.where(is_distance, low, np.nanmin(shown, axis=0)), np.nanmax(shown, axis=0)
+        states = []
+        for prepared in aligned.demos:
+            for segment in reversed(prepared.segments):
+                state = segment_start(prepared.values[:, columns], segment.start, segment.stop, n_p)
+                if np.any((state > shown_high + margin) | (state < shown_low - margin)):
+                    states.append(state)
+                    break
+        counter = np.array(states, dtype=float).reshape(len(states), len(columns))
+        accepted = counter[np.all((counter >= low) & (counter <= high), axis=1)]
+        new_low, new_high = low.copy(), high.copy()
+        for j in range(len(names)):
+            beyond = accepted[(accepted[:, j] > shown_high[j] + margin) | (accepted[:, j] < shown_low[j] - margin)]
+            if beyond.size:
+                clipped = exclude_counter_examples(low[j:j + 1], high[j:j + 1], shown_low[j:j + 1],
+                                                   shown_high[j:j + 1], beyond[:, j:j + 1], margin)
+                new_low[j], new_high[j] = clipped[0][0], clipped[1][0]
+        clipped_low = {f: float(v) for f, v, w in zip(names, new_low, low) if v > w}
+        clipped_high = {f: float(v) for f, v, w in zip(names, new_high, high) if v < w}
+        result = [replace(g, condition=replace(g.condition, min=max(g.condition.min, clipped_low.get(f, -math.inf)),
+                                               max=min(g.condition.max, clipped_high.get(f, math.inf))))
+                  if (f := g.condition.feature) in clipped_low or f in clipped_high else g for g in result]
     return result
 
 

@@ -289,7 +289,9 @@ def end_state_ranges(aligned: AlignedDemonstrations, features: list[str], n_p: i
     :data:`MARGIN_QUANTILE_Z`), widened (with
     ``tolerance_interval``) to the tolerance interval ``mean +- k s`` of the demonstrations' end means
     (:func:`tolerance_factor` of their number): the person's spread generalised, without the distance
-    term. The caller intersects it with the learned post-condition range (it never widens that).
+    term. The caller intersects it with the learned post-condition range (it never widens that), then clips it
+    where it would accept the pair's state just before it came to rest
+    (:func:`~.action_models.exclude_not_yet_at_rest`).
 
     Args:
         aligned: the recorded demonstrations.

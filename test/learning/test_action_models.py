@@ -10,12 +10,12 @@ from constructed_demos import constructed
 
 from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.bt.tree import Condition
-from bt_learner_ros.learning.action_models import (action_models, goal_at_rest, goal_centred, goal_conditions,
-                                                   in_range_since)
+from bt_learner_ros.learning.action_models import (action_models, exclude_not_yet_at_rest, goal_at_rest,
+                                                   goal_centred, goal_conditions, in_range_since)
 from bt_learner_ros.learning.strips import GoalCondition
 from bt_learner_ros.learning.preprocessing import align_actions
 from bt_learner_ros.learning.config import PAPER_STEPS
-from bt_learner_ros.learning.ranges import condition_ranges
+from bt_learner_ros.learning.ranges import condition_ranges, end_state_ranges
 
 PAPER_RANGES = {k: PAPER_STEPS[k] for k in ("relative_margin", "tolerance_interval")}
 """The paper's ranges (min/max plus the margin), so that the hand-computed ranges below hold."""
@@ -221,3 +221,38 @@ def test_a_feature_an_action_brings_to_one_place_is_a_side_effect_of_its_model()
     run = ModelRun({"height": 0.3})
     assert tick_ppa(PPA(ActionModel("Reach", side_effects=found), []), run)
     assert run.state["height"] == pytest.approx(0.0999, abs=1e-3)
+
+
+def _low_carry_place_demos() -> list[Demonstration]:
+    """Carry a cube down to 6.2 cm over its base, then Place it: it waits 5 samples there, then rests at 5.0 cm
+    with 3 mm of marker noise (a noisy recording)."""
+    demos = []
+    for i in range(3):
+        carry = np.linspace(0.12, 0.062, 20)
+        noise = 0.003 * np.where(np.arange(10) % 2, 1.0, -1.0)
+        place = np.concatenate([np.full(5, 0.062), np.linspace(0.062, 0.050, 5), 0.050 + noise])
+        dz = np.concatenate([carry, place])
+        hand = np.full(40, 0.04) + 0.001 * i
+        labels = np.array(["Carry"] * 20 + ["Place"] * 20, dtype=object)
+        demos.append(Demonstration("p", f"d{i}", np.arange(40) * 0.1, labels, ["dz_base_cube", "d_hand_cube"],
+                                   np.stack([dz, hand], axis=1)))
+    return demos
+
+
+def test_the_goal_at_rest_fails_where_the_pair_is_not_yet_at_rest() -> None:
+    # the noise allowance of a noisy recording (4 x ~3.3 mm beyond the 4.7-5.3 cm the cube rests at) reaches
+    # 6.6 cm, over the 6.2 cm at which every place starts: the carry would stand for the place. Clipped half-way
+    # to it (5.75 cm), but never nearer than the 5 mm margin to the end states: 5.3 + 0.5 = 5.8 cm
+    aligned = align_actions(_low_carry_place_demos())
+    conditions = condition_ranges(aligned, {}, {"Place": ["dz_base_cube"]}, n_p=5)
+    assert end_state_ranges(aligned, ["dz_base_cube"], n_p=5)["dz_base_cube"][1] > 0.062
+    (rest,) = [g.condition for g in goal_at_rest(aligned, goal_conditions(aligned, conditions, actor="hand"), "hand",
+                                                 n_p=5)]
+    assert rest.max == pytest.approx(0.053 + 0.005, abs=2e-4)
+    assert not rest.holds(0.062) and rest.holds(0.050) and rest.holds(0.047)
+    # conditions that already exclude the pair's last not-yet-at-rest state are left as they were
+    tight = [GoalCondition(Condition("dz_base_cube", 0.03, 0.060))]
+    assert exclude_not_yet_at_rest(aligned, tight, ["dz_base_cube"], n_p=5) == tight
+    wide = [GoalCondition(Condition("dz_base_cube", 0.03, 0.070))]
+    assert exclude_not_yet_at_rest(aligned, wide, ["dz_base_cube"], n_p=5)[0].condition.max == pytest.approx(0.058,
+                                                                                                          abs=2e-4)
