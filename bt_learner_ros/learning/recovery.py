@@ -11,18 +11,21 @@ each achieving action appears once per PPA (checking only one of them lets a con
 coincidence skip the action the other needs). The recovery expansions add at most a budget of nodes
 (``recovery_budget`` times the plan's nodes); an expansion that does not fit is skipped.
 
-A condition checked once before its action starts (transient) and one re-checked while it runs (stable)
-do not share a subtree: the transient one would then be re-checked too, and the action invalidates it.
-But where a transient condition's subtree is the achiever of a stable one, the stable condition is also
-checked in the transient one's ``Sequence`` before the action starts (one node; two with the Sequence);
-its own leaf still re-checks it while the action runs. Without that, the carry's "held" pre-conditions
-on the hand--cube offsets failed in new scenes where the hand started level with the cube: the transient
-``dy`` held by coincidence, so the reach was skipped, and the stable ``dx``, left bare by the budget,
-failed the tree (stacking, undisturbed runs stuck at root FAILURE). The reverse case -- a transient
-condition left bare whose achiever already expands a stable sibling -- cannot share that check (it would
-be re-checked while the action runs), so it gets its own expansion *whatever the budget*: the budget may
-trim rare recoveries, but here the stable condition holding by coincidence skips the achiever in an
-undisturbed run (stacking, seed 0, p08: the hand level with cube3 in ``y`` skipped the reach to cube3, and
+A condition checked once before its action starts (transient) and one re-checked while it runs (stable) do
+not share a subtree: the transient one would then be re-checked too, and the action invalidates it. But
+where a transient condition's subtree is the achiever of a stable one, the stable condition is also checked
+in the transient one's ``Sequence`` before the action starts (one node; two with the Sequence); its own leaf
+still re-checks it while the action runs. Without that, the carry's "held" pre-conditions on the hand--cube
+offsets failed in new scenes where the hand started level with the cube: the transient ``dy`` held by
+coincidence, so the reach was skipped, and the stable ``dx``, left bare by the budget, failed the tree
+(stacking, undisturbed runs stuck at root FAILURE). That check is added whatever the budget: taken out of
+it, it was left out where the budget had run out, and the same coincidence stopped the lift-style stacking
+after placing cube2, the hand level with cube3 in ``y`` and 20 cm from it in ``x`` (seed 21: p07 reached the
+goal in 8 of 10 undisturbed and 5 of 10 perturbed runs; with it, in all 20). The reverse case -- a transient
+condition left bare whose achiever already expands a stable sibling -- cannot share that check (it would be
+re-checked while the action runs), so it gets its own expansion *whatever the budget*: the budget may trim
+rare recoveries, but here the stable condition holding by coincidence skips the achiever in an undisturbed
+run (stacking, seed 0, p08: the hand level with cube3 in ``y`` skipped the reach to cube3, and
 ``dx_hand_cube3``, bare, failed the tree in 2 of 10 new scenes). The copy is the achiever's PPA, usually a
 few nodes (the reach's pre-conditions are scene conditions).
 """
@@ -89,9 +92,9 @@ def _expand_one(slots: list[Slot], actions: Sequence[ActionModel], in_tree: InTr
         checked_once = by_action.get((model.action, False)) if slot.stable else None
         if checked_once is not None and slot.condition not in (checked_once.condition, *checked_once.also):
             cost = 1 if checked_once.also else 2  # the check, and the Sequence it makes
-            if cost <= budget[0]:  # the module doc's stable condition, checked before the start too
-                checked_once.also.append(slot.condition)
-                budget[0] -= cost
+            # the module doc's stable condition, checked before the start too, whatever the budget
+            checked_once.also.append(slot.condition)
+            budget[0] = max(0, budget[0] - cost)
         if (model.action, slot.stable) in by_action:
             shared = by_action[(model.action, slot.stable)]
             if slot.condition != shared.condition and slot.condition not in shared.also:  # one check per range

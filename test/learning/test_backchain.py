@@ -774,3 +774,20 @@ def test_a_goal_condition_re_checked_after_the_last_action_that_set_it_counts_as
     result = backchain(goal, [carry, place], {"dx_a_b": 0.4, "dz_a_b": 0.2}, recovery_budget=0)
     assert result.plan == ["Carry", "Place"]
     assert {("Carry", "post", "dx_a_b"), ("Place", "post", "dx_a_b"), ("Place", "post", "dz_a_b")} <= result.in_tree
+
+
+def test_the_stable_condition_is_checked_with_the_transient_one_whatever_the_budget() -> None:
+    # the same Grasp with a budget that has run out (0.01 of the plan's nodes: none left): the check of "at the
+    # object" in the transient condition's Fallback is still added -- left out, a hand near the can by coincidence
+    # but away from the object failed the tree after the stack's second cube (lift-style stacking, seed 21, p07)
+    actions, near_can, at_obj, held = _reach_grasp()
+    grasp = ActionModel("Grasp", pre=[PreCondition(near_can, stable=False, order=0), PreCondition(at_obj, order=1)],
+                        post={"held": (1, 1)}, effects={"held": 1.0}, start={"held": 0.0})
+    actions = [actions[0], grasp]
+    initial = {"d_hand_can": 0.6, "d_hand_obj": 0.5, "held": 0.0}
+    plan_only = backchain([held], actions, initial, recovery_budget=0)
+    result = backchain([held], actions, initial, recovery_budget=0.01)
+    assert result.tree == Control("Fallback", [held, Control("Sequence", [
+        Control("Fallback", [Control("Sequence", [near_can, at_obj]), Action("Reach")]),
+        Control("ReactiveSequence", [at_obj, Action("Grasp")])])])
+    _only_the_recovering_tree_acts(plan_only.tree, result.tree)
