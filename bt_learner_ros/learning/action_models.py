@@ -396,18 +396,17 @@ def exclude_not_yet_at_rest(aligned: AlignedDemonstrations, goal: list[GoalCondi
                     break
         counter = np.array(states, dtype=float).reshape(len(states), len(columns))
         accepted = counter[np.all((counter >= low) & (counter <= high), axis=1)]
-        new_low, new_high = low.copy(), high.copy()
-        for j in range(len(names)):
-            beyond = accepted[(accepted[:, j] > shown_high[j] + margin) | (accepted[:, j] < shown_low[j] - margin)]
-            if beyond.size:
-                clipped = exclude_counter_examples(low[j:j + 1], high[j:j + 1], shown_low[j:j + 1],
-                                                   shown_high[j:j + 1], beyond[:, j:j + 1], margin)
-                new_low[j], new_high[j] = clipped[0][0], clipped[1][0]
-        clipped_low = {f: float(v) for f, v, w in zip(names, new_low, low) if v > w}
-        clipped_high = {f: float(v) for f, v, w in zip(names, new_high, high) if v < w}
-        result = [replace(g, condition=replace(g.condition, min=max(g.condition.min, clipped_low.get(f, -math.inf)),
-                                               max=min(g.condition.max, clipped_high.get(f, math.inf))))
-                  if (f := g.condition.feature) in clipped_low or f in clipped_high else g for g in result]
+        if not accepted.size:
+            continue
+        bounds = {}  # each feature on its own (a state within the margin of its hull there is left to the others)
+        for j, feature in enumerate(names):
+            (lo,), (hi,) = exclude_counter_examples(low[j:j + 1], high[j:j + 1], shown_low[j:j + 1],
+                                                    shown_high[j:j + 1], accepted[:, j:j + 1], margin)
+            if lo > low[j] or hi < high[j]:
+                bounds[feature] = (float(lo) if lo > low[j] else -math.inf, float(hi) if hi < high[j] else math.inf)
+        result = [replace(g, condition=replace(g.condition, min=max(g.condition.min, bounds[g.condition.feature][0]),
+                                               max=min(g.condition.max, bounds[g.condition.feature][1])))
+                  if g.condition.feature in bounds else g for g in result]
     return result
 
 

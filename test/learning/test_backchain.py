@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import py_trees
+import pytest
 
 from bt_learner_ros.bt import behaviours
 from bt_learner_ros.bt.behaviours import SkillState
@@ -323,11 +324,15 @@ def test_recovery_expansion_gives_every_achievable_condition_its_achiever_once()
     _only_the_recovering_tree_acts(plan_only.tree, result.tree)
 
 
-def test_a_stable_condition_whose_achiever_guards_a_transient_one_is_checked_with_it_before_the_start():
+@pytest.mark.parametrize("budget", [0.3, 0.01])
+def test_a_stable_condition_whose_achiever_guards_a_transient_one_is_checked_with_it_before_the_start(
+        budget: float) -> None:
     # Grasp checks "near the can" once before it starts (transient) and "at the object" while it runs
     # (stable); Reach achieves both. With a budget too small for a second Reach, the stable condition
     # is still checked in the transient one's Fallback (one node), so a hand near the can by
-    # coincidence but away from the object reaches first instead of failing the tree
+    # coincidence but away from the object reaches first instead of failing the tree -- also where the budget
+    # has run out (0.01 of the plan's nodes: none left; left out, a hand near the can by coincidence but away
+    # from the object failed the tree after the stack's second cube, lift-style stacking, seed 21, p07)
     actions, near_can, at_obj, held = _reach_grasp()
     grasp = ActionModel("Grasp", pre=[PreCondition(near_can, stable=False, order=0), PreCondition(at_obj, order=1)],
                         post={"held": (1, 1)}, effects={"held": 1.0}, start={"held": 0.0})
@@ -336,7 +341,7 @@ def test_a_stable_condition_whose_achiever_guards_a_transient_one_is_checked_wit
     plan_only = backchain([held], actions, initial, recovery_budget=0)
     assert plan_only.tree == Control("Fallback", [held, Control("Sequence", [
         Control("Fallback", [near_can, Action("Reach")]), Control("ReactiveSequence", [at_obj, Action("Grasp")])])])
-    result = backchain([held], actions, initial, recovery_budget=0.3)
+    result = backchain([held], actions, initial, recovery_budget=budget)
     assert result.tree == Control("Fallback", [held, Control("Sequence", [
         Control("Fallback", [Control("Sequence", [near_can, at_obj]), Action("Reach")]),
         Control("ReactiveSequence", [at_obj, Action("Grasp")])])])
@@ -775,19 +780,3 @@ def test_a_goal_condition_re_checked_after_the_last_action_that_set_it_counts_as
     assert result.plan == ["Carry", "Place"]
     assert {("Carry", "post", "dx_a_b"), ("Place", "post", "dx_a_b"), ("Place", "post", "dz_a_b")} <= result.in_tree
 
-
-def test_the_stable_condition_is_checked_with_the_transient_one_whatever_the_budget() -> None:
-    # the same Grasp with a budget that has run out (0.01 of the plan's nodes: none left): the check of "at the
-    # object" in the transient condition's Fallback is still added -- left out, a hand near the can by coincidence
-    # but away from the object failed the tree after the stack's second cube (lift-style stacking, seed 21, p07)
-    actions, near_can, at_obj, held = _reach_grasp()
-    grasp = ActionModel("Grasp", pre=[PreCondition(near_can, stable=False, order=0), PreCondition(at_obj, order=1)],
-                        post={"held": (1, 1)}, effects={"held": 1.0}, start={"held": 0.0})
-    actions = [actions[0], grasp]
-    initial = {"d_hand_can": 0.6, "d_hand_obj": 0.5, "held": 0.0}
-    plan_only = backchain([held], actions, initial, recovery_budget=0)
-    result = backchain([held], actions, initial, recovery_budget=0.01)
-    assert result.tree == Control("Fallback", [held, Control("Sequence", [
-        Control("Fallback", [Control("Sequence", [near_can, at_obj]), Action("Reach")]),
-        Control("ReactiveSequence", [at_obj, Action("Grasp")])])])
-    _only_the_recovering_tree_acts(plan_only.tree, result.tree)
