@@ -92,10 +92,10 @@ DEFAULT_DISCRIMINATE = True
 """Keep every widened condition set off the states before the action that achieves it (see :mod:`.ranges`)."""
 DEFAULT_REST_GOAL = True
 """The goal's heights between objects take the range of the demonstrations' end states, without the
-relative margin (:func:`~bt_learner_ros.learning.action_models.goal_at_rest`). Not in the paper."""
+relative margin (:func:`~bt_learner_ros.learning.goal.goal_at_rest`). Not in the paper."""
 DEFAULT_CENTRED_GOAL = True
 """The goal's horizontal offsets between objects reach the centre of what the object rests in or on, as
-far as the goal still fails before the last action (:func:`~bt_learner_ros.learning.action_models.goal_centred`).
+far as the goal still fails before the last action (:func:`~bt_learner_ros.learning.goal.goal_centred`).
 Not in the paper. Measured (``bt-learn simulate`` seeds 0 and 21, both styles, the ``default`` column, 10 new
 scenes per participant): seed 0 trash exec / exec+p 0.94/0.94 -> 0.99/0.99 and livelocks 0,8 -> 0,0, lift style
 0.94/0.94 -> 1.00/0.99 and 0,7 -> 0,0; stacking and tidy unchanged; seed 21 unchanged but lift-style trash
@@ -104,7 +104,7 @@ DEFAULT_CHECK_EFFECTS = True
 """Give an action whose post-conditions held at its start the effect it shows (see :mod:`.effects`)."""
 DEFAULT_ACTOR = "hand"
 """The demonstrator's (and robot's) hand: the goal leaves out its relations (see
-:func:`~.action_models.goal_conditions`)."""
+:func:`~.goal.goal_conditions`)."""
 DEFAULT_INVARIANT_SHARE = 0.25
 """A pre-condition is re-checked while its action runs only if the feature moves by at most this share of
 the range during the action (see :func:`~.action_models.action_models`).
@@ -184,7 +184,7 @@ class LearnConfig:
         centred_goal: the goal's horizontal offsets (``dx``, ``dy``) between two objects (not the actor)
             reach offset 0, the centre of what the object rests in or on, by the tolerance they have, as
             far as the goal still fails before the last action (default), see
-            :func:`bt_learner_ros.learning.action_models.goal_centred`.
+            :func:`bt_learner_ros.learning.goal.goal_centred`.
         invariant_share: re-check a pre-condition while its action runs only when the feature stays put
             (moves by at most this share of its range; default 0.25; None = the paper's layout: in range
             is enough), see :func:`bt_learner_ros.learning.action_models.action_models`.

@@ -275,7 +275,7 @@ def ensure_goal_effect(aligned: AlignedDemonstrations, conditions: dict[str, Act
     """Make the goal's part of each last action's post-conditions fail at every demonstration's start.
 
     The goal is the last action's post-conditions without the ``actor``'s relations
-    (:func:`~bt_learner_ros.learning.action_models.goal_conditions`). :func:`ensure_effects` makes the
+    (:func:`~bt_learner_ros.learning.goal.goal_conditions`). :func:`ensure_effects` makes the
     whole set fail at the last action's start, but there it is the hand that separates them; without
     the hand the rest may also hold where the task began (two demonstrations kept only the trash's
     height and sideways offset to the trashcan, and both already held with the trash on the table

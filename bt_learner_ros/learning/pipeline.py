@@ -11,7 +11,7 @@
    (:mod:`bt_learner_ros.learning.selection`), and the ranges ``[min, max]`` per selected feature
    (:mod:`bt_learner_ros.learning.ranges`);
 5. the action models and the goal: the post-conditions of the last actions that hold at the end of
-   every demonstration (:mod:`bt_learner_ros.learning.action_models`);
+   every demonstration (:mod:`bt_learner_ros.learning.action_models`, :mod:`bt_learner_ros.learning.goal`);
 6. backchaining (:mod:`bt_learner_ros.learning.backchain`);
 7. the tree replayed on its own demonstrations (:mod:`bt_learner_ros.learning.replay`): which action it
    would run at each sample, against the person's labels.
@@ -40,7 +40,8 @@ from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.data.features import feature_objects
 from bt_learner_ros.data.files import atomic_write_text, ensure_folder
 from bt_learner_ros.errors import LearningError
-from bt_learner_ros.learning.action_models import action_models, goal_conditions
+from bt_learner_ros.learning.action_models import action_models
+from bt_learner_ros.learning.goal import goal_conditions
 from bt_learner_ros.learning.backchain import BackchainResult, backchain
 from bt_learner_ros.learning.config import MIN_DEMONSTRATIONS, LearnConfig
 from bt_learner_ros.learning.effects import check_goal, ensure_effects, ensure_goal_effect, ensure_needs

@@ -345,7 +345,7 @@ def check_sequences(prepared: Sequence[PreparedDemonstration], min_instances: in
     The demonstrations may show the actions in different orders, and some may show only a subset of
     them (a step already done); each action's conditions are learned from all its instances. Whether
     the demonstrations end in a common goal is checked with the learned conditions
-    (:func:`~bt_learner_ros.learning.action_models.goal_conditions`).
+    (:func:`~bt_learner_ros.learning.goal.goal_conditions`).
 
     Args:
         prepared: the demonstrations.

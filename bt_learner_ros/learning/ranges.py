@@ -283,7 +283,7 @@ def end_state_ranges(aligned: AlignedDemonstrations, features: list[str], n_p: i
     cube2" (``dz_cube2_cube3`` 0.050 m) accepted 0.085 m -- the robot's cube held 3.5 cm over the stack
     at the end of its carry, before the place -- and the tree returned SUCCESS with the cube in the
     hand. So a goal height (``dz``) between two objects (not the actor; the selection is
-    :func:`~.action_models.goal_at_rest`'s) gets the range of its values over the
+    :func:`~.goal.goal_at_rest`'s) gets the range of its values over the
     last ``n_p`` labelled samples of every demonstration, ``[min - w, max + w]`` with ``w`` the larger of
     ``margin`` and :data:`GOAL_NOISE_Z` times the marker noise those samples show (at least ``margin / 1.96``,
     :data:`MARGIN_QUANTILE_Z`), widened (with
@@ -291,7 +291,7 @@ def end_state_ranges(aligned: AlignedDemonstrations, features: list[str], n_p: i
     (:func:`tolerance_factor` of their number): the person's spread generalised, without the distance
     term. The caller intersects it with the learned post-condition range (it never widens that), then clips it
     where it would accept the pair's state just before it came to rest
-    (:func:`~.action_models.exclude_not_yet_at_rest`).
+    (:func:`~.goal.exclude_not_yet_at_rest`).
 
     Args:
         aligned: the recorded demonstrations.

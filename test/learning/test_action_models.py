@@ -10,8 +10,8 @@ from constructed_demos import constructed
 
 from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.bt.tree import Condition
-from bt_learner_ros.learning.action_models import (action_models, exclude_not_yet_at_rest, goal_at_rest,
-                                                   goal_centred, goal_conditions, in_range_since)
+from bt_learner_ros.learning.action_models import action_models, in_range_since
+from bt_learner_ros.learning.goal import exclude_not_yet_at_rest, goal_at_rest, goal_centred, goal_conditions
 from bt_learner_ros.learning.strips import GoalCondition
 from bt_learner_ros.learning.preprocessing import align_actions
 from bt_learner_ros.learning.config import PAPER_STEPS

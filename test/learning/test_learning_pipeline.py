@@ -15,7 +15,8 @@ from bt_learner_ros.data.task import NecessaryCondition, TaskSpec
 from bt_learner_ros.errors import DatasetError, LearningError
 from bt_learner_ros.evaluation.metrics import missing_conditions, necessary_condition_score
 from bt_learner_ros.bt.tree import to_xml
-from bt_learner_ros.learning.action_models import action_models, goal_conditions
+from bt_learner_ros.learning.action_models import action_models
+from bt_learner_ros.learning.goal import goal_conditions
 from bt_learner_ros.learning.backchain import backchain
 from bt_learner_ros.learning.config import DEFAULT_N_P, MIN_DEMONSTRATIONS, LearnConfig
 from bt_learner_ros.learning.goal_guards import final_states
