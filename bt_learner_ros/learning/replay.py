@@ -69,7 +69,7 @@ import numpy as np
 import py_trees
 
 from bt_learner_ros.bt.behaviours import RunAction, SkillState, build, halt
-from bt_learner_ros.bt.tree import Condition, Control, Node, iter_nodes
+from bt_learner_ros.bt.tree import Action, Condition, Control, Node, iter_nodes
 from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.errors import BtLearnerError
 from bt_learner_ros.learning.config import DEFAULT_MARGIN, LearnConfig
@@ -336,10 +336,19 @@ def in_demonstrated_order(tree: Node, demo: PreparedDemonstration, feature_names
     The root of a backchained tree is the conjunction of the goal conditions, each with the subtree
     that achieves it; a conjunction is the same goal in any order, and backchaining picks one. A
     person who demonstrated another order (the cup before the paper) is replayed on the same tree
-    with the parts in their order: each part's key is the sample from which its goal conditions hold
-    to the end of the demonstration, within the noise margin (:data:`~.config.DEFAULT_MARGIN`) of their
-    ranges (parts that do not hold at the end keep their place, after the others). The tree itself is
-    unchanged; only the replay of a task demonstrated in several orders uses this (:func:`replay`).
+    with the parts in their order: each part's key is the end of the demonstration's last run of the
+    part's achiever (the action its subtree ends with, the PPA's action). A part without one in the
+    demonstration is keyed by the sample from which its goal conditions hold to the end, within the
+    noise margin (:data:`~.config.DEFAULT_MARGIN`) of their ranges; a part that does not hold at the
+    end keeps its place, after the others. The tree itself is unchanged; only the replay of a task
+    demonstrated in several orders uses this (:func:`replay`).
+
+    Why the achiever first: the goal's ranges come from the other demonstrations. Where the one replayed
+    ends a little outside one of them (tidy, lift style, seed 21, p02 leaving demo4 out: its cup rested
+    0.055 m from the bin's marker, the goal allowed 0.054), the part that checks it went last: the drop
+    of the cup after the paper, and the tree, which had the carry of the cup achieve its other part, ran
+    the reach of the paper during the person's drop of the cup. The labels say which action the person
+    ran when; the order of the parts is the order of those actions.
     """
     if not (isinstance(tree, Control) and tree.kind == "ReactiveSequence"):
         return tree
@@ -362,7 +371,19 @@ def in_demonstrated_order(tree: Node, demo: PreparedDemonstration, feature_names
                                          axis=1))
         return float(failing[-1] + 1 if failing.size else 0) / max(1, n)
 
-    keys = [achieved(child) for child in tree.children]
+    last_end = {segment.action: segment.stop for segment in demo.segments}
+
+    def achiever_ran(child: Node) -> float:
+        if not (isinstance(child, Control) and child.kind in ("Fallback", "ReactiveFallback")
+                and len(child.children) > 1):
+            return math.inf
+        actions = [node.action for node in iter_nodes(child.children[-1]) if isinstance(node, Action)]
+        return last_end[actions[-1]] / max(1, n) if actions and actions[-1] in last_end else math.inf
+
+    keys = []
+    for child in tree.children:
+        key = achiever_ran(child)
+        keys.append(key if math.isfinite(key) else achieved(child))
     order = sorted(range(len(tree.children)), key=lambda k: (keys[k], k))
     if order == list(range(len(tree.children))):
         return tree

@@ -146,13 +146,26 @@ def test_a_demonstration_in_another_order_is_replayed_with_the_goals_parts_in_it
     assert replayed.agreement() == {"A": 1.0, "B": 1.0} and replayed.skipped() == []
 
 
-def test_a_goal_part_that_strays_within_the_noise_margin_keeps_the_order_it_was_achieved_in() -> None:
-    # B first, then A; at the second-last sample B's value strays 4 mm over its range's edge (noise, within the
-    # 5 mm margin): B was still achieved first. 8 mm over (beyond the margin) is B undone and redone last.
+def test_a_goal_part_is_replayed_where_the_person_ran_its_achiever_even_if_the_end_lies_outside_its_range() -> None:
+    # B first, then A; B's object comes to rest 8 mm beyond the edge of its goal range (learned from other
+    # demonstrations; beyond the 5 mm noise margin): the person still ran B first, so B's part goes first
     done = (-0.01, 0.01)
     tree = Control("ReactiveSequence", [Control("ReactiveFallback", [Condition("ga", *done), Action("A")]),
                                         Control("ReactiveFallback", [Condition("gb", *done), Action("B")])])
-    for stray, first in ((0.014, "B"), (0.018, "A")):
+    demo = _two_goals(("B", "A"), "ba")
+    demo.values[10:, 1] = 0.018
+    reordered = in_demonstrated_order(tree, prepare([demo])[0], ["ga", "gb"])
+    assert [child.children[1].action for child in reordered.children] == ["B", "A"]
+
+
+def test_a_goal_part_whose_achiever_is_not_shown_that_strays_within_the_noise_margin_keeps_its_order() -> None:
+    # parts whose actions the demonstration does not show are keyed by their conditions. B first, then A; at
+    # the second-last sample B's value strays 4 mm over its range's edge (noise, within the 5 mm margin): B
+    # was still achieved first. 8 mm over (beyond the margin) is B undone and redone last.
+    done = (-0.01, 0.01)
+    tree = Control("ReactiveSequence", [Control("ReactiveFallback", [Condition("ga", *done), Action("Other-A")]),
+                                        Control("ReactiveFallback", [Condition("gb", *done), Action("Other-B")])])
+    for stray, first in ((0.014, "Other-B"), (0.018, "Other-A")):
         demo = _two_goals(("B", "A"), "ba")
         demo.values[-2, 1] = stray
         reordered = in_demonstrated_order(tree, prepare([demo])[0], ["ga", "gb"])
