@@ -26,7 +26,7 @@ from bt_learner_ros.learning.config import (DEFAULT_ACTOR, DEFAULT_CENTRED_GOAL,
                                            DEFAULT_REST_GOAL, DEFAULT_TOLERANCE_INTERVAL)
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, where
 from bt_learner_ros.learning.ranges import (ActionConditions, earlier_starts, end_samples, end_state_ranges,
-                                          exclude_counter_examples, segment_start)
+                                          exclude_counter_examples, segment_start, tolerance_factor)
 
 
 def _last_action_goal(aligned: AlignedDemonstrations, action: str, learned: ActionConditions,
@@ -243,13 +243,42 @@ def exclude_not_yet_at_rest(aligned: AlignedDemonstrations, goal: list[GoalCondi
 
 
 
+def _release_scatter(per_demo: list[np.ndarray], low: np.ndarray, high: np.ndarray, margin: float
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """``low``/``high`` widened to each offset's mean ``+- k s + margin``, ``s`` pooled over the offsets
+    (:func:`goal_centred`'s release scatter); ``per_demo``: each demonstration's end samples, (<= n_p, m)."""
+    means = np.array([np.nanmean(e, axis=0) for e in per_demo])
+    centre = np.nanmean(means, axis=0)
+    deviations = means - centre
+    dof = int(np.isfinite(deviations).sum()) - means.shape[1]
+    if dof < 1:
+        return low, high
+    spread = tolerance_factor(len(per_demo), dof=dof) * float(np.sqrt(np.nansum(deviations ** 2) / dof)) + margin
+    return np.minimum(low, centre - spread), np.maximum(high, centre + spread)
+
+
 def goal_centred(aligned: AlignedDemonstrations, goal: list[GoalCondition], lasts: Sequence[str],
-                 actor: str = DEFAULT_ACTOR, n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN
-                 ) -> list[GoalCondition]:
+                 actor: str = DEFAULT_ACTOR, n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN,
+                 pooled: bool = True) -> list[GoalCondition]:
     """The goal with each horizontal offset (``dx``, ``dy``) between two objects (neither the ``actor``)
-    widened to reach the centre of the object it rests in or on (offset 0) with the tolerance it has, as
-    far as the goal, as a set, still fails at the start of every segment before the last actions
-    (``lasts``). ``n_p``: samples of each demonstration's end and of each segment's start. Metres.
+    widened to the person's release scatter (with ``pooled``) and to reach the centre of the object it
+    rests in or on (offset 0) with the tolerance it has, as far as the goal, as a set, still fails at the
+    start of every segment before the last actions (``lasts``). ``n_p``: samples of each demonstration's
+    end and of each segment's start. Metres.
+
+    The release scatter. Where an object comes to rest in or on another horizontally is where the person
+    let go of it: one person's scatter, the same whichever object they put away and along either axis.
+    Each offset's own tolerance interval rests on the spread of a few end values (3 leaving one out of 4),
+    which can happen to be tight: one participant's three other cups rested at ``dy_cup_bin`` -0.007 to
+    -0.009 (tidy, lift style, seed 0, p02 leaving demo2 out), the goal allowed [-0.028, 0.014], and the cup
+    of the demonstration left out rested at 0.010-0.012 -- in the bin (20 cm across), where marker noise
+    took it out of the goal during the person's paper, and the tree replayed on it redid the cup (4
+    segments skipped). So the offsets share one spread: ``s`` pooled over every widened offset, from its
+    deviations from each offset's mean of the demonstrations' end means (``nu = m (n - 1)`` degrees of
+    freedom for ``m`` offsets and ``n`` demonstrations), and each range reaches at least its mean
+    ``+- k s + margin`` (:func:`~.ranges.tolerance_factor` with ``nu``: 3.13 for 3 demonstrations and 3
+    offsets, 2.88 for 4, against 5.85 for one offset's own). There, with the paper's ``dx`` and the cup's
+    ``dx`` pooled in, ``dy_cup_bin`` became [-0.047, 0.032].
 
     Derivation. In the goal an object rests in or on another (the trash in the trashcan, a cube on the
     cube below): a container's marker sits at the centre of its bottom, an object's at its centre, and a
@@ -278,11 +307,15 @@ def goal_centred(aligned: AlignedDemonstrations, goal: list[GoalCondition], last
         return goal
     index = {n: i for i, n in enumerate(aligned.feature_names)}
     columns = [index[goal[k].condition.feature] for k in widened]
-    ends = np.concatenate(end_samples(aligned, columns, n_p), axis=0)
+    per_demo = end_samples(aligned, columns, n_p)
+    ends = np.concatenate(per_demo, axis=0)
     shown_low, shown_high = np.nanmin(ends, axis=0), np.nanmax(ends, axis=0)
-    low = np.array([goal[k].condition.min for k in widened])
-    high = np.array([goal[k].condition.max for k in widened])
-    below = np.maximum(margin, shown_low - low)  # the tolerance the learned range has on each side
+    learned_low = np.array([goal[k].condition.min for k in widened])
+    learned_high = np.array([goal[k].condition.max for k in widened])
+    low, high = learned_low, learned_high
+    if pooled and len(per_demo) > 1:
+        low, high = _release_scatter(per_demo, low, high, margin)
+    below = np.maximum(margin, shown_low - low)  # the tolerance the range has on each side
     above = np.maximum(margin, high - shown_high)
     # end values all on one side of 0: the hull reaches 0, widened there by the far side's tolerance
     new_low = np.where(shown_low > 0, np.minimum(low, -above), low)
@@ -295,7 +328,8 @@ def goal_centred(aligned: AlignedDemonstrations, goal: list[GoalCondition], last
         counter.extend(row[:len(columns)] for row in states
                        if all(c.holds(float(v)) for c, v in zip(others, row[len(columns):])))
     if counter:
-        new_low, new_high = exclude_counter_examples(new_low, new_high, low, high, np.array(counter), margin)
+        new_low, new_high = exclude_counter_examples(new_low, new_high, learned_low, learned_high, np.array(counter),
+                                                     margin)
     result = list(goal)
     for j, k in enumerate(widened):
         result[k] = replace(goal[k], condition=replace(goal[k].condition, min=float(new_low[j]),

@@ -69,17 +69,21 @@ TOLERANCE_CONFIDENCE = 0.9
 """Confidence with which it covers them (see :data:`TOLERANCE_COVERAGE`)."""
 
 
-def tolerance_factor(n: int, coverage: float = TOLERANCE_COVERAGE, confidence: float = TOLERANCE_CONFIDENCE) -> float:
+def tolerance_factor(n: int, coverage: float = TOLERANCE_COVERAGE, confidence: float = TOLERANCE_CONFIDENCE,
+                     dof: int | None = None) -> float:
     """k of the two-sided normal tolerance interval ``mean +- k s`` from ``n`` samples (Howe 1969):
-    ``k = sqrt((n - 1) (1 + 1/n) z^2 / chi2_{1-confidence}(n - 1))``, z the ``(1 + coverage) / 2``
-    normal quantile. 5.85 for 3 samples, 3.13 for 6, 2.1 for 20 (90 % / 90 %); 0 below 2 samples."""
+    ``k = sqrt(nu (1 + 1/n) z^2 / chi2_{1-confidence}(nu))``, z the ``(1 + coverage) / 2`` normal quantile
+    and ``nu`` the degrees of freedom of ``s``: ``n - 1`` (the default), more where ``s`` is pooled over
+    several features with one spread. 5.85 for 3 samples, 3.13 for 6, 2.1 for 20 (90 % / 90 %); 3 samples
+    with ``s`` pooled over 4 features (``nu = 8``): 2.88. 0 below 2 samples."""
     from scipy.special import chdtri, ndtri  # the quantiles without importing all of scipy.stats
 
-    if n < 2:
+    nu = n - 1 if dof is None else dof
+    if n < 2 or nu < 1:
         return 0.0
     z = ndtri(0.5 * (1.0 + coverage))
-    lower = chdtri(n - 1, confidence)  # the chi-square quantile with 1 - confidence below it
-    return float(np.sqrt((n - 1) * (1.0 + 1.0 / n) * z * z / lower))
+    lower = chdtri(nu, confidence)  # the chi-square quantile with 1 - confidence below it
+    return float(np.sqrt(nu * (1.0 + 1.0 / n) * z * z / lower))
 
 
 def segment_start(values: np.ndarray, start: int, stop: int, n_p: int) -> np.ndarray:

@@ -180,22 +180,48 @@ def _drop_demos(start_dy: float) -> list[Demonstration]:
     return demos
 
 
+def test_the_goal_offsets_share_one_release_scatter() -> None:
+    # as _drop_demos, with a second offset, dx, that ended tightly: 0.000, 0.001, -0.001
+    demos = []
+    for i, (end_y, end_x) in enumerate(((-0.030, 0.000), (-0.025, 0.001), (-0.035, -0.001))):
+        dy = np.concatenate([np.full(5, 0.006), np.linspace(0.006, end_y, 15), np.full(20, end_y)])
+        dx = np.concatenate([np.full(5, 0.1), np.linspace(0.1, end_x, 15), np.full(20, end_x)])
+        d = np.concatenate([np.full(20, 0.30), np.linspace(0.30, 0.045, 10), np.full(10, 0.045)])
+        labels = np.array(["Carry"] * 20 + ["Drop"] * 20, dtype=object)
+        demos.append(Demonstration("p", f"d{i}", np.arange(40) * 0.1, labels,
+                                   ["dy_trash_can", "dx_trash_can", "d_trash_can"], np.stack([dy, dx, d], axis=1)))
+    aligned = align_actions(demos)
+    offset_y = GoalCondition(Condition("dy_trash_can", -0.045, -0.015))
+    offset_x = GoalCondition(Condition("dx_trash_can", -0.006, 0.006))
+    rest = GoalCondition(Condition("d_trash_can", 0.03, 0.06))
+    goal = [offset_y, offset_x, rest]
+    # s pooled over both offsets: deviations (0, 0.005, -0.005) and (0, 0.001, -0.001), 6 - 2 = 4 degrees of
+    # freedom: s = sqrt(5.2e-5 / 4) = 0.0036056; k = 3.6833 (3 demonstrations, nu = 4); k s + margin = 0.018280
+    y, x, _ = goal_centred(aligned, goal, ["Drop"], actor="hand", n_p=3, margin=0.005)
+    assert (x.condition.min, x.condition.max) == pytest.approx((-0.018280, 0.018280), abs=1e-6)
+    # dy: -0.030 +- 0.018280, then reaching past 0 by its tolerance beyond its end values (-0.035 - -0.048280)
+    assert (y.condition.min, y.condition.max) == pytest.approx((-0.048280, 0.013280), abs=1e-6)
+    # each offset on its own keeps the range it was given (dx's own tolerance interval is the learner's)
+    _, alone_x, _ = goal_centred(aligned, goal, ["Drop"], actor="hand", n_p=3, margin=0.005, pooled=False)
+    assert alone_x == offset_x
+
+
 def test_the_goal_offset_reaches_the_centre_of_what_the_object_rests_in() -> None:
     aligned = align_actions(_drop_demos(start_dy=0.006))
     # the end offsets span [-0.035, -0.025]; the learned goal range has 1 cm of tolerance on either side
     offset = GoalCondition(Condition("dy_trash_can", -0.045, -0.015))
     rest = GoalCondition(Condition("d_trash_can", 0.03, 0.06))
-    centred = goal_centred(aligned, [offset, rest], ["Drop"], actor="hand", n_p=3, margin=0.005)
+    centred = goal_centred(aligned, [offset, rest], ["Drop"], actor="hand", n_p=3, margin=0.005, pooled=False)
     # hull of the end offsets and 0, [-0.035, 0], widened by the same 1 cm: the robot dropping at the centre
     # passes; the carry's start (offset 0.006) is no counter-example: the trash is 0.30 m away there
     assert centred[0].condition.min == pytest.approx(-0.045) and centred[0].condition.max == pytest.approx(0.010)
     assert centred[1] == rest  # a distance is not an offset
     # alone, the widened offset would accept the carry's start: clipped half-way from -0.015 to 0.006
-    (alone,) = goal_centred(aligned, [offset], ["Drop"], actor="hand", n_p=3, margin=0.005)
+    (alone,) = goal_centred(aligned, [offset], ["Drop"], actor="hand", n_p=3, margin=0.005, pooled=False)
     assert alone.condition.min == pytest.approx(-0.045) and alone.condition.max == pytest.approx(-0.0045)
     # a range that already holds 0 with its tolerance, and the actor's offsets, stay as learned
     around = GoalCondition(Condition("dy_trash_can", -0.045, 0.02))
-    assert goal_centred(aligned, [around, rest], ["Drop"], actor="hand", n_p=3)[0] == around
+    assert goal_centred(aligned, [around, rest], ["Drop"], actor="hand", n_p=3, pooled=False)[0] == around
     hand = GoalCondition(Condition("dy_hand_can", -0.045, -0.015))
     assert goal_centred(aligned, [hand], ["Drop"], actor="hand", n_p=3) == [hand]
 
