@@ -4,6 +4,8 @@
   in range while the action runs?, and in which order they became true), its post-conditions and
   effects, and the mean feature values at its start and end (:class:`~bt_learner_ros.learning.backchain.ActionModel`);
 - :func:`made_true_by` -- which action made a condition true before a given sample;
+- :func:`relayed_through` -- is one object's relation to another, in the demonstrations, its relation to a
+  third composed with where the scene put that third (a scene relation, not the task's)?
 - :func:`order_dependent` -- with demonstrations in different orders: is a condition made true by different
   actions in different demonstrations (an artefact of the order)?
 - :func:`in_range_since` -- the first sample of the run of in-range samples that ends at a given sample.
@@ -20,9 +22,10 @@ import numpy as np
 from bt_learner_ros.bt.tree import Condition
 from bt_learner_ros.data.features import feature_objects
 from bt_learner_ros.learning.backchain import ActionModel, PreCondition
-from bt_learner_ros.learning.config import DEFAULT_ACTOR, DEFAULT_INVARIANT_SHARE, DEFAULT_MARGIN, DEFAULT_N_P
+from bt_learner_ros.learning.config import (DEFAULT_ACTOR, DEFAULT_CONTACT_RADIUS, DEFAULT_INVARIANT_SHARE,
+                                           DEFAULT_MARGIN, DEFAULT_N_P)
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase
-from bt_learner_ros.learning.ranges import ActionConditions
+from bt_learner_ros.learning.ranges import ActionConditions, segment_start
 
 
 def in_range_since(series: np.ndarray, index: int, low: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -158,6 +161,48 @@ def side_effects(values: np.ndarray, features: Sequence[str], index: dict[str, i
     spread = end.max(axis=0) - end.min(axis=0)
     keep = same_way & (smallest > margin) & (spread < smallest) & (spread <= 2.0 * margin)
     return {f: float(end[:, k].mean()) for k, f in enumerate(features) if keep[k]}
+
+
+def relayed_through(aligned: AlignedDemonstrations, x: str, b: str, c: str, at: Sequence[tuple[int, int]],
+                    n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN,
+                    contact_radius: float = DEFAULT_CONTACT_RADIUS) -> bool:
+    """Whether ``x``'s relation to ``b`` is, in the demonstrations, its relation to ``c`` composed with where
+    the scene put ``c`` from ``b``: at each ``(demonstration, sample)`` of ``at`` (the median of ``n_p``
+    samples from there), ``x`` is at ``c`` (``d_x_c`` within ``contact_radius``, the ``task``
+    pre-selection's contact, and less than ``d_x_b``), and every feature of
+    ``c``'s relation to ``b`` is within twice ``margin`` of its value at the start of the demonstration's
+    first segment: two readings of one unmoved relation, each within the noise margin of the truth (the
+    camera's 95th-percentile pair error, :data:`~.config.DEFAULT_MARGIN`), differ by at most twice it; a
+    lift-style grasp moves the object it lifts by a few centimetres. False where a distance is not among
+    the features.
+
+    Why it matters: what a condition on ``(x, b)`` states beyond ``x``'s relation to ``c`` is then where
+    the demonstrated scenes had ``c`` stand from ``b`` -- the hand at the cup, the table's marker at
+    whatever distance the cup lay from it; the cup in the bin, the bin wherever it stood on the table. A
+    new scene puts them elsewhere. The goal (:func:`~.goal.where_it_rests`) and the pre-conditions
+    (:mod:`.incidental`, rule 3) leave such conditions out.
+    """
+    names = list(aligned.feature_names)
+
+    def distance(p: str, q: str) -> int | None:
+        return next((names.index(f) for f in (f"d_{p}_{q}", f"d_{q}_{p}") if f in names), None)
+
+    to_b, to_c = distance(x, b), distance(x, c)
+    between = [i for i, f in enumerate(names) if set(feature_objects(f) or ()) == {b, c}]
+    if to_b is None or to_c is None or not between or not at:
+        return False
+    for demo, sample in at:
+        prepared = aligned.demos[demo]
+        if not prepared.segments:
+            return False
+        state = np.median(prepared.values[sample:sample + max(1, n_p)], axis=0)
+        if not (state[to_c] <= contact_radius and state[to_c] < state[to_b]):
+            return False
+        first = prepared.segments[0]
+        start = segment_start(prepared.values[:, between], first.start, first.stop, n_p)
+        if not np.all(np.abs(state[between] - start) <= 2.0 * margin):
+            return False
+    return True
 
 
 def made_true_by(aligned: AlignedDemonstrations, demo: int, index: int, condition: Condition) -> str | None:

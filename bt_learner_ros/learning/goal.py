@@ -3,6 +3,7 @@
 - :func:`goal_conditions` -- the goal: the post-conditions of the demonstrations' last actions that hold
   at the end of every demonstration (one last action's, when all end alike), ordered by when they
   became true for good;
+- :func:`where_it_rests` -- the goal without an object's relations to what it does not rest at;
 - :func:`goal_at_rest` -- the goal's heights and distances between two objects narrowed to what the end
   states support, and clipped where the pair is not yet at rest (:func:`exclude_not_yet_at_rest`);
 - :func:`goal_centred` -- the goal's horizontal offsets between two objects, widened to reach the centre
@@ -20,10 +21,11 @@ import numpy as np
 from bt_learner_ros.bt.tree import Condition
 from bt_learner_ros.data.features import feature_kind, feature_objects
 from bt_learner_ros.errors import LearningError
-from bt_learner_ros.learning.action_models import in_range_since, made_true_by, order_dependent
+from bt_learner_ros.learning.action_models import in_range_since, made_true_by, order_dependent, relayed_through
 from bt_learner_ros.learning.backchain import GoalCondition
-from bt_learner_ros.learning.config import (DEFAULT_ACTOR, DEFAULT_CENTRED_GOAL, DEFAULT_MARGIN, DEFAULT_N_P,
-                                           DEFAULT_REST_GOAL, DEFAULT_TOLERANCE_INTERVAL)
+from bt_learner_ros.learning.config import (DEFAULT_ACTOR, DEFAULT_CENTRED_GOAL, DEFAULT_CONTACT_RADIUS,
+                                           DEFAULT_MARGIN, DEFAULT_N_P, DEFAULT_REST_GOAL,
+                                           DEFAULT_TOLERANCE_INTERVAL)
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, where
 from bt_learner_ros.learning.ranges import (ActionConditions, earlier_starts, end_samples, end_state_ranges,
                                           exclude_counter_examples, segment_start, tolerance_factor)
@@ -54,7 +56,8 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
                     actor: str = DEFAULT_ACTOR, at_rest: bool = DEFAULT_REST_GOAL, n_p: int = DEFAULT_N_P,
                     margin: float = DEFAULT_MARGIN,
                     tolerance_interval: bool = DEFAULT_TOLERANCE_INTERVAL,
-                    centred: bool = DEFAULT_CENTRED_GOAL) -> list[GoalCondition]:
+                    centred: bool = DEFAULT_CENTRED_GOAL,
+                    contact_radius: float = DEFAULT_CONTACT_RADIUS) -> list[GoalCondition]:
     """The goal: the post-conditions of the demonstrations' last actions that hold at the end of every
     demonstration, ordered by when they became true for good.
 
@@ -77,8 +80,9 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
     action out. Not in the paper, whose goal is every post-condition of the last action. The default ``actor`` is
     :class:`~bt_learner_ros.learning.config.LearnConfig`'s; ``""`` gives the paper's goal.
 
-    With ``at_rest`` (:func:`goal_at_rest`), the relations between two objects then get the range the
-    demonstrations' end states support (``n_p``, ``margin``, ``tolerance_interval``: as there) before the
+    With ``at_rest``, an object's relations to what it does not rest at are left out (:func:`where_it_rests`),
+    and the relations between two objects then get the range the demonstrations' end states support
+    (:func:`goal_at_rest`) (``n_p``, ``margin``, ``tolerance_interval``: as there) before the
     goal is ordered, so that the order is when each became true for good in its final range. With
     ``centred`` (:func:`goal_centred`), the horizontal offsets between two objects also reach offset 0
     (the centre of what the object rests in or on), as far as the goal still fails before the last actions.
@@ -115,6 +119,7 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
     if not kept:
         return []
     if at_rest:
+        kept = where_it_rests(aligned, kept, actor, n_p, margin, contact_radius)
         kept = [g.condition for g in goal_at_rest(aligned, [GoalCondition(c) for c in kept], actor, n_p, margin,
                                                   tolerance_interval)]
     if centred:
@@ -136,6 +141,36 @@ def goal_conditions(aligned: AlignedDemonstrations, conditions: dict[str, Action
         makers = sorted({made_true_by(aligned, d, i, c) or "" for d, i in ends}, key=lambda a: position.get(a, -1))
         ranked.append((position.get(makers[-1], -1), float(order), c))
     return [GoalCondition(c, float(rank) + order) for rank, order, c in sorted(ranked, key=lambda r: r[:2])]
+
+
+def where_it_rests(aligned: AlignedDemonstrations, goal: list[Condition], actor: str = DEFAULT_ACTOR,
+                   n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN,
+                   contact_radius: float = DEFAULT_CONTACT_RADIUS) -> list[Condition]:
+    """The goal without an object's relations to what it does not rest at: the conditions on a pair
+    ``(a, b)`` (neither the ``actor``) are left out where the goal also relates ``a`` to a ``c`` and, at
+    the end of every demonstration, ``a``'s relation to ``b`` is its relation to ``c`` composed with where
+    the scene put ``c`` (:func:`~.action_models.relayed_through`: ``a`` at ``c``, within ``contact_radius``,
+    ``c``'s relation to ``b`` as at the start).
+
+    Why. The cup in the bin: its relation to the table's marker is then where the demonstrated scenes had
+    the bin stand from that marker, which a new scene changes; it says nothing of the task. Three
+    demonstrations whose bins all stood 0.21-0.47 m from the table's marker put ``d_table_cup in [0.211,
+    0.475]`` in the goal (tidy, lift style, seed 21, p09 leaving demo4 out); on the demonstration left
+    out, whose cup lay 0.15 m from the marker, the tree returned FAILURE before the grasp (learned from all
+    four, the goal had no such condition). Not in the paper, whose goal is every post-condition of the
+    last action. A pair whose third object moved relative to it (cube1's relation to cube3, through
+    cube2, which was carried onto cube1) is kept.
+    """
+    pairs = list(dict.fromkeys(tuple(feature_objects(c.feature) or ()) for c in goal))
+    pairs = [p for p in pairs if len(p) == 2 and actor not in p]
+    ends = [(k, max(0, d.segments[-1].stop - max(1, n_p))) for k, d in enumerate(aligned.demos) if d.segments]
+    dropped = set()
+    for pair in pairs:
+        for a, b in (pair, pair[::-1]):
+            others = {q for other in pairs if a in other and other != pair for q in other if q != a}
+            if any(relayed_through(aligned, a, b, c, ends, n_p, margin, contact_radius) for c in others):
+                dropped.add(pair)
+    return [c for c in goal if tuple(feature_objects(c.feature) or ()) not in dropped]
 
 
 def goal_at_rest(aligned: AlignedDemonstrations, goal: list[GoalCondition], actor: str = DEFAULT_ACTOR,
@@ -337,4 +372,4 @@ def goal_centred(aligned: AlignedDemonstrations, goal: list[GoalCondition], last
     return result
 
 
-__all__ = ["exclude_not_yet_at_rest", "goal_at_rest", "goal_centred", "goal_conditions"]
+__all__ = ["exclude_not_yet_at_rest", "goal_at_rest", "goal_centred", "goal_conditions", "where_it_rests"]

@@ -38,7 +38,20 @@ segments 17 -> 9), tidy descend seed 21 skipped 8 -> 2; all skipped segments 60 
 -> 10 over the 12 rows; the costs: stacking descend seed 21 0.99/0.94 -> 0.98/0.95 (one more livelock
 undisturbed and perturbed), trash lift seed 0 agreement 0.91 -> 0.89; every other row within 0.01.
 
-Both are needed. The grasp of a descending style needs the hand above the object (the reach that put it
+3. (or, on its own) the condition is a scene relation relayed through another object the action's
+   pre-conditions relate the actor to (:func:`~.action_models.relayed_through`): at every start of ``a``
+   the actor is at that object ``c`` (within the pre-selection's contact radius, nearer than to ``o``),
+   and ``c``'s relation to ``o`` is what it was at the demonstration's start. "The hand 4-16 cm from the
+   table's marker" before the grasp of the cup is the hand at the cup, with the cup wherever the scene had
+   put it from that marker. Rule 1 alone would leave it out (the reach touches the cup only), but rule 2
+   keeps it: the lift leaves the hand 12-14 cm from the marker, inside the range. On a demonstration left
+   out whose cup lay 17 cm from the marker, the tree stopped at root FAILURE before the grasp (tidy, lift
+   style, seed 0, p06 and p07). An object the actor holds and carries moves relative to the others, so the
+   carry's "hand higher than cube1" of a lift-style stacking is not relayed: cube2's relation to cube1
+   changed with the grasp's lift (compared by their distance alone it had not, by more than the margin,
+   and that tree ran the carry with an empty hand: stacking, lift style, seed 21, exec 1.00 -> 0.90).
+
+Both rules 1 and 2 are needed. The grasp of a descending style needs the hand above the object (the reach that put it
 there does interact with the object: rule 1 keeps it). The carry after a lift-style grasp needs the hand
 higher than the cube it carries to (made true by the grasp, which does not touch that cube), but the
 carry keeps the hand above it: rule 2 keeps it (without rule 2 the lift-style stacking trees ran the
@@ -52,8 +65,8 @@ import numpy as np
 
 from bt_learner_ros.bt.tree import Condition
 from bt_learner_ros.data.features import feature_objects
-from bt_learner_ros.learning.action_models import made_true_by
-from bt_learner_ros.learning.config import DEFAULT_N_P
+from bt_learner_ros.learning.action_models import made_true_by, relayed_through
+from bt_learner_ros.learning.config import DEFAULT_MARGIN, DEFAULT_N_P
 from bt_learner_ros.learning.preprocessing import AlignedDemonstrations, postcondition_phase
 from bt_learner_ros.learning.ranges import ActionConditions
 from bt_learner_ros.learning.relevance import TaskRelevancePreselector
@@ -85,9 +98,18 @@ def _incidental(recorded: AlignedDemonstrations, action: str, condition: Conditi
     return True
 
 
+def _relayed(recorded: AlignedDemonstrations, action: str, other: str, learned: ActionConditions, actor: str,
+             n_p: int, margin: float, contact_radius: float) -> bool:
+    """Rule 3 of the module doc for one pre-condition of ``action`` on the actor's relation to ``other``."""
+    related = {o for f in learned.pre for o in (feature_objects(f) or ()) if actor in (feature_objects(f) or ())}
+    starts = [(d, segment.start) for d, segment in recorded.aligned[action].instances]
+    return any(relayed_through(recorded, actor, other, c, starts, n_p, margin, contact_radius)
+               for c in related - {actor, other})
+
+
 def drop_incidental_preconditions(recorded: AlignedDemonstrations, conditions: dict[str, ActionConditions],
                                   relevance: TaskRelevancePreselector, actor: str,
-                                  n_p: int = DEFAULT_N_P) -> dict[str, list[str]]:
+                                  n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN) -> dict[str, list[str]]:
     """Remove the incidental pre-conditions (module doc) from ``conditions``, in place.
 
     Args:
@@ -95,7 +117,8 @@ def drop_incidental_preconditions(recorded: AlignedDemonstrations, conditions: d
         conditions: action -> its learned conditions (ranges in metres).
         relevance: the fitted ``task`` pre-selection (its per-action contacts).
         actor: the object that acts (the hand); ``""`` removes nothing.
-        n_p: the phase length, samples (for the end values of rule 2).
+        n_p: the phase length, samples (for the end values of rule 2, the starts of rule 3).
+        margin: the noise margin of rule 3, metres.
 
     Returns:
         Action -> the features removed from its pre-conditions (only actions that lost one).
@@ -112,7 +135,8 @@ def drop_incidental_preconditions(recorded: AlignedDemonstrations, conditions: d
                 continue
             other = next(o for o in objects if o != actor)
             ends = _end_values(recorded, action, feature, n_p)
-            if _incidental(recorded, action, Condition(feature, low, high), ends, relevance, other):
+            if (_incidental(recorded, action, Condition(feature, low, high), ends, relevance, other)
+                    or _relayed(recorded, action, other, learned, actor, n_p, margin, relevance.contact_radius)):
                 del learned.pre[feature]
                 removed.setdefault(action, []).append(feature)
     return removed

@@ -481,7 +481,7 @@ def learn(demos: Sequence[Demonstration], config: LearnConfig | None = None, *,
                                                    config.discriminate, config.actor).items():
             effects.setdefault(action, []).extend(f for f in features if f not in effects.get(action, []))
     incidental = (drop_incidental_preconditions(selection.recorded, conditions, selection.relevance, config.actor,
-                                                config.n_p)
+                                                config.n_p, config.margin)
                   if selection.relevance is not None and config.drop_incidental_preconditions else {})
     # every action's pre-conditions must fail where the action always before it starts (else the tree skips that one)
     needs = (ensure_needs(selection.recorded, conditions, selection.candidates, config.n_p, config.margin,
@@ -536,7 +536,7 @@ def build_from_conditions(aligned: AlignedDemonstrations, conditions: dict[str, 
     models = action_models(aligned, conditions, config.n_p, config.invariant_share, config.actor,
                            config.model_side_effects, config.margin)
     goal = goal_conditions(aligned, conditions, config.actor, config.rest_goal, config.n_p, config.margin,
-                           config.tolerance_interval, config.centred_goal)
+                           config.tolerance_interval, config.centred_goal, config.contact_radius)
     if config.check_effects:
         check_goal(aligned, [g.condition for g in goal])
     initial = dict(zip(aligned.feature_names, aligned.initial_values().tolist()))

@@ -11,7 +11,8 @@ from constructed_demos import constructed
 from bt_learner_ros.data.dataset import Demonstration
 from bt_learner_ros.bt.tree import Condition
 from bt_learner_ros.learning.action_models import action_models, in_range_since
-from bt_learner_ros.learning.goal import exclude_not_yet_at_rest, goal_at_rest, goal_centred, goal_conditions
+from bt_learner_ros.learning.goal import (exclude_not_yet_at_rest, goal_at_rest, goal_centred, goal_conditions,
+                                         where_it_rests)
 from bt_learner_ros.learning.strips import GoalCondition
 from bt_learner_ros.learning.preprocessing import align_actions
 from bt_learner_ros.learning.config import PAPER_STEPS
@@ -282,3 +283,33 @@ def test_the_goal_at_rest_fails_where_the_pair_is_not_yet_at_rest() -> None:
     wide = [GoalCondition(Condition("dz_base_cube", 0.03, 0.070))]
     assert exclude_not_yet_at_rest(aligned, wide, ["dz_base_cube"], n_p=5)[0].condition.max == pytest.approx(0.058,
                                                                                                           abs=2e-4)
+
+
+def _bin_demos(bin_moves: float = 0.0) -> list[Demonstration]:
+    """Carry the cup (from 0.10 m of the table's marker) over the bin, Drop it in (0.03 m from the bin's marker).
+    The bin stands 0.25, 0.30 or 0.35 m from the table's marker; ``bin_moves``: how far it is pushed during
+    the carry."""
+    demos = []
+    for i, bin_at in enumerate((0.25, 0.30, 0.35)):
+        moved = bin_at + bin_moves
+        table_bin = np.concatenate([np.full(10, bin_at), np.linspace(bin_at, moved, 10), np.full(20, moved)])
+        cup_bin = np.concatenate([np.linspace(bin_at - 0.10, 0.30, 20), np.linspace(0.30, 0.03, 10), np.full(10, 0.03)])
+        table_cup = np.concatenate([np.linspace(0.10, bin_at + 0.3, 20), np.linspace(bin_at + 0.3, bin_at, 10),
+                                    np.full(10, bin_at)]) + np.where(np.arange(40) >= 20, bin_moves, 0.0)
+        labels = np.array(["Carry"] * 20 + ["Drop"] * 20, dtype=object)
+        demos.append(Demonstration("p", f"d{i}", np.arange(40) * 0.1, labels,
+                                   ["d_cup_bin", "d_table_cup", "d_table_bin"],
+                                   np.stack([cup_bin, table_cup, table_bin], axis=1)))
+    return demos
+
+
+def test_the_goal_leaves_out_an_objects_relation_to_what_it_does_not_rest_at() -> None:
+    in_bin, from_table = Condition("d_cup_bin", 0.0, 0.05), Condition("d_table_cup", 0.2, 0.4)
+    # the cup rests in the bin, which stood where the scene put it from the table's marker: the cup's
+    # relation to that marker is the bin's place, not the task
+    assert where_it_rests(align_actions(_bin_demos()), [in_bin, from_table], actor="hand", n_p=3) == [in_bin]
+    # a bin pushed 3 cm during the carry (more than twice the margin) is no longer the scene's placing
+    assert where_it_rests(align_actions(_bin_demos(0.03)), [in_bin, from_table], actor="hand", n_p=3) == [in_bin,
+                                                                                                          from_table]
+    # alone, the relation to the table is kept (nothing it is relayed through)
+    assert where_it_rests(align_actions(_bin_demos()), [from_table], actor="hand", n_p=3) == [from_table]

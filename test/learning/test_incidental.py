@@ -72,3 +72,41 @@ def test_a_start_held_from_the_beginning_in_some_demonstrations_is_incidental_in
     # far from b from the start in every demonstration: left to the scene-condition rule
     recorded, relevance = _setup(starts=(0.1, 0.12, 0.08))
     assert drop_incidental_preconditions(recorded, conditions(), relevance, "hand") == {}
+
+
+PICK_NAMES = ["d_hand_cup", "d_hand_table", "d_table_cup", "dz_table_cup"]
+
+
+def _pick(k: int, shift: float) -> Demonstration:
+    """On a line, in x and z: the table's marker at 0, the cup at x 0.08 + ``shift`` on the table. Reach (the
+    hand from x 0.5 to 2 cm over the cup), Grasp (hand and cup rise 3 cm), Carry (both to x 0.5)."""
+    cup_x = 0.08 + shift
+    hand_x = np.concatenate([np.linspace(0.5, cup_x, 30), np.full(20, cup_x), np.linspace(cup_x, 0.5, 30)])
+    cup_z = np.concatenate([np.zeros(30), np.linspace(0.0, 0.03, 20), np.full(30, 0.03)])
+    cup = np.stack([np.concatenate([np.full(50, cup_x), hand_x[50:]]), cup_z], axis=1)
+    hand = np.stack([hand_x, cup_z + 0.02], axis=1)
+    values = np.stack([np.linalg.norm(hand - cup, axis=1), np.linalg.norm(hand, axis=1), np.linalg.norm(cup, axis=1),
+                       cup[:, 1]], axis=1)
+    labels = np.array(["Reach"] * 30 + ["Grasp"] * 20 + ["Carry"] * 30, dtype=object)
+    return Demonstration("p", f"d{k}", np.arange(80) / 30.0, labels, PICK_NAMES, values)
+
+
+def test_a_relation_to_the_scene_through_the_object_at_hand_is_dropped_and_one_through_a_held_object_kept() -> None:
+    demos = [_pick(k, s) for k, s in enumerate((0.0, 0.01, -0.01))]
+    recorded = align_actions(demos)
+    relevance = TaskRelevancePreselector().fit([(d.values, d.actions) for d in demos], PICK_NAMES)
+    assert "table" in relevance.action_objects("Reach")  # the hand at the cup is 8 cm from the table's marker
+    conditions = {
+        "Reach": ActionConditions("Reach", post={"d_hand_cup": (0.0, 0.03)}),
+        # rules 1 and 2 keep "the hand 6-12 cm from the table's marker": made true by the reach, which comes near
+        # that marker, and the grasp's 3 cm lift leaves it in range. It is the hand at the cup, with the cup
+        # where the scene put it from the marker (unmoved since the start): rule 3
+        "Grasp": ActionConditions("Grasp", pre={"d_hand_cup": (0.0, 0.03), "d_hand_table": (0.06, 0.12)},
+                                  post={"dz_table_cup": (0.02, 0.04)}),
+        # at the carry's start the cup has left the table by 3 cm (more than twice the margin): not the scene's
+        "Carry": ActionConditions("Carry", pre={"d_hand_cup": (0.0, 0.03), "d_hand_table": (0.06, 0.14)},
+                                  post={"d_hand_table": (0.45, 0.55)}),
+    }
+    removed = drop_incidental_preconditions(recorded, conditions, relevance, "hand")
+    assert removed == {"Grasp": ["d_hand_table"]}
+    assert list(conditions["Carry"].pre) == ["d_hand_cup", "d_hand_table"]
