@@ -175,7 +175,7 @@ def where_it_rests(aligned: AlignedDemonstrations, goal: list[Condition], actor:
 
 def goal_at_rest(aligned: AlignedDemonstrations, goal: list[GoalCondition], actor: str = DEFAULT_ACTOR,
                  n_p: int = DEFAULT_N_P, margin: float = DEFAULT_MARGIN,
-                 tolerance_interval: bool = DEFAULT_TOLERANCE_INTERVAL) -> list[GoalCondition]:
+                 tolerance_interval: bool = DEFAULT_TOLERANCE_INTERVAL, pooled: bool = True) -> list[GoalCondition]:
     """The goal with each bounded height (``dz``) and distance (``d``, its maximum only) between two objects
     (neither the ``actor``) narrowed to the range the demonstrations' end states support
     (:func:`~bt_learner_ros.learning.ranges.end_state_ranges`).
@@ -198,19 +198,34 @@ def goal_at_rest(aligned: AlignedDemonstrations, goal: list[GoalCondition], acto
     stacking: 9 of the 10 actions the tree skipped on demonstrations it had not seen, leaving one out).
     The new range is the intersection with the learned one: never wider, and the end values stay inside
     it (the goal holds at every demonstration's end). The actor's conditions and the open-ended "hand
-    away" conditions are kept as they are."""
-    narrowed = [g for g in goal if math.isfinite(g.condition.max) and math.isfinite(g.condition.min)
-                and feature_kind(g.condition.feature) in ("dz", "d") and g.condition.feature in aligned.feature_names
-                and actor not in (feature_objects(g.condition.feature) or ())]
+    away" conditions are kept as they are.
+
+    With ``pooled``, the far side of a distance also reaches the mean of its end values plus the release
+    scatter of the goal's horizontal offsets between objects (``k s + margin``, :func:`goal_centred`): at
+    rest a distance varies with where the object was let go of (its height is contact's), by no more than
+    the offsets do. Without it, three cups resting 0.031-0.035 m from the bin's marker bounded the goal at
+    0.054 m; the cup left out rested at 0.055, over 0.059 at times (tidy, lift style, seed 21, p02 leaving demo4 out),
+    and the tree replayed on it redid the cup during the person's paper (replay agreement 0.73; 1.00
+    with). Then :func:`exclude_not_yet_at_rest` clips it, as every narrowed condition."""
+    narrowed = [g for g in goal if _between_objects(g.condition, actor, ("dz", "d"))
+                and g.condition.feature in aligned.feature_names]
     ends = end_state_ranges(aligned, [g.condition.feature for g in narrowed], n_p, margin, tolerance_interval)
+    index = {n: i for i, n in enumerate(aligned.feature_names)}
+    offsets = [index[g.condition.feature] for g in goal if _between_objects(g.condition, actor, ("dx", "dy"))
+               and g.condition.feature in index]
+    spread = _release_spread(end_samples(aligned, offsets, n_p), margin) if pooled and offsets else None
     result = []
     for g in goal:
         if g.condition.feature in ends:
             low, high = ends[g.condition.feature]
             c = g.condition
+            high = min(c.max, high)
             if feature_kind(c.feature) == "d":  # nearer than at rest is in (above): only the far side
                 low = c.min
-            g = replace(g, condition=replace(c, min=max(c.min, low), max=min(c.max, high)))
+                if spread is not None:  # released elsewhere within the person's scatter (goal_centred)
+                    rest = np.nanmean([np.nanmean(e) for e in end_samples(aligned, [index[c.feature]], n_p)])
+                    high = max(high, float(rest) + spread)
+            g = replace(g, condition=replace(c, min=max(c.min, low), max=high))
         result.append(g)
     return exclude_not_yet_at_rest(aligned, result, [g.condition.feature for g in narrowed], n_p, margin)
 
@@ -278,17 +293,31 @@ def exclude_not_yet_at_rest(aligned: AlignedDemonstrations, goal: list[GoalCondi
 
 
 
-def _release_scatter(per_demo: list[np.ndarray], low: np.ndarray, high: np.ndarray, margin: float
-                     ) -> tuple[np.ndarray, np.ndarray]:
-    """``low``/``high`` widened to each offset's mean ``+- k s + margin``, ``s`` pooled over the offsets
-    (:func:`goal_centred`'s release scatter); ``per_demo``: each demonstration's end samples, (<= n_p, m)."""
+def _between_objects(condition: Condition, actor: str, kinds: tuple[str, ...]) -> bool:
+    return (feature_kind(condition.feature) in kinds and actor not in (feature_objects(condition.feature) or ())
+            and math.isfinite(condition.min) and math.isfinite(condition.max))
+
+
+def _release_spread(per_demo: list[np.ndarray], margin: float) -> float | None:
+    """``k s + margin`` of :func:`goal_centred`'s release scatter, ``s`` pooled over the offsets whose end
+    samples ``per_demo`` holds (each demonstration's, (<= n_p, m)); None below one degree of freedom."""
+    if len(per_demo) < 2:
+        return None
     means = np.array([np.nanmean(e, axis=0) for e in per_demo])
-    centre = np.nanmean(means, axis=0)
-    deviations = means - centre
+    deviations = means - np.nanmean(means, axis=0)
     dof = int(np.isfinite(deviations).sum()) - means.shape[1]
     if dof < 1:
+        return None
+    return tolerance_factor(len(per_demo), dof=dof) * float(np.sqrt(np.nansum(deviations ** 2) / dof)) + margin
+
+
+def _release_scatter(per_demo: list[np.ndarray], low: np.ndarray, high: np.ndarray, margin: float
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """``low``/``high`` widened to each offset's mean ``+- k s + margin`` (:func:`_release_spread`)."""
+    spread = _release_spread(per_demo, margin)
+    if spread is None:
         return low, high
-    spread = tolerance_factor(len(per_demo), dof=dof) * float(np.sqrt(np.nansum(deviations ** 2) / dof)) + margin
+    centre = np.nanmean(np.array([np.nanmean(e, axis=0) for e in per_demo]), axis=0)
     return np.minimum(low, centre - spread), np.maximum(high, centre + spread)
 
 
@@ -334,10 +363,7 @@ def goal_centred(aligned: AlignedDemonstrations, goal: list[GoalCondition], last
     in place) that the goal's other conditions accept; a widened range is clipped half-way to the
     nearest of them, never below the range it had.
     """
-    widened = [k for k, g in enumerate(goal)
-               if feature_kind(g.condition.feature) in ("dx", "dy")
-               and actor not in (feature_objects(g.condition.feature) or ())
-               and math.isfinite(g.condition.min) and math.isfinite(g.condition.max)]
+    widened = [k for k, g in enumerate(goal) if _between_objects(g.condition, actor, ("dx", "dy"))]
     if not widened or not aligned.demos:
         return goal
     index = {n: i for i, n in enumerate(aligned.feature_names)}

@@ -166,6 +166,31 @@ def test_the_goal_at_rest_bounds_a_distance_from_above_only() -> None:
     assert distance.min == learned[0] and distance.holds(0.03)
 
 
+def test_the_goal_distance_at_rest_reaches_as_far_as_the_release_scatter() -> None:
+    # the place, with the cube released 0, +4 and -4 mm off its base's centre (dx) and the distance recorded
+    offsets = (0.0, 0.004, -0.004)
+    demos = []
+    for d, dx in zip(_place_demos(), offsets):
+        dz = d.values[:, 0]
+        names = ["dz_base_cube", "d_base_cube", "dx_base_cube"]
+        demos.append(Demonstration(d.participant, d.name, d.t, d.actions, names,
+                                   np.stack([dz, np.hypot(dz, dx), np.full_like(dz, dx)], axis=1)))
+    aligned = align_actions(demos)
+    distance, offset = Condition("d_base_cube", 0.0, 0.2), Condition("dx_base_cube", -0.03, 0.03)
+    alone = {g.condition.feature: g.condition for g in
+             goal_at_rest(aligned, [GoalCondition(distance), GoalCondition(offset)], "hand", n_p=5, pooled=False)}
+    pooled = {g.condition.feature: g.condition for g in
+              goal_at_rest(aligned, [GoalCondition(distance), GoalCondition(offset)], "hand", n_p=5)}
+    # the end states' own bound: 0.0502 + 4 x 2.55 mm (the noise the margin allows a camera)
+    assert alone["d_base_cube"].max == pytest.approx(0.0512 + 4 * 0.005 / 1.959964, abs=2e-4)
+    # the offsets' scatter, one offset over 3 demonstrations: s = 0.004, k = 5.8514; from the distances' mean
+    rest = float(np.mean([np.mean(d.values[-5:, 1]) for d in demos]))
+    assert pooled["d_base_cube"].max == pytest.approx(rest + 5.8514 * 0.004 + 0.005, abs=1e-4)
+    # still short of the place's start (0.12 m over the base) and, with the height, no cube held over it
+    assert not pooled["d_base_cube"].holds(0.12) and pooled["d_base_cube"].min == distance.min
+    assert pooled["dx_base_cube"] == offset == alone["dx_base_cube"]
+
+
 def _drop_demos(start_dy: float) -> list[Demonstration]:
     """Carry (the trash held 0.30 m from the can's marker, from sideways offset ``start_dy``, where it waits
     for 5 samples, to its end offset), then Drop (it falls and rests 0.045 m from the marker, the offset
