@@ -196,9 +196,9 @@ def goal_at_rest(aligned: AlignedDemonstrations, goal: list[GoalCondition], acto
     cube1 before the place: the tree took the carry as achieving the goal's distance, and where a carry
     ended 0.095 m above, the goal failed at the place's start, halted it and redid the pick (seed 21,
     stacking: 9 of the 10 actions the tree skipped on demonstrations it had not seen, leaving one out).
-    The new range is the intersection with the learned one: never wider, and the end values stay inside
-    it (the goal holds at every demonstration's end). The actor's conditions and the open-ended "hand
-    away" conditions are kept as they are.
+    The new range is the intersection with the learned one: never wider (but for a distance's far side
+    with ``pooled``, below), and the end values stay inside it (the goal holds at every demonstration's
+    end). The actor's conditions and the open-ended "hand away" conditions are kept as they are.
 
     With ``pooled``, the far side of a distance also reaches the mean of its end values plus the release
     scatter of the goal's horizontal offsets between objects (``k s + margin``, :func:`goal_centred`): at
@@ -291,9 +291,8 @@ def exclude_not_yet_at_rest(aligned: AlignedDemonstrations, goal: list[GoalCondi
                   if g.condition.feature in bounds else g for g in result]
     return result
 
-
-
 def _between_objects(condition: Condition, actor: str, kinds: tuple[str, ...]) -> bool:
+    """Whether ``condition`` is a bounded one of ``kinds`` between two objects, neither the ``actor``."""
     return (feature_kind(condition.feature) in kinds and actor not in (feature_objects(condition.feature) or ())
             and math.isfinite(condition.min) and math.isfinite(condition.max))
 
