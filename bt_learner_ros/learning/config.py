@@ -178,12 +178,13 @@ class LearnConfig:
             :class:`LearningError`), and an action's pre-conditions, as a set, fail where the action always
             before it starts (else its effect is added: ``ensure_needs``) (default), see
             :mod:`bt_learner_ros.learning.effects`.
-        rest_goal: the goal's heights (``dz``) between two objects (not the actor) get the range the
-            demonstrations' end states support, without the relative margin (default), see
-            :func:`bt_learner_ros.learning.ranges.end_state_ranges`.
+        rest_goal: the goal's heights (``dz``) and distances (``d``, far side) between two objects (not
+            the actor) get the range the demonstrations' end states support, without the relative margin,
+            and an object's relations to what it does not rest at are left out (default), see
+            :func:`bt_learner_ros.learning.goal.goal_at_rest` and :func:`~bt_learner_ros.learning.goal.where_it_rests`.
         centred_goal: the goal's horizontal offsets (``dx``, ``dy``) between two objects (not the actor)
-            reach offset 0, the centre of what the object rests in or on, by the tolerance they have, as
-            far as the goal still fails before the last action (default), see
+            share one release scatter and reach offset 0, the centre of what the object rests in or on, by
+            the tolerance they have, as far as the goal still fails before the last action (default), see
             :func:`bt_learner_ros.learning.goal.goal_centred`.
         invariant_share: re-check a pre-condition while its action runs only when the feature stays put
             (moves by at most this share of its range; default 0.25; None = the paper's layout: in range
@@ -212,8 +213,9 @@ class LearnConfig:
             :mod:`bt_learner_ros.learning.backchain`, "Undone pre-conditions".
         drop_incidental_preconditions: with the ``task`` pre-selection, leave out a pre-condition on the
             ``actor``'s relation to an object that an action not touching that object brought about and that
-            the action itself moves out of range -- where the hand happened to start from (default; the
-            paper's columns: off), see :mod:`bt_learner_ros.learning.incidental`.
+            the action itself moves out of range -- where the hand happened to start from -- or that is
+            the hand's relation to the object it is at, composed with where the scene put that object
+            (default; the paper's columns: off), see :mod:`bt_learner_ros.learning.incidental`.
         model_side_effects: in backchaining's model, an action also sets the features outside its
             post-conditions that it brings to one place from wherever they were (default; the paper's
             columns: off, the STRIPS frame rule), see :func:`bt_learner_ros.learning.action_models.side_effects`.
