@@ -213,7 +213,8 @@ def goal_at_rest(aligned: AlignedDemonstrations, goal: list[GoalCondition], acto
     index = {n: i for i, n in enumerate(aligned.feature_names)}
     offsets = [index[g.condition.feature] for g in goal if _between_objects(g.condition, actor, ("dx", "dy"))
                and g.condition.feature in index]
-    spread = _release_spread(end_samples(aligned, offsets, n_p), margin) if pooled and offsets else None
+    released = _release_spread(end_samples(aligned, offsets, n_p), margin) if pooled and offsets else None
+    spread = released[1] if released is not None else None
     result = []
     for g in goal:
         if g.condition.feature in ends:
@@ -297,27 +298,19 @@ def _between_objects(condition: Condition, actor: str, kinds: tuple[str, ...]) -
             and math.isfinite(condition.min) and math.isfinite(condition.max))
 
 
-def _release_spread(per_demo: list[np.ndarray], margin: float) -> float | None:
-    """``k s + margin`` of :func:`goal_centred`'s release scatter, ``s`` pooled over the offsets whose end
-    samples ``per_demo`` holds (each demonstration's, (<= n_p, m)); None below one degree of freedom."""
+def _release_spread(per_demo: list[np.ndarray], margin: float) -> tuple[np.ndarray, float] | None:
+    """Each offset's mean of the demonstrations' end means, and ``k s + margin`` of :func:`goal_centred`'s
+    release scatter, ``s`` pooled over the offsets whose end samples ``per_demo`` holds (each
+    demonstration's, (<= n_p, m)); None below one degree of freedom."""
     if len(per_demo) < 2:
         return None
     means = np.array([np.nanmean(e, axis=0) for e in per_demo])
-    deviations = means - np.nanmean(means, axis=0)
+    centre = np.nanmean(means, axis=0)
+    deviations = means - centre
     dof = int(np.isfinite(deviations).sum()) - means.shape[1]
     if dof < 1:
         return None
-    return tolerance_factor(len(per_demo), dof=dof) * float(np.sqrt(np.nansum(deviations ** 2) / dof)) + margin
-
-
-def _release_scatter(per_demo: list[np.ndarray], low: np.ndarray, high: np.ndarray, margin: float
-                     ) -> tuple[np.ndarray, np.ndarray]:
-    """``low``/``high`` widened to each offset's mean ``+- k s + margin`` (:func:`_release_spread`)."""
-    spread = _release_spread(per_demo, margin)
-    if spread is None:
-        return low, high
-    centre = np.nanmean(np.array([np.nanmean(e, axis=0) for e in per_demo]), axis=0)
-    return np.minimum(low, centre - spread), np.maximum(high, centre + spread)
+    return centre, tolerance_factor(len(per_demo), dof=dof) * float(np.sqrt(np.nansum(deviations ** 2) / dof)) + margin
 
 
 def goal_centred(aligned: AlignedDemonstrations, goal: list[GoalCondition], lasts: Sequence[str],
@@ -373,8 +366,10 @@ def goal_centred(aligned: AlignedDemonstrations, goal: list[GoalCondition], last
     learned_low = np.array([goal[k].condition.min for k in widened])
     learned_high = np.array([goal[k].condition.max for k in widened])
     low, high = learned_low, learned_high
-    if pooled and len(per_demo) > 1:
-        low, high = _release_scatter(per_demo, low, high, margin)
+    released = _release_spread(per_demo, margin) if pooled else None
+    if released is not None:  # each offset reaches at least its mean +- the scatter
+        centre, spread = released
+        low, high = np.minimum(low, centre - spread), np.maximum(high, centre + spread)
     below = np.maximum(margin, shown_low - low)  # the tolerance the range has on each side
     above = np.maximum(margin, high - shown_high)
     # end values all on one side of 0: the hull reaches 0, widened there by the far side's tolerance

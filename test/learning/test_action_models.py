@@ -191,32 +191,31 @@ def test_the_goal_distance_at_rest_reaches_as_far_as_the_release_scatter() -> No
     assert pooled["dx_base_cube"] == offset == alone["dx_base_cube"]
 
 
-def _drop_demos(start_dy: float) -> list[Demonstration]:
+def _offset(start: float, end: float) -> np.ndarray:
+    """An offset waiting 5 samples at ``start``, moved to ``end`` over 15, resting there for 20."""
+    return np.concatenate([np.full(5, start), np.linspace(start, end, 15), np.full(20, end)])
+
+
+def _drop_demos(start_dy: float, end_dx: tuple[float, ...] = ()) -> list[Demonstration]:
     """Carry (the trash held 0.30 m from the can's marker, from sideways offset ``start_dy``, where it waits
     for 5 samples, to its end offset), then Drop (it falls and rests 0.045 m from the marker, the offset
     unchanged). The three demonstrations drop it on one side of the can's centre: end offsets -0.030,
-    -0.025, -0.035 m."""
+    -0.025, -0.035 m. With ``end_dx``, a second offset, ``dx``, carried from 0.1 m to these."""
     demos = []
     for i, end in enumerate((-0.030, -0.025, -0.035)):
-        dy = np.concatenate([np.full(5, start_dy), np.linspace(start_dy, end, 15), np.full(20, end)])
-        d = np.concatenate([np.full(20, 0.30), np.linspace(0.30, 0.045, 10), np.full(10, 0.045)])
+        columns = {"dy_trash_can": _offset(start_dy, end)}
+        if end_dx:
+            columns["dx_trash_can"] = _offset(0.1, end_dx[i])
+        columns["d_trash_can"] = np.concatenate([np.full(20, 0.30), np.linspace(0.30, 0.045, 10), np.full(10, 0.045)])
         labels = np.array(["Carry"] * 20 + ["Drop"] * 20, dtype=object)
-        demos.append(Demonstration("p", f"d{i}", np.arange(40) * 0.1, labels, ["dy_trash_can", "d_trash_can"],
-                                   np.stack([dy, d], axis=1)))
+        demos.append(Demonstration("p", f"d{i}", np.arange(40) * 0.1, labels, list(columns),
+                                   np.stack(list(columns.values()), axis=1)))
     return demos
 
 
 def test_the_goal_offsets_share_one_release_scatter() -> None:
     # as _drop_demos, with a second offset, dx, that ended tightly: 0.000, 0.001, -0.001
-    demos = []
-    for i, (end_y, end_x) in enumerate(((-0.030, 0.000), (-0.025, 0.001), (-0.035, -0.001))):
-        dy = np.concatenate([np.full(5, 0.006), np.linspace(0.006, end_y, 15), np.full(20, end_y)])
-        dx = np.concatenate([np.full(5, 0.1), np.linspace(0.1, end_x, 15), np.full(20, end_x)])
-        d = np.concatenate([np.full(20, 0.30), np.linspace(0.30, 0.045, 10), np.full(10, 0.045)])
-        labels = np.array(["Carry"] * 20 + ["Drop"] * 20, dtype=object)
-        demos.append(Demonstration("p", f"d{i}", np.arange(40) * 0.1, labels,
-                                   ["dy_trash_can", "dx_trash_can", "d_trash_can"], np.stack([dy, dx, d], axis=1)))
-    aligned = align_actions(demos)
+    aligned = align_actions(_drop_demos(start_dy=0.006, end_dx=(0.000, 0.001, -0.001)))
     offset_y = GoalCondition(Condition("dy_trash_can", -0.045, -0.015))
     offset_x = GoalCondition(Condition("dx_trash_can", -0.006, 0.006))
     rest = GoalCondition(Condition("d_trash_can", 0.03, 0.06))
